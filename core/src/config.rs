@@ -1,0 +1,567 @@
+//! The config file: TOML through serde, read in three phases.
+//!
+//! 1. **Parse**: the file must be TOML with the sections below and nothing else.
+//! 2. **Check names**: every `hand = "..."` and `method = "..."` must be registered
+//!    ([`Registry`](crate::registry::Registry)); an unknown name lists the known ones.
+//! 3. **Build**: each plugin reads the rest of its section into its own parameter struct
+//!    (`deny_unknown_fields`), and the pipeline checks sizes across the pieces.
+//!
+//! Every error names the file, the line and the field.
+//!
+//! ```toml
+//! [source]                 # the hand the synergies live on
+//! hand = "xu-prosthetic"
+//!
+//! [synergy]                # the synergy method and its parameters
+//! method = "pca"
+//! dataset = "xu2015"
+//! components = 2
+//!
+//! [target]                 # the robot hand that receives commands (default: the source hand)
+//! hand = "allegro"
+//!
+//! [mapping]                # source motion -> target motion (default: identity)
+//! method = "joint-to-joint"
+//!
+//! [pipeline]
+//! rate_hz = 1000.0
+//! ```
+
+use crate::error::ConfigError;
+use serde::de::{DeserializeOwned, DeserializeSeed, IgnoredAny, IntoDeserializer, MapAccess, Visitor};
+use serde::Deserialize;
+use std::cell::RefCell;
+use std::collections::BTreeMap;
+use std::marker::PhantomData;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// Settings of the pipeline itself.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PipelineSettings {
+    /// Control rate in Hz; one step lasts `1 / rate_hz` seconds.
+    #[serde(default = "default_rate")]
+    pub rate_hz: f64,
+}
+
+fn default_rate() -> f64 {
+    1000.0
+}
+
+impl Default for PipelineSettings {
+    fn default() -> Self {
+        Self { rate_hz: default_rate() }
+    }
+}
+
+/// The four component sections of a config.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum SectionKind {
+    Source,
+    Synergy,
+    Mapping,
+    Target,
+}
+
+impl SectionKind {
+    /// The TOML table name.
+    pub fn key(self) -> &'static str {
+        match self {
+            SectionKind::Source => "source",
+            SectionKind::Synergy => "synergy",
+            SectionKind::Mapping => "mapping",
+            SectionKind::Target => "target",
+        }
+    }
+    /// The field that names the plugin.
+    pub fn tag(self) -> &'static str {
+        match self {
+            SectionKind::Source | SectionKind::Target => "hand",
+            SectionKind::Synergy | SectionKind::Mapping => "method",
+        }
+    }
+}
+
+/// One component section: the plugin it names and the text to read its parameters from.
+#[derive(Debug, Clone)]
+pub struct Section {
+    pub kind: SectionKind,
+    /// The plugin name (`hand = "..."` or `method = "..."`).
+    pub name: String,
+    /// Byte span of the name in the file (for errors).
+    pub name_span: Option<Range<usize>>,
+    doc: Arc<ConfigText>,
+    /// `false` when the section was absent and is implied (target = source, mapping = identity).
+    pub explicit: bool,
+    resolved: Arc<Mutex<BTreeMap<SectionKind, toml::Value>>>,
+    /// For an implied target, the source section it copies.
+    alias: Option<SectionKind>,
+}
+
+
+#[derive(Debug)]
+struct ConfigText {
+    file: PathBuf,
+    text: String,
+}
+
+impl ConfigText {
+    fn error_at(&self, span: Option<Range<usize>>, field: Option<String>, message: impl Into<String>) -> ConfigError {
+        let (line, column) = match span {
+            Some(s) => {
+                let (l, c) = line_col(&self.text, s.start);
+                (Some(l), Some(c))
+            }
+            None => (None, None),
+        };
+        ConfigError {
+            file: self.file.clone(),
+            line,
+            column,
+            field,
+            message: message.into(),
+        }
+    }
+}
+
+/// 1-based line and column of a byte offset.
+pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map(|s| s.chars().count()).unwrap_or(0) + 1;
+    (line, col)
+}
+
+impl Section {
+    /// The config file this section came from.
+    pub fn file(&self) -> &Path {
+        &self.doc.file
+    }
+
+    /// The directory relative paths in this section are resolved against.
+    pub fn base_dir(&self) -> PathBuf {
+        match self.doc.file.parent() {
+            Some(p) if !p.as_os_str().is_empty() && self.doc.file != Path::new("<inline>") => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        }
+    }
+
+    /// Resolves a path from this section: relative paths are relative to the config file.
+    pub fn resolve_path(&self, p: &str) -> PathBuf {
+        let p = Path::new(p);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir().join(p)
+        }
+    }
+
+    /// A config error in this section at `field` (its line is looked up in the file).
+    pub fn error(&self, field: &str, message: impl Into<String>) -> ConfigError {
+        let key = self.alias.unwrap_or(self.kind).key();
+        let span = find_field_span(&self.doc.text, key, field);
+        self.doc.error_at(span, Some(format!("{key}.{field}")), message)
+    }
+
+    /// A config error about the plugin name of this section.
+    pub fn name_error(&self, message: impl Into<String>) -> ConfigError {
+        let key = self.alias.unwrap_or(self.kind).key();
+        self.doc.error_at(self.name_span.clone(), Some(format!("{key}.{}", self.kind.tag())), message)
+    }
+
+    /// Reads the plugin's parameters: the whole section except the name field.
+    ///
+    /// `T` should use `#[serde(deny_unknown_fields)]`; errors carry the line of the offending
+    /// field. The parameters, with defaults filled in, are recorded for [`Config::resolved`].
+    pub fn params<T: DeserializeOwned + serde::Serialize>(&self) -> Result<T, ConfigError> {
+        let key = self.alias.unwrap_or(self.kind).key();
+        let tag = self.kind.tag();
+        let last_key = RefCell::new(None::<(String, Range<usize>)>);
+        let result: Result<T, toml::de::Error> = if self.explicit || self.alias.is_some() {
+            let de = toml::de::Deserializer::parse(&self.doc.text).map_err(|e| self.doc.error_at(e.span(), None, e.message().to_string()))?;
+            SectionSeed::<T> {
+                section: key,
+                tag,
+                last_key: &last_key,
+                _p: PhantomData,
+            }
+            .deserialize(de)
+            .and_then(|o| match o {
+                Some(v) => Ok(v),
+                None => T::deserialize(toml::Value::Table(Default::default())).map_err(|e| <toml::de::Error as serde::de::Error>::custom(e)),
+            })
+        } else {
+            T::deserialize(toml::Value::Table(Default::default())).map_err(|e| <toml::de::Error as serde::de::Error>::custom(e))
+        };
+        match result {
+            Ok(v) => {
+                if let Ok(mut val) = toml::Value::try_from(&v) {
+                    if let toml::Value::Table(t) = &mut val {
+                        t.insert(tag.to_string(), toml::Value::String(self.name.clone()));
+                    }
+                    if let Ok(mut r) = self.resolved.lock() {
+                        r.insert(self.kind, val);
+                    }
+                }
+                Ok(v)
+            }
+            Err(e) => {
+                let msg = e.message().to_string();
+                // Unknown fields are reported by the field visitor, which has no span: use the
+                // span of the key that was being read.
+                let (span, field) = match (msg.starts_with("unknown field"), last_key.borrow().clone()) {
+                    (true, Some((k, s))) => (Some(s), Some(format!("{key}.{k}"))),
+                    _ => {
+                        let f = last_key.borrow().as_ref().map(|(k, _)| format!("{key}.{k}"));
+                        (e.span().or_else(|| find_section_span(&self.doc.text, key)), f)
+                    }
+                };
+                Err(self.doc.error_at(span, field, msg))
+            }
+        }
+    }
+}
+
+/// Finds the span of `field` in section `[section]` (best effort, for error positions).
+fn find_field_span(text: &str, section: &str, field: &str) -> Option<Range<usize>> {
+    let mut in_section = false;
+    let mut offset = 0;
+    for line in text.split_inclusive('\n') {
+        let t = line.trim();
+        if t.starts_with('[') {
+            let name = t.trim_start_matches('[').split(']').next().unwrap_or("").trim();
+            in_section = name == section || name.starts_with(&format!("{section}."));
+        } else if in_section {
+            let k = t.split('=').next().unwrap_or("").trim().trim_matches('"');
+            if k == field {
+                let start = offset + line.find(field).unwrap_or(0);
+                return Some(start..start + field.len());
+            }
+        }
+        offset += line.len();
+    }
+    find_section_span(text, section)
+}
+
+fn find_section_span(text: &str, section: &str) -> Option<Range<usize>> {
+    let mut offset = 0;
+    for line in text.split_inclusive('\n') {
+        let t = line.trim();
+        if t.starts_with('[') && t.trim_start_matches('[').split(']').next().map(str::trim) == Some(section) {
+            return Some(offset..offset + line.trim_end().len());
+        }
+        offset += line.len();
+    }
+    None
+}
+
+struct SectionSeed<'a, T> {
+    section: &'static str,
+    tag: &'static str,
+    last_key: &'a RefCell<Option<(String, Range<usize>)>>,
+    _p: PhantomData<T>,
+}
+
+impl<'de, T: Deserialize<'de>> DeserializeSeed<'de> for SectionSeed<'_, T> {
+    type Value = Option<T>;
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<Option<T>, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Visitor<'de> for SectionSeed<'_, T> {
+    type Value = Option<T>;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "a config table")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Option<T>, A::Error> {
+        let mut out = None;
+        while let Some(k) = map.next_key::<String>()? {
+            if k == self.section {
+                out = Some(map.next_value_seed(StripTag::<T> {
+                    tag: self.tag,
+                    last_key: self.last_key,
+                    _p: PhantomData,
+                })?);
+            } else {
+                map.next_value::<IgnoredAny>()?;
+            }
+        }
+        Ok(out)
+    }
+}
+
+struct StripTag<'a, T> {
+    tag: &'static str,
+    last_key: &'a RefCell<Option<(String, Range<usize>)>>,
+    _p: PhantomData<T>,
+}
+
+impl<'de, T: Deserialize<'de>> DeserializeSeed<'de> for StripTag<'_, T> {
+    type Value = T;
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<T, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Visitor<'de> for StripTag<'_, T> {
+    type Value = T;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "a table")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+        T::deserialize(serde::de::value::MapAccessDeserializer::new(FilterTag {
+            inner: map,
+            tag: self.tag,
+            last_key: self.last_key,
+        }))
+    }
+}
+
+struct FilterTag<'a, A> {
+    inner: A,
+    tag: &'static str,
+    last_key: &'a RefCell<Option<(String, Range<usize>)>>,
+}
+
+impl<'de, A: MapAccess<'de>> MapAccess<'de> for FilterTag<'_, A> {
+    type Error = A::Error;
+    fn next_key_seed<K: DeserializeSeed<'de>>(&mut self, seed: K) -> Result<Option<K::Value>, A::Error> {
+        loop {
+            match self.inner.next_key::<toml::Spanned<String>>()? {
+                None => return Ok(None),
+                Some(k) if k.get_ref() == self.tag => {
+                    self.inner.next_value::<IgnoredAny>()?;
+                }
+                Some(k) => {
+                    let span = k.span();
+                    let k = k.into_inner();
+                    *self.last_key.borrow_mut() = Some((k.clone(), span));
+                    return seed.deserialize(k.into_deserializer()).map(Some);
+                }
+            }
+        }
+    }
+    fn next_value_seed<V: DeserializeSeed<'de>>(&mut self, seed: V) -> Result<V::Value, A::Error> {
+        self.inner.next_value_seed(seed)
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    source: toml::Spanned<BTreeMap<String, toml::Spanned<toml::Value>>>,
+    synergy: toml::Spanned<BTreeMap<String, toml::Spanned<toml::Value>>>,
+    #[serde(default)]
+    mapping: Option<toml::Spanned<BTreeMap<String, toml::Spanned<toml::Value>>>>,
+    #[serde(default)]
+    target: Option<toml::Spanned<BTreeMap<String, toml::Spanned<toml::Value>>>>,
+    #[serde(default)]
+    pipeline: PipelineSettings,
+}
+
+/// A parsed config: four sections and the pipeline settings.
+#[derive(Debug, Clone)]
+pub struct Config {
+    pub source: Section,
+    pub synergy: Section,
+    pub mapping: Section,
+    pub target: Section,
+    pub pipeline: PipelineSettings,
+    doc: Arc<ConfigText>,
+    resolved: Arc<Mutex<BTreeMap<SectionKind, toml::Value>>>,
+}
+
+
+impl Config {
+    /// Reads and parses a config file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: path.to_path_buf(),
+            line: None,
+            column: None,
+            field: None,
+            message: format!("cannot read the config: {e}"),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses config text; `file` is used for error messages and relative paths.
+    pub fn parse(text: &str, file: impl AsRef<Path>) -> Result<Self, ConfigError> {
+        let doc = Arc::new(ConfigText {
+            file: file.as_ref().to_path_buf(),
+            text: text.to_string(),
+        });
+        let raw: RawConfig = toml::from_str(text).map_err(|e| {
+            let msg = e.message().to_string();
+            let field = msg
+                .strip_prefix("unknown field `")
+                .and_then(|s| s.split('`').next())
+                .map(|s| s.to_string())
+                .or_else(|| msg.strip_prefix("missing field `").and_then(|s| s.split('`').next()).map(|s| s.to_string()));
+            let hint = if msg.starts_with("unknown field") {
+                " (a config has the sections [source], [synergy], [mapping], [target] and [pipeline])"
+            } else {
+                ""
+            };
+            doc.error_at(e.span(), field, format!("{msg}{hint}"))
+        })?;
+        if !(raw.pipeline.rate_hz.is_finite() && raw.pipeline.rate_hz > 0.0) {
+            return Err(doc.error_at(
+                find_field_span(text, "pipeline", "rate_hz"),
+                Some("pipeline.rate_hz".into()),
+                format!("expected a positive rate in Hz, found {}", raw.pipeline.rate_hz),
+            ));
+        }
+        let resolved = Arc::new(Mutex::new(BTreeMap::new()));
+        let section = |kind: SectionKind, raw: Option<&toml::Spanned<BTreeMap<String, toml::Spanned<toml::Value>>>>| -> Result<Option<Section>, ConfigError> {
+            let Some(raw) = raw else { return Ok(None) };
+            let tag = kind.tag();
+            let Some(v) = raw.get_ref().get(tag) else {
+                return Err(doc.error_at(
+                    Some(raw.span()),
+                    Some(format!("{}.{tag}", kind.key())),
+                    format!("missing field `{tag}`: the [{}] section must name its plugin", kind.key()),
+                ));
+            };
+            let Some(name) = v.get_ref().as_str() else {
+                return Err(doc.error_at(Some(v.span()), Some(format!("{}.{tag}", kind.key())), "expected a string (a registered name)"));
+            };
+            Ok(Some(Section {
+                kind,
+                name: name.to_string(),
+                name_span: Some(v.span()),
+                doc: doc.clone(),
+                explicit: true,
+                resolved: resolved.clone(),
+                alias: None,
+            }))
+        };
+        let source = section(SectionKind::Source, Some(&raw.source))?.unwrap();
+        let synergy = section(SectionKind::Synergy, Some(&raw.synergy))?.unwrap();
+        let mapping = section(SectionKind::Mapping, raw.mapping.as_ref())?.unwrap_or_else(|| Section {
+            kind: SectionKind::Mapping,
+            name: "identity".into(),
+            name_span: None,
+            doc: doc.clone(),
+            explicit: false,
+            resolved: resolved.clone(),
+            alias: None,
+        });
+        let target = section(SectionKind::Target, raw.target.as_ref())?.unwrap_or_else(|| Section {
+            kind: SectionKind::Target,
+            alias: Some(SectionKind::Source),
+            ..source.clone()
+        });
+        Ok(Self {
+            source,
+            synergy,
+            mapping,
+            target,
+            pipeline: raw.pipeline,
+            doc,
+            resolved,
+        })
+    }
+
+    /// The file the config came from.
+    pub fn file(&self) -> &Path {
+        &self.doc.file
+    }
+
+    /// The config with every default filled in, as TOML, once the pipeline has been built.
+    pub fn resolved(&self) -> String {
+        let mut t = toml::Table::new();
+        let r = match self.resolved.lock() {
+            Ok(r) => r.clone(),
+            Err(_) => BTreeMap::new(),
+        };
+        for (k, v) in r.iter() {
+            t.insert(k.key().to_string(), v.clone());
+        }
+        if let Ok(toml::Value::Table(p)) = toml::Value::try_from(&self.pipeline) {
+            t.insert("pipeline".into(), toml::Value::Table(p));
+        }
+        toml::to_string(&t).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Deserialize, serde::Serialize)]
+    #[serde(deny_unknown_fields)]
+    struct P {
+        components: usize,
+        #[serde(default)]
+        dataset: Option<String>,
+    }
+
+    const GOOD: &str = "[source]\nhand = \"h\"\n\n[synergy]\nmethod = \"pca\"\ncomponents = 2\n";
+
+    #[test]
+    fn params_skip_the_tag_and_fill_resolved() {
+        let c = Config::parse(GOOD, "c.toml").unwrap();
+        let p: P = c.synergy.params().unwrap();
+        assert_eq!(p.components, 2);
+        assert_eq!(c.mapping.name, "identity");
+        assert_eq!(c.target.name, "h");
+        assert!(c.resolved().contains("components = 2"));
+    }
+
+    #[test]
+    fn unknown_field_names_line_and_field() {
+        let c = Config::parse(&format!("{GOOD}bogus = 3\n"), "c.toml").unwrap();
+        let e = c.synergy.params::<P>().unwrap_err();
+        assert_eq!(e.line, Some(7), "{e}");
+        assert_eq!(e.field.as_deref(), Some("synergy.bogus"));
+        assert!(e.to_string().starts_with("c.toml:7:1: field `synergy.bogus`: unknown field"), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_names_line() {
+        let c = Config::parse(&GOOD.replace("components = 2", "components = \"two\""), "c.toml").unwrap();
+        let e = c.synergy.params::<P>().unwrap_err();
+        assert_eq!(e.line, Some(6), "{e}");
+        assert_eq!(e.field.as_deref(), Some("synergy.components"), "{e}");
+    }
+
+    #[test]
+    fn unknown_section_and_missing_tag() {
+        let e = Config::parse(&format!("{GOOD}[extra]\nx = 1\n"), "c.toml").unwrap_err();
+        assert_eq!(e.line, Some(7), "{e}");
+        assert!(e.to_string().contains("unknown field `extra`"), "{e}");
+        let e = Config::parse("[source]\nname = \"h\"\n[synergy]\nmethod = \"pca\"\n", "c.toml").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("source.hand"), "{e}");
+        assert_eq!(e.line, Some(1), "{e}");
+    }
+
+    #[test]
+    fn line_col_counts_from_one() {
+        assert_eq!(line_col("ab\ncd", 3), (2, 1));
+        assert_eq!(line_col("ab\ncd", 1), (1, 2));
+    }
+}
+
+impl Section {
+    /// A section with only a plugin name and no parameters, as if written
+    /// `[<kind>]\n<tag> = "<name>"` in a file named `<inline>`.
+    pub fn named(kind: SectionKind, name: &str) -> Self {
+        Section {
+            kind,
+            name: name.to_string(),
+            name_span: None,
+            doc: Arc::new(ConfigText {
+                file: PathBuf::from("<inline>"),
+                text: String::new(),
+            }),
+            explicit: false,
+            resolved: Arc::new(Mutex::new(BTreeMap::new())),
+            alias: None,
+        }
+    }
+}

@@ -1,0 +1,210 @@
+//! What a hand is: joints, actuators, couplings, reference points and their kinematics.
+//!
+//! Two coordinate spaces are kept apart, as in ros2_control:
+//! - the **joint space** `q` holds one value per movable joint of the model (URDF joint names are the
+//!   interface);
+//! - the **actuator space** `q_a` holds one value per independent coordinate. A coupled joint
+//!   (a URDF `<mimic>`, a tendon, a cam) follows its actuator: `q_i = k * q_a[j] + c`.
+//!
+//! Postures, synergies and commands are all in actuator space. Angles are radians, lengths metres.
+
+use crate::error::HandError;
+use nalgebra::Point3;
+
+/// The kind of a joint, as in URDF.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointKind {
+    Revolute,
+    Continuous,
+    Prismatic,
+}
+
+impl JointKind {
+    /// `true` for joints whose value is an angle (radians).
+    pub fn is_angular(self) -> bool {
+        !matches!(self, JointKind::Prismatic)
+    }
+}
+
+/// How a joint is driven: `q_joint = multiplier * q_a[actuator] + offset`.
+///
+/// An independent joint has `multiplier = 1`, `offset = 0` and owns its actuator.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Coupling {
+    /// Index into the hand's actuators.
+    pub actuator: usize,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
+impl Coupling {
+    /// The coupling of a joint that owns actuator `actuator`.
+    pub fn direct(actuator: usize) -> Self {
+        Self {
+            actuator,
+            multiplier: 1.0,
+            offset: 0.0,
+        }
+    }
+
+    /// `true` when the joint is driven through a coupling rather than owning its actuator.
+    pub fn is_coupled(&self) -> bool {
+        self.multiplier != 1.0 || self.offset != 0.0
+    }
+
+    /// The joint value for an actuator value.
+    #[inline]
+    pub fn apply(&self, q_a: f64) -> f64 {
+        self.multiplier * q_a + self.offset
+    }
+}
+
+/// A movable joint of a hand.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct JointInfo {
+    pub name: String,
+    pub kind: JointKind,
+    /// `[lower, upper]` in rad (or m for prismatic joints). Continuous joints have infinite limits.
+    pub limits: [f64; 2],
+    pub coupling: Coupling,
+    /// `true` when the joint is driven by another joint's actuator (a mimic joint).
+    pub mimic: bool,
+}
+
+/// An independent coordinate of a hand: what a command sets.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ActuatorInfo {
+    /// The name of the joint that owns this actuator.
+    pub name: String,
+    pub kind: JointKind,
+    /// The range in which *every* joint it drives stays within its limits.
+    pub limits: [f64; 2],
+}
+
+/// A point on the hand whose position the kinematics reports: a fingertip by default, or any link
+/// plus an offset in that link's frame.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ReferencePoint {
+    pub name: String,
+    pub link: String,
+    /// Offset in the link frame, metres.
+    pub offset: [f64; 3],
+}
+
+/// A hand model: joints, actuators, couplings, reference points, forward kinematics and Jacobian.
+///
+/// Implementations must not allocate in [`reference_positions`](Self::reference_positions) or
+/// [`reference_jacobian`](Self::reference_jacobian): they run inside control steps.
+pub trait HandKinematics: Send + Sync {
+    /// The hand's name, as given in config or in its model.
+    fn name(&self) -> &str;
+    /// Every movable joint, in the model's order.
+    fn joints(&self) -> &[JointInfo];
+    /// The independent coordinates (postures and commands live here).
+    fn actuators(&self) -> &[ActuatorInfo];
+    /// The points that kinematics reports. May be empty for joint-space-only hands.
+    fn reference_points(&self) -> &[ReferencePoint];
+
+    /// Positions of the reference points (metres, hand base frame) at actuator values `q_a`.
+    fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError>;
+
+    /// The Jacobian of the reference points in actuator space, `3·n_points × n_actuators`, row-major
+    /// by point: rows `3i..3i+3` are the x, y, z velocity of point `i`.
+    fn reference_jacobian(&self, q_a: &[f64], out: faer::MatMut<'_, f64>) -> Result<(), HandError>;
+
+    /// Number of actuators.
+    fn n_actuators(&self) -> usize {
+        self.actuators().len()
+    }
+
+    /// Joint values from actuator values, through the couplings.
+    fn joint_positions(&self, q_a: &[f64], q: &mut [f64]) -> Result<(), HandError> {
+        let joints = self.joints();
+        check_len(self.name(), "actuator vector", q_a.len(), self.n_actuators())?;
+        check_len(self.name(), "joint vector", q.len(), joints.len())?;
+        for (qj, j) in q.iter_mut().zip(joints) {
+            *qj = j.coupling.apply(q_a[j.coupling.actuator]);
+        }
+        Ok(())
+    }
+
+    /// Index of the actuator named `name`.
+    fn actuator_index(&self, name: &str) -> Option<usize> {
+        self.actuators().iter().position(|a| a.name == name)
+    }
+
+    /// Index of the joint named `name`.
+    fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints().iter().position(|j| j.name == name)
+    }
+}
+
+/// A dimension check that names the hand.
+pub fn check_len(hand: &str, what: &'static str, got: usize, expected: usize) -> Result<(), HandError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(HandError::Dimension {
+            hand: hand.to_string(),
+            what,
+            got,
+            expected,
+        })
+    }
+}
+
+/// Actuator limits from joint limits and couplings: the largest actuator range in which every joint
+/// that the actuator drives stays inside its own limits.
+///
+/// Fails when the range is empty (the couplings and limits contradict each other).
+pub fn actuator_limits(hand: &str, joints: &[JointInfo], n_actuators: usize) -> Result<Vec<[f64; 2]>, HandError> {
+    let mut lim = vec![[f64::NEG_INFINITY, f64::INFINITY]; n_actuators];
+    for j in joints {
+        let c = j.coupling;
+        if c.multiplier == 0.0 || !c.multiplier.is_finite() || !c.offset.is_finite() {
+            return Err(HandError::Invalid {
+                hand: hand.into(),
+                message: format!(
+                    "joint `{}`: coupling multiplier {} / offset {} must be finite and the multiplier non-zero",
+                    j.name, c.multiplier, c.offset
+                ),
+            });
+        }
+        let a = (j.limits[0] - c.offset) / c.multiplier;
+        let b = (j.limits[1] - c.offset) / c.multiplier;
+        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+        let l = &mut lim[c.actuator];
+        l[0] = l[0].max(lo);
+        l[1] = l[1].min(hi);
+    }
+    for (i, l) in lim.iter().enumerate() {
+        if l[0] > l[1] {
+            let names: Vec<&str> = joints
+                .iter()
+                .filter(|j| j.coupling.actuator == i)
+                .map(|j| j.name.as_str())
+                .collect();
+            return Err(HandError::Invalid {
+                hand: hand.into(),
+                message: format!(
+                    "the limits of the coupled joints {names:?} leave no value of their actuator inside all of them"
+                ),
+            });
+        }
+    }
+    Ok(lim)
+}
+
+/// Clamps `q_a` to the hand's actuator limits; returns how many values were moved.
+pub fn clamp_to_limits(actuators: &[ActuatorInfo], q_a: &mut [f64]) -> usize {
+    let mut n = 0;
+    for (v, a) in q_a.iter_mut().zip(actuators) {
+        let c = v.clamp(a.limits[0], a.limits[1]);
+        if c != *v {
+            n += 1;
+            *v = c;
+        }
+    }
+    n
+}

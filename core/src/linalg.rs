@@ -1,0 +1,168 @@
+//! Small dense linear-algebra helpers on faer (configure-time; these allocate).
+
+use faer::{Mat, MatRef};
+
+/// Rank tolerance used when none is given: `max(rows, cols) · σ_max · ε`, Octave's and numpy's
+/// default for `pinv`.
+pub fn default_rank_tolerance(a: MatRef<'_, f64>, sigma_max: f64) -> f64 {
+    a.nrows().max(a.ncols()) as f64 * sigma_max * f64::EPSILON
+}
+
+/// The Moore–Penrose pseudo-inverse of `a` by SVD. Singular values at or below `tol` (absolute;
+/// `None` for [`default_rank_tolerance`]) are treated as zero. With `damping = λ > 0` it is the
+/// damped least-squares inverse `V diag(σ/(σ² + λ²)) Uᵀ` instead.
+///
+/// Returns the inverse and the rank kept.
+pub fn pseudo_inverse(a: MatRef<'_, f64>, tol: Option<f64>, damping: f64) -> (Mat<f64>, usize) {
+    let (m, n) = (a.nrows(), a.ncols());
+    if m == 0 || n == 0 {
+        return (Mat::zeros(n, m), 0);
+    }
+    let svd = match a.thin_svd() {
+        Ok(s) => s,
+        Err(_) => return (Mat::zeros(n, m), 0),
+    };
+    let s = svd.S().column_vector();
+    let k = s.nrows();
+    let smax = (0..k).map(|i| s[i]).fold(0.0, f64::max);
+    let tol = tol.unwrap_or_else(|| default_rank_tolerance(a, smax));
+    let u = svd.U();
+    let v = svd.V();
+    let mut out = Mat::zeros(n, m);
+    let mut rank = 0;
+    for i in 0..k {
+        let si = s[i];
+        if si <= tol {
+            continue;
+        }
+        rank += 1;
+        let f = if damping > 0.0 { si / (si * si + damping * damping) } else { 1.0 / si };
+        for c in 0..m {
+            let uc = u[(c, i)] * f;
+            if uc == 0.0 {
+                continue;
+            }
+            for r in 0..n {
+                out[(r, c)] += v[(r, i)] * uc;
+            }
+        }
+    }
+    (out, rank)
+}
+
+/// Singular values of `a`, largest first.
+pub fn singular_values(a: MatRef<'_, f64>) -> Vec<f64> {
+    let mut s = a.singular_values().unwrap_or_default();
+    s.sort_by(|x, y| y.partial_cmp(x).unwrap_or(std::cmp::Ordering::Equal));
+    s
+}
+
+/// Solves the convex quadratic programme `min ½ zᵀ H z − gᵀ z` subject to `A z ≤ b` by a primal
+/// active-set method, from a feasible start `z0`.
+///
+/// Used for the joint-limit–constrained synergy decode (Xu et al., Eq. 19), where `H = EᵀE`,
+/// `g = Eᵀ r` and the rows of `A` are the limit constraints on the reconstructed posture.
+/// Returns `None` if `z0` is infeasible or the method does not converge.
+pub fn active_set_qp(h: MatRef<'_, f64>, g: &[f64], a: MatRef<'_, f64>, b: &[f64], z0: &[f64]) -> Option<Vec<f64>> {
+    let k = h.nrows();
+    let m = a.nrows();
+    let feas_tol = 1e-10;
+    let dot_row = |i: usize, z: &[f64]| (0..k).map(|c| a[(i, c)] * z[c]).sum::<f64>();
+    let mut z = z0.to_vec();
+    if (0..m).any(|i| dot_row(i, &z) > b[i] + feas_tol * (1.0 + b[i].abs())) {
+        return None;
+    }
+    let mut work: Vec<usize> = Vec::new();
+    for _ in 0..(50 * (m + k) + 50) {
+        // KKT: [H A_Wᵀ; A_W 0] [p; λ] = [g − Hz; 0]
+        let nw = work.len();
+        let kkt = Mat::from_fn(k + nw, k + nw, |r, c| match (r < k, c < k) {
+            (true, true) => h[(r, c)],
+            (true, false) => a[(work[c - k], r)],
+            (false, true) => a[(work[r - k], c)],
+            (false, false) => 0.0,
+        });
+        let rhs = Mat::from_fn(k + nw, 1, |r, _| {
+            if r < k {
+                g[r] - (0..k).map(|c| h[(r, c)] * z[c]).sum::<f64>()
+            } else {
+                0.0
+            }
+        });
+        let (kinv, _) = pseudo_inverse(kkt.as_ref(), None, 0.0);
+        let sol = &kinv * &rhs;
+        let p: Vec<f64> = (0..k).map(|i| sol[(i, 0)]).collect();
+        let pnorm = p.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let znorm = z.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if pnorm <= 1e-12 * (1.0 + znorm) {
+            // multipliers
+            let mut worst = None;
+            let mut worst_l = -1e-12;
+            for (wi, _) in work.iter().enumerate() {
+                let l = sol[(k + wi, 0)];
+                if l < worst_l {
+                    worst_l = l;
+                    worst = Some(wi);
+                }
+            }
+            match worst {
+                None => return Some(z),
+                Some(wi) => {
+                    work.remove(wi);
+                }
+            }
+        } else {
+            let mut alpha = 1.0;
+            let mut block = None;
+            for i in 0..m {
+                if work.contains(&i) {
+                    continue;
+                }
+                let ap = dot_row(i, &p);
+                if ap > 1e-14 {
+                    let t = (b[i] - dot_row(i, &z)) / ap;
+                    if t < alpha {
+                        alpha = t.max(0.0);
+                        block = Some(i);
+                    }
+                }
+            }
+            for c in 0..k {
+                z[c] += alpha * p[c];
+            }
+            if let Some(i) = block {
+                work.push(i);
+            }
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pinv_of_rank_deficient() {
+        let a = Mat::from_fn(3, 2, |r, c| [[1.0, 2.0], [2.0, 4.0], [3.0, 6.0]][r][c]);
+        let (p, rank) = pseudo_inverse(a.as_ref(), None, 0.0);
+        assert_eq!(rank, 1);
+        // A A⁺ A = A
+        let back = &a * &p * &a;
+        for r in 0..3 {
+            for c in 0..2 {
+                assert!((back[(r, c)] - a[(r, c)]).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn qp_projects_onto_a_box() {
+        // min ½|z|² − gᵀz, z ≤ 1 componentwise, −z ≤ 1: answer = clamp(g, −1, 1)
+        let h = Mat::<f64>::identity(2, 2);
+        let a = Mat::from_fn(4, 2, |r, c| [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]][r][c]);
+        let z = active_set_qp(h.as_ref(), &[3.0, -0.5], a.as_ref(), &[1.0; 4], &[0.0, 0.0]).unwrap();
+        assert!((z[0] - 1.0).abs() < 1e-12 && (z[1] + 0.5).abs() < 1e-12, "{z:?}");
+        assert!(active_set_qp(h.as_ref(), &[0.0, 0.0], a.as_ref(), &[1.0; 4], &[2.0, 0.0]).is_none());
+    }
+}

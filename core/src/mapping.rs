@@ -1,0 +1,50 @@
+//! Mapping strategies: motion of the source hand to motion of the target hand.
+
+use crate::error::MappingError;
+use faer::MatRef;
+
+/// What a mapping sees of the source hand at one step.
+#[derive(Debug, Clone, Copy)]
+pub struct SourceMotion<'a> {
+    /// Source-hand posture `q_h` (actuator space).
+    pub posture: &'a [f64],
+    /// `q̇_h`, by finite difference over the step (zero at the first step).
+    pub velocity: &'a [f64],
+    /// Synergy coordinates `z`.
+    pub z: &'a [f64],
+    /// `ż`, by finite difference over the step.
+    pub z_velocity: &'a [f64],
+    /// `S_h = ∂q_h/∂z` at `z`, when the mapping asked for it ([`MappingStrategy::needs_synergy_matrix`]);
+    /// a `0 × 0` view otherwise.
+    pub synergy_matrix: MatRef<'a, f64>,
+    /// Step length in seconds.
+    pub dt: f64,
+}
+
+/// Maps source-hand motion to a target-hand posture (target actuator space).
+///
+/// Strategies are built with both hands' kinematics, so they can use Jacobians and reference
+/// points. They may keep state (velocity-level methods integrate). Implementations must not
+/// allocate in [`map`](Self::map).
+pub trait MappingStrategy: Send {
+    /// The registered name (`identity`, `joint-to-joint`, ...).
+    fn method(&self) -> &str;
+
+    /// Whether [`SourceMotion::synergy_matrix`] must be filled in.
+    fn needs_synergy_matrix(&self) -> bool {
+        false
+    }
+
+    /// Sets the initial state: called once before the first step, with the first source posture
+    /// and the target posture the hand starts from.
+    fn reset(&mut self, _source_posture: &[f64], _target_posture: &[f64]) -> Result<(), MappingError> {
+        Ok(())
+    }
+
+    /// Writes the target posture for this step.
+    fn map(&mut self, motion: &SourceMotion<'_>, target: &mut [f64]) -> Result<(), MappingError>;
+
+    /// Tells an incremental strategy what was actually commanded (after clamping), so that it
+    /// integrates from the hand's real command rather than from its own unclamped state.
+    fn commanded(&mut self, _command: &[f64]) {}
+}

@@ -1,0 +1,87 @@
+//! Synergy sources: low-dimensional inputs to postures of the hand the synergies live on.
+//!
+//! A source separates three things:
+//! - its **input** `u` (what arrives each step: synergy coordinates, grasp parameters, object
+//!   features, an EMG sample; see [`InputKind`]);
+//! - its **synergy coordinates** `z` (the latent point the posture is generated from; for PCA and
+//!   GPLVM `z = u`, for the grasp net `z` is the net's output α, for the EMG model the state's
+//!   output σ);
+//! - the **posture** `q_h` in the source hand's actuator space (radians).
+//!
+//! `S = ∂q_h/∂z` is the local synergy matrix that velocity-level mappings use
+//! (`q̇_h = S ż`).
+
+use crate::error::SynergyError;
+use faer::MatMut;
+
+/// What a source's input is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InputKind {
+    /// Synergy coordinates `z` directly (PCA, GPLVM, fixed bases).
+    SynergyCoordinates,
+    /// Grasp parameters (the muscle model's five parameters in [0, 1]).
+    GraspParameters,
+    /// Object features (the grasp net: diameter, height, precision flag).
+    ObjectFeatures,
+    /// One sample of every EMG channel (the EMG-driven LTI model, which has state).
+    EmgSample,
+}
+
+/// A synergy source. Implementations must not allocate in `decode` or `synergy_matrix`.
+pub trait SynergySource: Send {
+    /// The method's registered name (`pca`, `gplvm`, ...).
+    fn method(&self) -> &str;
+    /// What the input is.
+    fn input_kind(&self) -> InputKind;
+    /// One name per input component (for CSV headers and error messages).
+    fn input_names(&self) -> &[String];
+    /// The range each input component must lie in; `(-inf, inf)` by default.
+    fn input_range(&self, _index: usize) -> (f64, f64) {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    }
+    /// Dimension of the synergy coordinates `z`.
+    fn synergy_dim(&self) -> usize;
+    /// Dimension of the posture (the source hand's actuator count).
+    fn posture_dim(&self) -> usize;
+
+    /// Input dimension.
+    fn input_dim(&self) -> usize {
+        self.input_names().len()
+    }
+
+    /// Produces the posture (and the synergy coordinates it came from) for `input`.
+    ///
+    /// Stateful sources advance their state by one sample, which is why this takes `&mut self`.
+    fn decode(&mut self, input: &[f64], z: &mut [f64], posture: &mut [f64]) -> Result<(), SynergyError>;
+
+    /// The synergy coordinates that best explain `posture`, where the method has an inverse.
+    fn encode(&self, _posture: &[f64], _z: &mut [f64]) -> Result<(), SynergyError> {
+        Err(SynergyError::NotInvertible(self.method().to_string()))
+    }
+
+    /// The local synergy matrix `S = ∂q_h/∂z` at `z` (`posture_dim × synergy_dim`).
+    fn synergy_matrix(&self, z: &[f64], s: MatMut<'_, f64>) -> Result<(), SynergyError>;
+
+    /// Back to the initial state (stateful sources).
+    fn reset(&mut self) {}
+
+    /// The fitted model as JSON, for sources fitted from data.
+    fn model_json(&self) -> Option<serde_json::Value> {
+        None
+    }
+}
+
+/// Checks a slice length for a source.
+pub fn check_dim(source: &str, what: &'static str, got: usize, expected: usize) -> Result<(), SynergyError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(SynergyError::Dimension {
+            source_name: source.to_string(),
+            what,
+            got,
+            expected,
+        })
+    }
+}

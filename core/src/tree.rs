@@ -1,0 +1,640 @@
+//! An allocation-free kinematic tree: the shared model behind URDF, DH and plugin hands.
+//!
+//! Every hand that synhand computes kinematics for itself is a tree of revolute, continuous,
+//! prismatic and fixed joints (a DH chain is a tree with one branch per finger). The tree is built
+//! once (all allocation happens in [`KinematicTreeBuilder::build`]); forward kinematics and the
+//! Jacobian then walk a precomputed root-to-point path per reference point with stack values only.
+
+use crate::error::HandError;
+use crate::hand::{actuator_limits, check_len, ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind, ReferencePoint};
+use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// The kind of a tree joint, fixed joints included.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TreeJointKind {
+    Fixed,
+    Revolute,
+    Continuous,
+    Prismatic,
+}
+
+/// A mimic relation: `q_self = multiplier * q_joint + offset`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mimic {
+    pub joint: String,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
+/// One joint of a tree as read from a model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreeJoint {
+    pub name: String,
+    pub kind: TreeJointKind,
+    pub parent: String,
+    pub child: String,
+    /// Pose of the joint frame in the parent link frame.
+    pub origin: Isometry3<f64>,
+    /// Axis in the joint frame; normalised on build (it need not be exactly unit length).
+    pub axis: Vector3<f64>,
+    /// `[lower, upper]`; ignored for fixed and continuous joints.
+    pub limits: [f64; 2],
+    pub mimic: Option<Mimic>,
+}
+
+/// Where a reference point is wanted: a link and an offset in its frame.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferencePointSpec {
+    /// Defaults to the link name.
+    #[serde(default)]
+    pub name: Option<String>,
+    pub link: String,
+    /// Offset in the link frame, metres.
+    #[serde(default)]
+    pub offset: [f64; 3],
+}
+
+/// Builds a [`KinematicTree`]; every check of the model happens here.
+#[derive(Debug, Clone)]
+pub struct KinematicTreeBuilder {
+    pub name: String,
+    /// Pose of the tree's root link in the hand's base frame.
+    pub base: Isometry3<f64>,
+    pub joints: Vec<TreeJoint>,
+    /// `None`: the fingertips (see [`default_fingertips`](KinematicTree::default_fingertips)).
+    pub reference_points: Option<Vec<ReferencePointSpec>>,
+}
+
+#[derive(Debug, Clone)]
+struct Motion {
+    kind: JointKind,
+    axis: Unit<Vector3<f64>>,
+    coupling: Coupling,
+}
+
+#[derive(Debug, Clone)]
+struct Segment {
+    /// Fixed transform before the joint motion (joint origin, with any fixed joints folded in).
+    pre: Isometry3<f64>,
+    motion: Motion,
+}
+
+#[derive(Debug, Clone)]
+struct Path {
+    segments: Vec<Segment>,
+    /// The fixed part after the last movable joint, applied to the offset point.
+    tail: Isometry3<f64>,
+    offset: Point3<f64>,
+}
+
+/// A link of the tree, for drawing and inspection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkInfo {
+    pub name: String,
+    /// The joint (index into [`KinematicTree::tree_joints`]) whose child this link is.
+    pub parent_joint: Option<usize>,
+}
+
+/// A kinematic tree with couplings and reference points. Implements [`HandKinematics`].
+#[derive(Debug, Clone)]
+pub struct KinematicTree {
+    name: String,
+    base: Isometry3<f64>,
+    tree_joints: Vec<TreeJoint>,
+    links: Vec<LinkInfo>,
+    joints: Vec<JointInfo>,
+    /// For each tree joint, its index in `joints` (movable joints only).
+    movable_index: Vec<Option<usize>>,
+    actuators: Vec<ActuatorInfo>,
+    reference_points: Vec<ReferencePoint>,
+    paths: Vec<Path>,
+}
+
+fn invalid(hand: &str, message: impl Into<String>) -> HandError {
+    HandError::Invalid {
+        hand: hand.to_string(),
+        message: message.into(),
+    }
+}
+
+impl KinematicTreeBuilder {
+    pub fn new(name: impl Into<String>) -> Self {
+        Self {
+            name: name.into(),
+            base: Isometry3::identity(),
+            joints: Vec::new(),
+            reference_points: None,
+        }
+    }
+
+    /// Checks the model and builds the tree.
+    pub fn build(self) -> Result<KinematicTree, HandError> {
+        let name = self.name;
+        let hand = name.as_str();
+        if self.joints.is_empty() {
+            return Err(invalid(hand, "the model has no joints"));
+        }
+        // Links and the parent joint of each.
+        let mut link_index: BTreeMap<String, usize> = BTreeMap::new();
+        let mut links: Vec<LinkInfo> = Vec::new();
+        let mut add_link = |n: &str, links: &mut Vec<LinkInfo>| -> usize {
+            *link_index.entry(n.to_string()).or_insert_with(|| {
+                links.push(LinkInfo {
+                    name: n.to_string(),
+                    parent_joint: None,
+                });
+                links.len() - 1
+            })
+        };
+        let mut seen_joint = BTreeSet::new();
+        let mut joint_links = Vec::with_capacity(self.joints.len());
+        for (ji, j) in self.joints.iter().enumerate() {
+            if !seen_joint.insert(j.name.clone()) {
+                return Err(invalid(hand, format!("joint `{}` is defined twice", j.name)));
+            }
+            let p = add_link(&j.parent, &mut links);
+            let c = add_link(&j.child, &mut links);
+            if p == c {
+                return Err(invalid(hand, format!("joint `{}` has link `{}` as both parent and child", j.name, j.parent)));
+            }
+            if let Some(prev) = links[c].parent_joint {
+                return Err(invalid(
+                    hand,
+                    format!(
+                        "link `{}` is the child of two joints, `{}` and `{}`: a hand must be a tree",
+                        j.child, self.joints[prev].name, j.name
+                    ),
+                ));
+            }
+            links[c].parent_joint = Some(ji);
+            joint_links.push((p, c));
+            let o = &j.origin;
+            if !(o.translation.vector.iter().all(|v| v.is_finite()) && o.rotation.coords.iter().all(|v| v.is_finite())) {
+                return Err(invalid(hand, format!("joint `{}` has a non-finite origin", j.name)));
+            }
+        }
+        let roots: Vec<&str> = links.iter().filter(|l| l.parent_joint.is_none()).map(|l| l.name.as_str()).collect();
+        if roots.len() != 1 {
+            return Err(invalid(
+                hand,
+                if roots.is_empty() {
+                    "the joints form a cycle: no root link".to_string()
+                } else {
+                    format!("the model has {} root links {:?}; a hand needs exactly one", roots.len(), roots)
+                },
+            ));
+        }
+        // Cycle check: walking up from every link must reach the root.
+        for (li, _) in links.iter().enumerate() {
+            let mut cur = li;
+            let mut steps = 0;
+            while let Some(pj) = links[cur].parent_joint {
+                cur = joint_links[pj].0;
+                steps += 1;
+                if steps > links.len() {
+                    return Err(invalid(hand, format!("link `{}` lies on a cycle of joints", links[li].name)));
+                }
+            }
+        }
+
+        // Movable joints and actuators, in model order; mimic joints resolved transitively.
+        let by_name: BTreeMap<&str, usize> = self.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i)).collect();
+        let mut movable_index = vec![None; self.joints.len()];
+        let mut joints: Vec<JointInfo> = Vec::new();
+        let mut actuator_of: BTreeMap<usize, usize> = BTreeMap::new();
+        let mut actuator_names: Vec<(String, JointKind)> = Vec::new();
+        for (ji, j) in self.joints.iter().enumerate() {
+            let kind = match j.kind {
+                TreeJointKind::Fixed => continue,
+                TreeJointKind::Revolute => JointKind::Revolute,
+                TreeJointKind::Continuous => JointKind::Continuous,
+                TreeJointKind::Prismatic => JointKind::Prismatic,
+            };
+            let limits = if kind == JointKind::Continuous {
+                [f64::NEG_INFINITY, f64::INFINITY]
+            } else {
+                if !(j.limits[0].is_finite() && j.limits[1].is_finite()) || j.limits[0] > j.limits[1] {
+                    return Err(invalid(
+                        hand,
+                        format!("joint `{}`: limits [{}, {}] must be finite with lower <= upper", j.name, j.limits[0], j.limits[1]),
+                    ));
+                }
+                j.limits
+            };
+            let n = j.axis.norm();
+            if !(n.is_finite() && n > 1e-9) {
+                return Err(invalid(hand, format!("joint `{}`: axis {:?} has no direction", j.name, j.axis.as_slice())));
+            }
+            movable_index[ji] = Some(joints.len());
+            joints.push(JointInfo {
+                name: j.name.clone(),
+                kind,
+                limits,
+                coupling: Coupling::direct(usize::MAX),
+                mimic: j.mimic.is_some(),
+            });
+            if j.mimic.is_none() {
+                actuator_of.insert(ji, actuator_names.len());
+                actuator_names.push((j.name.clone(), kind));
+            }
+        }
+        if actuator_names.is_empty() {
+            return Err(invalid(hand, "the model has no independent movable joint"));
+        }
+        for (ji, j) in self.joints.iter().enumerate() {
+            let Some(mi) = movable_index[ji] else { continue };
+            let mut mult = 1.0;
+            let mut off = 0.0;
+            let mut cur = ji;
+            let mut hops = 0;
+            while let Some(m) = &self.joints[cur].mimic {
+                let &master = by_name.get(m.joint.as_str()).ok_or_else(|| {
+                    invalid(hand, format!("joint `{}` mimics `{}`, which does not exist", self.joints[cur].name, m.joint))
+                })?;
+                if movable_index[master].is_none() {
+                    return Err(invalid(hand, format!("joint `{}` mimics the fixed joint `{}`", self.joints[cur].name, m.joint)));
+                }
+                if !(m.multiplier.is_finite() && m.offset.is_finite()) || m.multiplier == 0.0 {
+                    return Err(invalid(
+                        hand,
+                        format!("joint `{}`: mimic multiplier {} and offset {} must be finite, multiplier non-zero", self.joints[cur].name, m.multiplier, m.offset),
+                    ));
+                }
+                // q_cur = m.mult * q_master + m.off, and q_self = mult * q_cur + off
+                off += mult * m.offset;
+                mult *= m.multiplier;
+                cur = master;
+                hops += 1;
+                if hops > self.joints.len() {
+                    return Err(invalid(hand, format!("joint `{}`: its mimic relations form a cycle", j.name)));
+                }
+            }
+            joints[mi].coupling = Coupling {
+                actuator: actuator_of[&cur],
+                multiplier: mult,
+                offset: off,
+            };
+        }
+        let lims = actuator_limits(hand, &joints, actuator_names.len())?;
+        let actuators: Vec<ActuatorInfo> = actuator_names
+            .into_iter()
+            .zip(lims)
+            .map(|((name, kind), limits)| ActuatorInfo { name, kind, limits })
+            .collect();
+
+        let mut tree = KinematicTree {
+            name,
+            base: self.base,
+            tree_joints: self.joints,
+            links,
+            joints,
+            movable_index,
+            actuators,
+            reference_points: Vec::new(),
+            paths: Vec::new(),
+        };
+        let specs = match self.reference_points {
+            Some(s) => s,
+            None => tree
+                .default_fingertips()
+                .into_iter()
+                .map(|l| ReferencePointSpec {
+                    name: None,
+                    link: l,
+                    offset: [0.0; 3],
+                })
+                .collect(),
+        };
+        tree.set_reference_points(&specs)?;
+        Ok(tree)
+    }
+}
+
+impl KinematicTree {
+    /// The default reference points: the **fingertips**.
+    ///
+    /// A leaf link is a fingertip when some movable joint lies between it and the root, and the
+    /// nearest such joint drives nothing but this leaf. That excludes leaves hanging off the palm
+    /// through fixed joints only (Allegro's `wrist`, Panda's TCP) and sensors fixed to a link that
+    /// carries whole fingers (Shadow's `imu` and `ee_link` below the wrist joints).
+    pub fn default_fingertips(&self) -> Vec<String> {
+        let has_children: BTreeSet<usize> = self.tree_joints.iter().map(|j| self.link_index(&j.parent).unwrap()).collect();
+        let mut tips = Vec::new();
+        for (li, l) in self.links.iter().enumerate() {
+            if has_children.contains(&li) {
+                continue;
+            }
+            // nearest movable joint above
+            let mut cur = li;
+            let mut nearest = None;
+            while let Some(pj) = self.links[cur].parent_joint {
+                if self.movable_index[pj].is_some() {
+                    nearest = Some(pj);
+                    break;
+                }
+                cur = self.link_index(&self.tree_joints[pj].parent).unwrap();
+            }
+            let Some(nj) = nearest else { continue };
+            let sub_root = self.link_index(&self.tree_joints[nj].child).unwrap();
+            let leaves_below = self.leaves_below(sub_root);
+            if leaves_below == 1 {
+                tips.push(l.name.clone());
+            }
+        }
+        tips
+    }
+
+    fn leaves_below(&self, link: usize) -> usize {
+        let children: Vec<usize> = self
+            .tree_joints
+            .iter()
+            .filter(|j| j.parent == self.links[link].name)
+            .map(|j| self.link_index(&j.child).unwrap())
+            .collect();
+        if children.is_empty() {
+            1
+        } else {
+            children.into_iter().map(|c| self.leaves_below(c)).sum()
+        }
+    }
+
+    fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l.name == name)
+    }
+
+    /// Replaces the reference points (configure time; allocates).
+    pub fn set_reference_points(&mut self, specs: &[ReferencePointSpec]) -> Result<(), HandError> {
+        let mut points = Vec::with_capacity(specs.len());
+        let mut paths = Vec::with_capacity(specs.len());
+        let mut names = BTreeSet::new();
+        for s in specs {
+            let li = self.link_index(&s.link).ok_or_else(|| {
+                let known: Vec<&str> = self.links.iter().map(|l| l.name.as_str()).collect();
+                invalid(&self.name, format!("reference point on link `{}`, which does not exist; links are {known:?}", s.link))
+            })?;
+            if !s.offset.iter().all(|v| v.is_finite()) {
+                return Err(invalid(&self.name, format!("reference point on `{}`: offset must be finite", s.link)));
+            }
+            let name = s.name.clone().unwrap_or_else(|| s.link.clone());
+            if !names.insert(name.clone()) {
+                return Err(invalid(&self.name, format!("two reference points are named `{name}`")));
+            }
+            // chain of tree joints from root to link
+            let mut chain = Vec::new();
+            let mut cur = li;
+            while let Some(pj) = self.links[cur].parent_joint {
+                chain.push(pj);
+                cur = self.link_index(&self.tree_joints[pj].parent).unwrap();
+            }
+            chain.reverse();
+            let mut segments = Vec::new();
+            let mut acc = Isometry3::identity();
+            for &tj in &chain {
+                let j = &self.tree_joints[tj];
+                acc *= j.origin;
+                if let Some(mi) = self.movable_index[tj] {
+                    let info = &self.joints[mi];
+                    segments.push(Segment {
+                        pre: acc,
+                        motion: Motion {
+                            kind: info.kind,
+                            axis: Unit::new_normalize(j.axis),
+                            coupling: info.coupling,
+                        },
+                    });
+                    acc = Isometry3::identity();
+                }
+            }
+            paths.push(Path {
+                segments,
+                tail: acc,
+                offset: Point3::new(s.offset[0], s.offset[1], s.offset[2]),
+            });
+            points.push(ReferencePoint {
+                name,
+                link: s.link.clone(),
+                offset: s.offset,
+            });
+        }
+        self.reference_points = points;
+        self.paths = paths;
+        Ok(())
+    }
+
+    /// Sets the pose of the root link in the hand's base frame.
+    pub fn set_base(&mut self, base: Isometry3<f64>) {
+        self.base = base;
+    }
+
+    /// The pose of the root link in the hand's base frame.
+    pub fn base(&self) -> &Isometry3<f64> {
+        &self.base
+    }
+
+    /// All joints of the tree, fixed ones included, as read from the model.
+    pub fn tree_joints(&self) -> &[TreeJoint] {
+        &self.tree_joints
+    }
+
+    /// All links.
+    pub fn links(&self) -> &[LinkInfo] {
+        &self.links
+    }
+
+    /// Poses of every link in the base frame at actuator values `q_a` (allocates; for drawing and
+    /// inspection, not for control loops).
+    pub fn link_poses(&self, q_a: &[f64]) -> Result<Vec<Isometry3<f64>>, HandError> {
+        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
+        let mut poses: Vec<Option<Isometry3<f64>>> = vec![None; self.links.len()];
+        fn pose_of(t: &KinematicTree, li: usize, q_a: &[f64], poses: &mut Vec<Option<Isometry3<f64>>>) -> Isometry3<f64> {
+            if let Some(p) = poses[li] {
+                return p;
+            }
+            let p = match t.links[li].parent_joint {
+                None => t.base,
+                Some(tj) => {
+                    let j = &t.tree_joints[tj];
+                    let parent = pose_of(t, t.link_index(&j.parent).unwrap(), q_a, poses);
+                    let mut m = parent * j.origin;
+                    if let Some(mi) = t.movable_index[tj] {
+                        let info = &t.joints[mi];
+                        let q = info.coupling.apply(q_a[info.coupling.actuator]);
+                        m *= joint_motion(info.kind, &Unit::new_normalize(j.axis), q);
+                    }
+                    m
+                }
+            };
+            poses[li] = Some(p);
+            p
+        }
+        for li in 0..self.links.len() {
+            pose_of(self, li, q_a, &mut poses);
+        }
+        Ok(poses.into_iter().map(|p| p.unwrap()).collect())
+    }
+}
+
+#[inline]
+fn joint_motion(kind: JointKind, axis: &Unit<Vector3<f64>>, q: f64) -> Isometry3<f64> {
+    match kind {
+        JointKind::Prismatic => Isometry3::from_parts(Translation3::from(axis.into_inner() * q), UnitQuaternion::identity()),
+        _ => Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(axis, q)),
+    }
+}
+
+impl HandKinematics for KinematicTree {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn joints(&self) -> &[JointInfo] {
+        &self.joints
+    }
+    fn actuators(&self) -> &[ActuatorInfo] {
+        &self.actuators
+    }
+    fn reference_points(&self) -> &[ReferencePoint] {
+        &self.reference_points
+    }
+
+    fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
+        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
+        check_len(&self.name, "reference point buffer", out.len(), self.paths.len())?;
+        for (path, o) in self.paths.iter().zip(out.iter_mut()) {
+            let mut t = self.base;
+            for s in &path.segments {
+                let q = s.motion.coupling.apply(q_a[s.motion.coupling.actuator]);
+                t = t * s.pre * joint_motion(s.motion.kind, &s.motion.axis, q);
+            }
+            *o = t * (path.tail * path.offset);
+        }
+        Ok(())
+    }
+
+    /// Column `a` of point `i` is `Σ_j k_j · (z_j × (p_i − o_j))` over the revolute joints `j` on
+    /// the point's path driven by actuator `a` with multiplier `k_j` (`k_j · z_j` for prismatic ones).
+    fn reference_jacobian(&self, q_a: &[f64], mut out: faer::MatMut<'_, f64>) -> Result<(), HandError> {
+        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
+        check_len(&self.name, "Jacobian rows", out.nrows(), 3 * self.paths.len())?;
+        check_len(&self.name, "Jacobian columns", out.ncols(), self.actuators.len())?;
+        out.fill(0.0);
+        for (i, path) in self.paths.iter().enumerate() {
+            // point position
+            let mut t = self.base;
+            for s in &path.segments {
+                let q = s.motion.coupling.apply(q_a[s.motion.coupling.actuator]);
+                t = t * s.pre * joint_motion(s.motion.kind, &s.motion.axis, q);
+            }
+            let p = t * (path.tail * path.offset);
+            let mut t = self.base;
+            for s in &path.segments {
+                let c = s.motion.coupling;
+                let before = t * s.pre;
+                let axis_w = before.rotation * s.motion.axis.into_inner();
+                let col = match s.motion.kind {
+                    JointKind::Prismatic => axis_w,
+                    _ => axis_w.cross(&(p.coords - before.translation.vector)),
+                } * c.multiplier;
+                for r in 0..3 {
+                    out[(3 * i + r, c.actuator)] += col[r];
+                }
+                t = before * joint_motion(s.motion.kind, &s.motion.axis, c.apply(q_a[c.actuator]));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A pose from URDF-style `xyz` and `rpy` (fixed-axis roll, pitch, yaw: `R = Rz(y)·Ry(p)·Rx(r)`).
+pub fn pose_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(xyz[0], xyz[1], xyz[2]),
+        UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rev(name: &str, parent: &str, child: &str, xyz: [f64; 3], axis: [f64; 3]) -> TreeJoint {
+        TreeJoint {
+            name: name.into(),
+            kind: TreeJointKind::Revolute,
+            parent: parent.into(),
+            child: child.into(),
+            origin: pose_xyz_rpy(xyz, [0.0; 3]),
+            axis: Vector3::from(axis),
+            limits: [-1.0, 1.0],
+            mimic: None,
+        }
+    }
+
+    fn planar_two_link() -> KinematicTree {
+        let mut b = KinematicTreeBuilder::new("planar");
+        b.joints.push(rev("j1", "base", "l1", [0.0; 3], [0.0, 0.0, 1.0]));
+        b.joints.push(rev("j2", "l1", "l2", [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]));
+        b.joints.push(TreeJoint {
+            kind: TreeJointKind::Fixed,
+            ..rev("tip", "l2", "tip", [0.5, 0.0, 0.0], [1.0, 0.0, 0.0])
+        });
+        b.build().unwrap()
+    }
+
+    #[test]
+    fn planar_fk_matches_closed_form() {
+        let t = planar_two_link();
+        assert_eq!(t.reference_points()[0].link, "tip");
+        let q = [0.3, -0.7];
+        let mut p = [Point3::origin()];
+        t.reference_positions(&q, &mut p).unwrap();
+        let x = q[0].cos() + 0.5 * (q[0] + q[1]).cos();
+        let y = q[0].sin() + 0.5 * (q[0] + q[1]).sin();
+        assert!((p[0].x - x).abs() < 1e-12 && (p[0].y - y).abs() < 1e-12);
+        let mut j = faer::Mat::zeros(3, 2);
+        t.reference_jacobian(&q, j.as_mut()).unwrap();
+        assert!((j[(0, 0)] + y).abs() < 1e-12);
+        assert!((j[(0, 1)] + 0.5 * (q[0] + q[1]).sin()).abs() < 1e-12);
+        assert!((j[(1, 0)] - x).abs() < 1e-12);
+    }
+
+    #[test]
+    fn mimic_before_master_and_chained() {
+        let mut b = KinematicTreeBuilder::new("m");
+        let mut j2 = rev("j2", "l1", "l2", [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
+        j2.mimic = Some(Mimic { joint: "j3".into(), multiplier: 2.0, offset: 0.1 });
+        let mut j3 = rev("j3", "l2", "l3", [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
+        j3.mimic = Some(Mimic { joint: "j1".into(), multiplier: 0.5, offset: 0.0 });
+        b.joints.push(j2);
+        b.joints.push(rev("j1", "base", "l1", [0.0; 3], [0.0, 0.0, 1.0]));
+        b.joints.push(j3);
+        let t = b.build().unwrap();
+        assert_eq!(t.actuators().len(), 1);
+        assert_eq!(t.actuators()[0].name, "j1");
+        let mut q = [0.0; 3];
+        t.joint_positions(&[0.4], &mut q).unwrap();
+        // joints in model order: j2, j1, j3
+        assert!((q[1] - 0.4).abs() < 1e-15);
+        assert!((q[2] - 0.2).abs() < 1e-15);
+        assert!((q[0] - (2.0 * 0.2 + 0.1)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn cycles_and_two_roots_are_errors() {
+        let mut b = KinematicTreeBuilder::new("c");
+        b.joints.push(rev("a", "x", "y", [0.0; 3], [0.0, 0.0, 1.0]));
+        b.joints.push(rev("b", "u", "v", [0.0; 3], [0.0, 0.0, 1.0]));
+        let e = b.build().unwrap_err().to_string();
+        assert!(e.contains("2 root links"), "{e}");
+        let mut b = KinematicTreeBuilder::new("c");
+        let mut a = rev("a", "x", "y", [0.0; 3], [0.0, 0.0, 1.0]);
+        a.mimic = Some(Mimic { joint: "b".into(), multiplier: 1.0, offset: 0.0 });
+        let mut bb = rev("b", "y", "z", [0.0; 3], [0.0, 0.0, 1.0]);
+        bb.mimic = Some(Mimic { joint: "a".into(), multiplier: 1.0, offset: 0.0 });
+        b.joints.push(a);
+        b.joints.push(bb);
+        let e = b.build().unwrap_err().to_string();
+        assert!(e.contains("no independent movable joint") || e.contains("cycle"), "{e}");
+    }
+}

@@ -208,3 +208,68 @@ pub fn clamp_to_limits(actuators: &[ActuatorInfo], q_a: &mut [f64]) -> usize {
     }
     n
 }
+
+/// A hand known only in joint space: joints, couplings and limits, no geometry (no reference
+/// points). Enough for posture synergies and joint-to-joint mappings.
+#[derive(Debug, Clone)]
+pub struct JointSpaceHand {
+    name: String,
+    joints: Vec<JointInfo>,
+    actuators: Vec<ActuatorInfo>,
+}
+
+impl JointSpaceHand {
+    /// A hand from its actuators `(name, kind)` and joints; each joint's coupling names an
+    /// actuator index. Actuator limits follow from the joints ([`actuator_limits`]).
+    pub fn new(name: &str, actuators: Vec<(String, JointKind)>, joints: Vec<JointInfo>) -> Result<Self, HandError> {
+        for j in &joints {
+            if j.coupling.actuator >= actuators.len() {
+                return Err(HandError::Invalid {
+                    hand: name.into(),
+                    message: format!("joint `{}` is driven by actuator {}, but there are {}", j.name, j.coupling.actuator, actuators.len()),
+                });
+            }
+        }
+        for (i, (a, _)) in actuators.iter().enumerate() {
+            if !joints.iter().any(|j| j.coupling.actuator == i) {
+                return Err(HandError::Invalid {
+                    hand: name.into(),
+                    message: format!("actuator `{a}` drives no joint"),
+                });
+            }
+        }
+        let lims = actuator_limits(name, &joints, actuators.len())?;
+        Ok(Self {
+            name: name.into(),
+            actuators: actuators
+                .into_iter()
+                .zip(lims)
+                .map(|((name, kind), limits)| ActuatorInfo { name, kind, limits })
+                .collect(),
+            joints,
+        })
+    }
+}
+
+impl HandKinematics for JointSpaceHand {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn joints(&self) -> &[JointInfo] {
+        &self.joints
+    }
+    fn actuators(&self) -> &[ActuatorInfo] {
+        &self.actuators
+    }
+    fn reference_points(&self) -> &[ReferencePoint] {
+        &[]
+    }
+    fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
+        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
+        check_len(&self.name, "reference point buffer", out.len(), 0)
+    }
+    fn reference_jacobian(&self, q_a: &[f64], out: faer::MatMut<'_, f64>) -> Result<(), HandError> {
+        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
+        check_len(&self.name, "Jacobian rows", out.nrows(), 0)
+    }
+}

@@ -30,14 +30,14 @@ pub mod tree;
 
 pub use config::{Config, Section, SectionKind};
 pub use error::{ConfigError, Error, HandError, MappingError, StepError, SynergyError};
-pub use hand::{ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind, ReferencePoint};
+pub use hand::{ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind, JointSpaceHand, ReferencePoint};
 pub use linear::{LinearSynergies, LinearSynergiesModel};
 pub use mapping::{MappingStrategy, SourceMotion};
 pub use pipeline::{Pipeline, StepReport};
 pub use registry::{Dataset, Plugin, Registry};
-pub use synergy::{InputKind, SynergySource};
+pub use synergy::{reconstruct, InputKind, Reconstruction, SynergySource};
 pub use table::{AngleUnit, PostureSet};
-pub use tree::{KinematicTree, KinematicTreeBuilder};
+pub use tree::{BasePose, KinematicTree, KinematicTreeBuilder, ReferencePointSpec};
 
 pub use faer;
 pub use nalgebra;

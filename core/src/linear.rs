@@ -197,6 +197,9 @@ impl SynergySource for LinearSynergies {
         }
         Ok(())
     }
+    fn encode_within_limits(&self, posture: &[f64], limits: &[[f64; 2]], z: &mut [f64]) -> Result<(), SynergyError> {
+        LinearSynergies::encode_within_limits(self, posture, limits, z)
+    }
     fn synergy_matrix(&self, _z: &[f64], mut s: MatMut<'_, f64>) -> Result<(), SynergyError> {
         check_dim(&self.method, "synergy matrix rows", s.nrows(), self.basis.nrows())?;
         check_dim(&self.method, "synergy matrix columns", s.ncols(), self.basis.ncols())?;

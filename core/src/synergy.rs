@@ -60,16 +60,80 @@ pub trait SynergySource: Send {
         Err(SynergyError::NotInvertible(self.method().to_string()))
     }
 
+    /// The synergy coordinates that best explain `posture` while keeping the reconstruction inside
+    /// `limits` (Xu et al., Eq. 19), where the method supports it.
+    fn encode_within_limits(&self, _posture: &[f64], _limits: &[[f64; 2]], _z: &mut [f64]) -> Result<(), SynergyError> {
+        Err(SynergyError::NotInvertible(format!("{} (limit-constrained encode)", self.method())))
+    }
+
     /// The local synergy matrix `S = ∂q_h/∂z` at `z` (`posture_dim × synergy_dim`).
     fn synergy_matrix(&self, z: &[f64], s: MatMut<'_, f64>) -> Result<(), SynergyError>;
 
     /// Back to the initial state (stateful sources).
     fn reset(&mut self) {}
 
-    /// The fitted model as JSON, for sources fitted from data.
+    /// The fitted model as JSON, for sources fitted from data (what `synhand fit` saves).
     fn model_json(&self) -> Option<serde_json::Value> {
         None
     }
+
+    /// Figures of the fit (singular values, variance ratios, ...), as JSON.
+    fn fit_report(&self) -> Option<serde_json::Value> {
+        None
+    }
+}
+
+/// How well a source reproduces a set of postures: each posture is encoded, decoded again, and
+/// compared (Xu et al., Eq. 5 and 18).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Reconstruction {
+    /// Per posture: label and `‖j_i − j̃_i‖` in radians.
+    pub errors_rad: Vec<(String, f64)>,
+    /// `ξ = Σ_i ‖j_i − j̃_i‖ / N` (Eq. 18), radians.
+    pub xi_rad: f64,
+    /// `ξ` in degrees (the paper's unit).
+    pub xi_deg: f64,
+    /// Whether the limit-constrained encode (Eq. 19) was used.
+    pub within_limits: bool,
+}
+
+/// Reconstructs every posture of `set` through `source` (`encode` then `decode`, or the
+/// limit-constrained encode when `limits` is given) and reports the errors.
+pub fn reconstruct(
+    source: &mut dyn SynergySource,
+    set: &crate::table::PostureSet,
+    limits: Option<&[[f64; 2]]>,
+) -> Result<Reconstruction, SynergyError> {
+    let d = source.posture_dim();
+    check_dim(source.method(), "posture table rows", set.postures.nrows(), d)?;
+    let nz = source.synergy_dim();
+    let mut z = vec![0.0; nz];
+    let mut zz = vec![0.0; nz];
+    let mut back = vec![0.0; d];
+    let mut errors = Vec::with_capacity(set.len());
+    for n in 0..set.len() {
+        let q: Vec<f64> = (0..d).map(|r| set.postures[(r, n)]).collect();
+        match limits {
+            Some(l) => source.encode_within_limits(&q, l, &mut z)?,
+            None => source.encode(&q, &mut z)?,
+        }
+        if source.input_kind() != InputKind::SynergyCoordinates {
+            return Err(SynergyError::NotInvertible(format!(
+                "{} (its input is not its synergy coordinates, so a posture cannot be re-generated from them)",
+                source.method()
+            )));
+        }
+        source.decode(&z, &mut zz, &mut back)?;
+        let e = q.iter().zip(&back).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+        errors.push((set.labels[n].clone(), e));
+    }
+    let xi = errors.iter().map(|e| e.1).sum::<f64>() / errors.len().max(1) as f64;
+    Ok(Reconstruction {
+        errors_rad: errors,
+        xi_rad: xi,
+        xi_deg: xi.to_degrees(),
+        within_limits: limits.is_some(),
+    })
 }
 
 /// Checks a slice length for a source.

@@ -638,3 +638,21 @@ mod tests {
         assert!(e.contains("no independent movable joint") || e.contains("cycle"), "{e}");
     }
 }
+
+/// A base pose in config: `base = { xyz = [x, y, z], rpy = [r, p, y] }` (metres, radians; URDF
+/// conventions). It places the model's root link in the hand's base frame, the frame in which
+/// reference points and Jacobians are expressed.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BasePose {
+    #[serde(default)]
+    pub xyz: [f64; 3],
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+impl BasePose {
+    pub fn isometry(&self) -> Isometry3<f64> {
+        pose_xyz_rpy(self.xyz, self.rpy)
+    }
+}

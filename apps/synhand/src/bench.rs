@@ -1,0 +1,114 @@
+//! `synhand bench`: timings of the hot paths, printed with the machine they ran on.
+//!
+//! Each figure is the median (and the minimum) over 15 batches of the time per call, after a
+//! warm-up. Build with `--release` for figures worth recording.
+
+use nalgebra::Point3;
+use serde::Serialize;
+use std::hint::black_box;
+use std::time::Instant;
+use synhand_core::{Config, Error, HandKinematics, Pipeline, Registry, Section, SectionKind};
+
+/// The paradigmatic → Allegro benchmark config.
+pub const SANTELLO_ALLEGRO: &str = include_str!("../configs/santello-allegro.toml");
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Figure {
+    pub name: String,
+    pub median_ns: f64,
+    pub min_ns: f64,
+    pub calls_per_batch: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub machine: String,
+    pub cores: usize,
+    pub profile: &'static str,
+    pub figures: Vec<Figure>,
+}
+
+fn time(name: &str, calls: usize, mut f: impl FnMut()) -> Figure {
+    for _ in 0..calls / 10 + 1 {
+        f();
+    }
+    let mut per = Vec::with_capacity(15);
+    for _ in 0..15 {
+        let t = Instant::now();
+        for _ in 0..calls {
+            f();
+        }
+        per.push(t.elapsed().as_secs_f64() * 1e9 / calls as f64);
+    }
+    per.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    Figure {
+        name: name.into(),
+        median_ns: per[per.len() / 2],
+        min_ns: per[0],
+        calls_per_batch: calls,
+    }
+}
+
+fn machine() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string())
+}
+
+fn pipeline_figure(name: &str, config: &Config, registry: &Registry, calls: usize) -> Result<Figure, Error> {
+    let mut p = Pipeline::from_config(config, registry)?;
+    let nz = p.source().input_dim();
+    let mut cmd = vec![0.0; p.target_hand().n_actuators()];
+    let mut z = vec![0.0; nz];
+    let mut k = 0u64;
+    // check once that it runs
+    p.step(&z, &mut cmd)?;
+    Ok(time(name, calls, || {
+        k += 1;
+        z[0] = 0.1 * ((k % 1000) as f64 / 1000.0);
+        let _ = black_box(p.step(black_box(&z), &mut cmd));
+    }))
+}
+
+fn fk_jacobian_figure(name: &str, hand: &dyn HandKinematics, calls: usize) -> Result<Figure, Error> {
+    let n = hand.n_actuators();
+    let np = hand.reference_points().len();
+    let mut q: Vec<f64> = hand.actuators().iter().map(|a| 0.5 * (a.limits[0].max(-1.0) + a.limits[1].min(1.0))).collect();
+    let mut pts = vec![Point3::origin(); np];
+    let mut j = faer::Mat::zeros(3 * np, n);
+    hand.reference_positions(&q, &mut pts)?;
+    hand.reference_jacobian(&q, j.as_mut())?;
+    let mut k = 0u64;
+    Ok(time(name, calls, || {
+        k += 1;
+        q[0] += if k % 2 == 0 { 1e-6 } else { -1e-6 };
+        let _ = black_box(hand.reference_positions(black_box(&q), &mut pts));
+        let _ = black_box(hand.reference_jacobian(black_box(&q), j.as_mut()));
+    }))
+}
+
+/// Runs every benchmark.
+pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
+    let calls = if quick { 2_000 } else { 100_000 };
+    let mut figures = Vec::new();
+    let santello = Config::parse(SANTELLO_ALLEGRO, "apps/synhand/configs/santello-allegro.toml")?;
+    figures.push(pipeline_figure(
+        "pipeline step: paradigmatic hand, linear synergy decode (k=2) + joint-to-joint -> Allegro",
+        &santello,
+        registry,
+        calls,
+    )?);
+    let demo = Config::parse(crate::demo::DEMO_CONFIG, crate::demo::DEMO_CONFIG_PATH)?;
+    figures.push(pipeline_figure("pipeline step: Xu hand, PCA decode (k=2) + joint-to-joint -> Allegro", &demo, registry, calls)?);
+    let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
+    figures.push(fk_jacobian_figure("FK + Jacobian, 20-DoF paradigmatic hand (5 points, 15x20)", para.as_ref(), calls)?);
+    let allegro = registry.build_hand(&Section::named(SectionKind::Source, "allegro"))?;
+    figures.push(fk_jacobian_figure("FK + Jacobian, Allegro URDF (4 points, 12x16)", allegro.as_ref(), calls)?);
+    Ok(BenchReport {
+        machine: machine(),
+        cores: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+        profile: if cfg!(debug_assertions) { "debug" } else { "release" },
+        figures,
+    })
+}

@@ -1,0 +1,24 @@
+//! # synhand (library part of the command line)
+//!
+//! [`registry`] holds every built-in plugin; the other modules implement the `synhand`
+//! subcommands so that tests and other programs can call them too.
+
+pub mod bench;
+pub mod demo;
+pub mod io;
+pub mod show;
+
+use synhand_core::Registry;
+
+/// A registry with every plugin that ships with synhand.
+pub fn registry() -> Registry {
+    let mut r = Registry::new();
+    r.add_plugin(&synhand_hand_urdf::UrdfHandsPlugin)
+        .add_plugin(&synhand_hand_syngrasp::SynGraspHandsPlugin)
+        .add_plugin(&synhand_hand_xu_prosthetic::XuProstheticPlugin)
+        .add_plugin(&synhand_hand_dynamic::DynamicHandsPlugin)
+        .add_plugin(&synhand_pca::PcaPlugin)
+        .add_plugin(&synhand_santello::SantelloPlugin)
+        .add_plugin(&synhand_joint_map::JointMapPlugin);
+    r
+}

@@ -1,0 +1,263 @@
+//! The `synhand` command line.
+
+use clap::{Parser, Subcommand};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use synhand::{bench, demo, io, registry, show};
+use synhand_core::{reconstruct, AngleUnit, Config, Error, Pipeline, PostureSet, Section, SectionKind, SynergySource};
+
+#[derive(Parser)]
+#[command(name = "synhand", version, about = "Device-independent synergy control of robot hands")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the registered hands, synergy methods, mappings and datasets.
+    Hands,
+    /// Inspect a hand.
+    Hand {
+        #[command(subcommand)]
+        what: HandCommand,
+    },
+    /// Build the pipeline a config describes and print the fully resolved config.
+    Check { config: PathBuf },
+    /// Fit the config's synergy source and save its model.
+    Fit {
+        config: PathBuf,
+        /// Where to write the model (JSON).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Print machine-readable results.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Reconstruct a posture table through a fitted source: per-posture errors and xi (Eq. 18).
+    Eval {
+        /// A config, or a model saved by `synhand fit`.
+        source: PathBuf,
+        /// A posture table (CSV path) or a shipped dataset name.
+        #[arg(long)]
+        data: String,
+        /// Unit of the table's angles (for CSV paths).
+        #[arg(long, value_parser = ["rad", "deg"])]
+        units: Option<String>,
+        /// Keep only rows whose `set` column is one of these.
+        #[arg(long, value_delimiter = ',')]
+        sets: Option<Vec<i64>>,
+        /// Encode within the joint limits (Xu et al., Eq. 19).
+        #[arg(long)]
+        within_limits: bool,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run a config's pipeline over an inputs CSV and write the target commands.
+    Map {
+        config: PathBuf,
+        #[arg(long)]
+        input: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// The main job on shipped defaults: fit PCA, map a synergy trajectory onto Allegro.
+    Demo {
+        /// Output directory.
+        #[arg(short, long, default_value = "out/demo")]
+        output: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Time the hot paths (build with --release).
+    Bench {
+        /// Fewer iterations (a smoke run).
+        #[arg(long)]
+        quick: bool,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum HandCommand {
+    /// Joints, limits, couplings, and the reference points at q = 0.
+    Show {
+        /// A registered hand name, a .urdf path, or a config (.toml; its target hand).
+        hand: String,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn print_json(v: &impl serde::Serialize) {
+    println!("{}", serde_json::to_string_pretty(v).unwrap_or_default());
+}
+
+fn run(cli: Cli) -> Result<(), Error> {
+    let reg = registry();
+    match cli.command {
+        Command::Hands => {
+            println!("hands:");
+            for (n, d) in reg.hands() {
+                println!("  {n:<16} {d}");
+            }
+            println!("synergy methods:");
+            for (n, d) in reg.synergies() {
+                println!("  {n:<16} {d}");
+            }
+            println!("mappings:");
+            for (n, d) in reg.mappings() {
+                println!("  {n:<16} {d}");
+            }
+            println!("datasets:");
+            for d in reg.datasets() {
+                println!("  {:<16} {} (hand `{}`)", d.name, d.description, d.hand);
+            }
+        }
+        Command::Hand { what: HandCommand::Show { hand, json } } => {
+            let h = show::resolve_hand(&hand, &reg)?;
+            let s = show::summarize(h.as_ref())?;
+            if json {
+                print_json(&s);
+            } else {
+                print!("{}", show::render(&s));
+            }
+        }
+        Command::Check { config } => {
+            let c = Config::load(&config)?;
+            let p = Pipeline::from_config(&c, &reg)?;
+            println!("# {}: OK. source hand `{}` ({} actuators) -> {} -> {} -> target hand `{}` ({} actuators)",
+                config.display(), p.source_hand().name(), p.source_hand().n_actuators(), p.source().method(), p.mapping().method(), p.target_hand().name(), p.target_hand().n_actuators());
+            println!("# resolved config:");
+            print!("{}", c.resolved());
+        }
+        Command::Fit { config, output, json } => {
+            let c = Config::load(&config)?;
+            let hand = reg.build_hand(&c.source)?;
+            let src = reg.build_synergy(&c.synergy, &hand)?;
+            let model = src.model_json().ok_or_else(|| Error::io(&config, format!("method `{}` has no fitted model to save", src.method())))?;
+            if let Some(o) = &output {
+                std::fs::write(o, serde_json::to_string_pretty(&model).unwrap_or_default()).map_err(|e| Error::io(o, e))?;
+            }
+            let report = src.fit_report().unwrap_or(json!({}));
+            if json {
+                print_json(&json!({ "config": config, "model": output, "fit": report }));
+            } else {
+                println!("fitted `{}` on hand `{}`", src.method(), hand.name());
+                println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+                if let Some(o) = output {
+                    println!("model written to {}", o.display());
+                }
+            }
+        }
+        Command::Eval { source, data, units, sets, within_limits, json } => {
+            let (hand, mut src): (_, Box<dyn SynergySource>) = if source.extension().and_then(|e| e.to_str()) == Some("json") {
+                let text = std::fs::read_to_string(&source).map_err(|e| Error::io(&source, e))?;
+                let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::io(&source, e))?;
+                let hand_name = v["hand"].as_str().ok_or_else(|| Error::io(&source, "the model names no `hand`"))?;
+                let hand = reg.build_hand(&Section::named(SectionKind::Source, hand_name))?;
+                let src = synhand_pca::PcaSource::load(&source, hand.as_ref())?;
+                (hand, Box::new(src))
+            } else {
+                let c = Config::load(&source)?;
+                let hand = reg.build_hand(&c.source)?;
+                let src = reg.build_synergy(&c.synergy, &hand)?;
+                (hand, src)
+            };
+            let set = match reg.dataset(&data) {
+                Some(ds) => PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand.as_ref())?,
+                None => {
+                    let u = match units.as_deref() {
+                        Some("deg") => AngleUnit::Deg,
+                        _ => AngleUnit::Rad,
+                    };
+                    PostureSet::read(Path::new(&data), u, hand.as_ref())?
+                }
+            };
+            let set = match &sets {
+                Some(s) => set.select_sets(s)?,
+                None => set,
+            };
+            let limits: Vec<[f64; 2]> = hand.actuators().iter().map(|a| a.limits).collect();
+            let r = reconstruct(src.as_mut(), &set, within_limits.then_some(&limits[..]))?;
+            let report = src.fit_report().unwrap_or(json!({}));
+            if json {
+                print_json(&json!({
+                    "method": src.method(),
+                    "hand": hand.name(),
+                    "data": data,
+                    "postures": set.len(),
+                    "within_limits": within_limits,
+                    "fit": report,
+                    "xi_rad": r.xi_rad,
+                    "xi_deg": r.xi_deg,
+                    "errors": r.errors_rad.iter().map(|(l, e)| json!({"posture": l, "error_rad": e, "error_deg": e.to_degrees()})).collect::<Vec<_>>(),
+                }));
+            } else {
+                println!("{} on `{}`: {} postures{}", src.method(), hand.name(), set.len(), if within_limits { ", encoded within the joint limits (Eq. 19)" } else { "" });
+                if let Some(e) = report.get("eta") {
+                    println!("eta = {e}");
+                }
+                for (l, e) in &r.errors_rad {
+                    println!("  {l:<12} |error| = {:>8.3} deg", e.to_degrees());
+                }
+                println!("xi = {:.3} deg ({:.5} rad)", r.xi_deg, r.xi_rad);
+            }
+        }
+        Command::Map { config, input, output } => {
+            let c = Config::load(&config)?;
+            let mut p = Pipeline::from_config(&c, &reg)?;
+            let names = p.source().input_names().to_vec();
+            let inputs = io::read_inputs(&input, &names)?;
+            let mut cmd = vec![0.0; p.target_hand().n_actuators()];
+            let mut rows = Vec::with_capacity(inputs.len());
+            let mut clamped = 0;
+            for (i, u) in inputs.iter().enumerate() {
+                let r = p.step(u, &mut cmd).map_err(|e| Error::io(&input, format!("data row {}: {e}", i + 1)))?;
+                clamped += (r.clamped > 0) as usize;
+                rows.push(cmd.clone());
+            }
+            let acts: Vec<String> = p.target_hand().actuators().iter().map(|a| a.name.clone()).collect();
+            io::write_commands(&output, &acts, p.dt(), &rows)?;
+            println!("{} steps -> {} ({} steps clamped to the limits of `{}`)", rows.len(), output.display(), clamped, p.target_hand().name());
+        }
+        Command::Demo { output, json } => {
+            let s = demo::run(&output, &reg)?;
+            if json {
+                print_json(&s);
+            } else {
+                println!("synhand demo ({})", s.config);
+                println!("  {} synergies of `{}` fitted by {} on {} postures: eta = {:.2}%, xi = {:.2} deg", s.components, s.source_hand, s.method, s.postures_fitted, 100.0 * s.eta, s.xi_deg);
+                println!("  trajectory through {} encoded grasps: {}", s.grasps_visited.len(), s.grasps_visited.join(", "));
+                println!("  mapped joint to joint onto `{}`: {} steps ({:.2} s at 1 kHz), {} steps clamped, max limit violation {}", s.target_hand, s.steps, s.duration_s, s.steps_clamped, s.max_limit_violation);
+                println!("  mean step time {:.2} us", s.mean_step_us);
+                println!("  commands written to {}", s.commands);
+            }
+        }
+        Command::Bench { quick, json } => {
+            let r = bench::run(&reg, quick)?;
+            if json {
+                print_json(&r);
+            } else {
+                println!("machine: {} ({} cores), {} build", r.machine, r.cores, r.profile);
+                for f in &r.figures {
+                    println!("  {:<90} median {:>9.1} ns  min {:>9.1} ns", f.name, f.median_ns, f.min_ns);
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -165,6 +165,25 @@ impl Section {
         self.doc.error_at(span, Some(format!("{key}.{field}")), message)
     }
 
+    /// `file:line: [section] tag = "name"`, for errors raised while building this section.
+    pub fn location(&self) -> String {
+        let key = self.alias.unwrap_or(self.kind).key();
+        let line = self.name_span.as_ref().map(|s| format!(":{}", line_col(&self.doc.text, s.start).0)).unwrap_or_default();
+        format!("{}{line}: [{key}] {} = \"{}\"", self.doc.file.display(), self.kind.tag(), self.name)
+    }
+
+    /// Wraps an error raised while building this section with [`location`](Self::location);
+    /// config errors already say where they are and pass through.
+    pub fn locate(&self, e: crate::error::Error) -> crate::error::Error {
+        match e {
+            crate::error::Error::Config(_) | crate::error::Error::InSection { .. } => e,
+            other => crate::error::Error::InSection {
+                location: self.location(),
+                error: Box::new(other),
+            },
+        }
+    }
+
     /// A config error about the plugin name of this section.
     pub fn name_error(&self, message: impl Into<String>) -> ConfigError {
         let key = self.alias.unwrap_or(self.kind).key();

@@ -161,6 +161,9 @@ pub enum Error {
     Step(#[from] StepError),
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
+    /// An error a plugin raised while building from a config section, with where that section is.
+    #[error("{location}: {error}")]
+    InSection { location: String, error: Box<Error> },
 }
 
 impl Error {

@@ -174,7 +174,7 @@ impl Registry {
     /// Builds the hand a `[source]` or `[target]` section names.
     pub fn build_hand(&self, section: &Section) -> Result<Arc<dyn HandKinematics>, Error> {
         let e = self.hands.get(&section.name).ok_or_else(|| unknown(section, "hand", self.hands.keys().collect()))?;
-        (e.factory)(&HandContext { section, registry: self })
+        (e.factory)(&HandContext { section, registry: self }).map_err(|e| section.locate(e))
     }
 
     /// Builds the synergy source a `[synergy]` section names, on `hand`.
@@ -183,7 +183,7 @@ impl Registry {
             .synergies
             .get(&section.name)
             .ok_or_else(|| unknown(section, "synergy method", self.synergies.keys().collect()))?;
-        (e.factory)(&SynergyContext { section, hand, registry: self })
+        (e.factory)(&SynergyContext { section, hand, registry: self }).map_err(|e| section.locate(e))
     }
 
     /// Builds the mapping a `[mapping]` section names.
@@ -205,5 +205,6 @@ impl Registry {
             synergy_dims,
             registry: self,
         })
+        .map_err(|e| section.locate(e))
     }
 }

@@ -1,0 +1,105 @@
+//! The pipeline's contract: bad input is an error and never a command, every command is inside the
+//! target's limits, and one step allocates nothing.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use synhand_core::{Config, Pipeline, StepError};
+
+/// Counts the allocations of the current thread only (tests run in parallel threads).
+struct Counting;
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+fn bump() {
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+fn allocations() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        bump();
+        System.alloc(l)
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        System.dealloc(p, l)
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        bump();
+        System.realloc(p, l, n)
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn pipeline(cfg: &str, name: &str) -> Pipeline {
+    let c = Config::parse(cfg, name).unwrap();
+    Pipeline::from_config(&c, &synhand::registry()).unwrap()
+}
+
+fn demo() -> Pipeline {
+    pipeline(synhand::demo::DEMO_CONFIG, "demo.toml")
+}
+
+#[test]
+fn one_step_allocates_nothing() {
+    for (mut p, label) in [
+        (demo(), "xu pca -> allegro"),
+        (pipeline(synhand::bench::SANTELLO_ALLEGRO, "santello-allegro.toml"), "santello -> allegro"),
+    ] {
+        let mut cmd = vec![0.0; p.target_hand().n_actuators()];
+        let mut z = vec![0.0; p.source().input_dim()];
+        p.step(&z, &mut cmd).unwrap();
+        let before = allocations();
+        for i in 0..1000 {
+            z[0] = (i as f64 * 0.01).sin();
+            p.step(&z, &mut cmd).unwrap();
+        }
+        let after = allocations();
+        assert_eq!(after - before, 0, "{label}: {} allocations in 1000 steps", after - before);
+    }
+}
+
+#[test]
+fn nan_and_wrong_length_are_errors_and_leave_the_command_alone() {
+    let mut p = demo();
+    let mut cmd = vec![7.0; p.target_hand().n_actuators()];
+    assert!(matches!(p.step(&[f64::NAN, 0.0], &mut cmd), Err(StepError::InputNotFinite { index: 0, .. })));
+    assert!(matches!(p.step(&[0.0, f64::INFINITY], &mut cmd), Err(StepError::InputNotFinite { index: 1, .. })));
+    assert!(matches!(p.step(&[0.0], &mut cmd), Err(StepError::InputLength { got: 1, expected: 2 })));
+    assert!(matches!(p.step(&[0.0, 0.0, 0.0], &mut cmd), Err(StepError::InputLength { .. })));
+    let mut short = vec![0.0; 3];
+    assert!(matches!(p.step(&[0.0, 0.0], &mut short), Err(StepError::CommandLength { .. })));
+    assert!(cmd.iter().all(|&v| v == 7.0), "a failed step must not write a command");
+    let e = p.step(&[f64::NAN, 0.0], &mut cmd).unwrap_err().to_string();
+    assert!(e.contains("z1"), "{e}");
+}
+
+#[test]
+fn every_command_is_within_the_limits_even_for_huge_inputs() {
+    let mut p = demo();
+    let acts = p.target_hand().actuators().to_vec();
+    let mut cmd = vec![0.0; acts.len()];
+    let mut clamped_steps = 0;
+    for i in 0..400 {
+        let a = i as f64 * 0.05;
+        let z = [1e3 * a.sin(), -1e3 * a.cos()];
+        let r = p.step(&z, &mut cmd).unwrap();
+        clamped_steps += (r.clamped > 0) as usize;
+        for (v, l) in cmd.iter().zip(&acts) {
+            assert!(v.is_finite() && *v >= l.limits[0] && *v <= l.limits[1], "{}: {v} outside {:?}", l.name, l.limits);
+        }
+    }
+    assert!(clamped_steps > 0, "inputs this large must hit the limits");
+}
+
+#[test]
+fn unmapped_target_actuators_start_inside_their_limits() {
+    // Allegro's joint_12.0 range is [0.263, 1.396]: the rest posture must be clamped into it, and
+    // the little finger of the Xu hand has no Allegro joint.
+    let mut p = demo();
+    let mut cmd = vec![0.0; 16];
+    p.step(&[0.0, 0.0], &mut cmd).unwrap();
+    let i12 = p.target_hand().actuators().iter().position(|a| a.name == "joint_12.0").unwrap();
+    assert!(cmd[i12] >= 0.263);
+}

@@ -28,7 +28,9 @@
 //! ```
 
 use crate::error::ConfigError;
-use serde::de::{DeserializeOwned, DeserializeSeed, IgnoredAny, IntoDeserializer, MapAccess, Visitor};
+use serde::de::{
+    DeserializeOwned, DeserializeSeed, IgnoredAny, IntoDeserializer, MapAccess, Visitor,
+};
 use serde::Deserialize;
 use std::cell::RefCell;
 use std::collections::BTreeMap;
@@ -52,7 +54,9 @@ fn default_rate() -> f64 {
 
 impl Default for PipelineSettings {
     fn default() -> Self {
-        Self { rate_hz: default_rate() }
+        Self {
+            rate_hz: default_rate(),
+        }
     }
 }
 
@@ -100,7 +104,6 @@ pub struct Section {
     alias: Option<SectionKind>,
 }
 
-
 #[derive(Debug)]
 struct ConfigText {
     file: PathBuf,
@@ -108,7 +111,12 @@ struct ConfigText {
 }
 
 impl ConfigText {
-    fn error_at(&self, span: Option<Range<usize>>, field: Option<String>, message: impl Into<String>) -> ConfigError {
+    fn error_at(
+        &self,
+        span: Option<Range<usize>>,
+        field: Option<String>,
+        message: impl Into<String>,
+    ) -> ConfigError {
         let (line, column) = match span {
             Some(s) => {
                 let (l, c) = line_col(&self.text, s.start);
@@ -130,7 +138,12 @@ impl ConfigText {
 pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map(|s| s.chars().count()).unwrap_or(0) + 1;
+    let col = before
+        .rsplit('\n')
+        .next()
+        .map(|s| s.chars().count())
+        .unwrap_or(0)
+        + 1;
     (line, col)
 }
 
@@ -143,7 +156,9 @@ impl Section {
     /// The directory relative paths in this section are resolved against.
     pub fn base_dir(&self) -> PathBuf {
         match self.doc.file.parent() {
-            Some(p) if !p.as_os_str().is_empty() && self.doc.file != Path::new("<inline>") => p.to_path_buf(),
+            Some(p) if !p.as_os_str().is_empty() && self.doc.file != Path::new("<inline>") => {
+                p.to_path_buf()
+            }
             _ => PathBuf::from("."),
         }
     }
@@ -162,14 +177,24 @@ impl Section {
     pub fn error(&self, field: &str, message: impl Into<String>) -> ConfigError {
         let key = self.alias.unwrap_or(self.kind).key();
         let span = find_field_span(&self.doc.text, key, field);
-        self.doc.error_at(span, Some(format!("{key}.{field}")), message)
+        self.doc
+            .error_at(span, Some(format!("{key}.{field}")), message)
     }
 
     /// `file:line: [section] tag = "name"`, for errors raised while building this section.
     pub fn location(&self) -> String {
         let key = self.alias.unwrap_or(self.kind).key();
-        let line = self.name_span.as_ref().map(|s| format!(":{}", line_col(&self.doc.text, s.start).0)).unwrap_or_default();
-        format!("{}{line}: [{key}] {} = \"{}\"", self.doc.file.display(), self.kind.tag(), self.name)
+        let line = self
+            .name_span
+            .as_ref()
+            .map(|s| format!(":{}", line_col(&self.doc.text, s.start).0))
+            .unwrap_or_default();
+        format!(
+            "{}{line}: [{key}] {} = \"{}\"",
+            self.doc.file.display(),
+            self.kind.tag(),
+            self.name
+        )
     }
 
     /// Wraps an error raised while building this section with [`location`](Self::location);
@@ -187,7 +212,11 @@ impl Section {
     /// A config error about the plugin name of this section.
     pub fn name_error(&self, message: impl Into<String>) -> ConfigError {
         let key = self.alias.unwrap_or(self.kind).key();
-        self.doc.error_at(self.name_span.clone(), Some(format!("{key}.{}", self.kind.tag())), message)
+        self.doc.error_at(
+            self.name_span.clone(),
+            Some(format!("{key}.{}", self.kind.tag())),
+            message,
+        )
     }
 
     /// Reads the plugin's parameters: the whole section except the name field.
@@ -199,7 +228,8 @@ impl Section {
         let tag = self.kind.tag();
         let last_key = RefCell::new(None::<(String, Range<usize>)>);
         let result: Result<T, toml::de::Error> = if self.explicit || self.alias.is_some() {
-            let de = toml::de::Deserializer::parse(&self.doc.text).map_err(|e| self.doc.error_at(e.span(), None, e.message().to_string()))?;
+            let de = toml::de::Deserializer::parse(&self.doc.text)
+                .map_err(|e| self.doc.error_at(e.span(), None, e.message().to_string()))?;
             SectionSeed::<T> {
                 section: key,
                 tag,
@@ -209,10 +239,12 @@ impl Section {
             .deserialize(de)
             .and_then(|o| match o {
                 Some(v) => Ok(v),
-                None => T::deserialize(toml::Value::Table(Default::default())).map_err(|e| <toml::de::Error as serde::de::Error>::custom(e)),
+                None => T::deserialize(toml::Value::Table(Default::default()))
+                    .map_err(<toml::de::Error as serde::de::Error>::custom),
             })
         } else {
-            T::deserialize(toml::Value::Table(Default::default())).map_err(|e| <toml::de::Error as serde::de::Error>::custom(e))
+            T::deserialize(toml::Value::Table(Default::default()))
+                .map_err(<toml::de::Error as serde::de::Error>::custom)
         };
         match result {
             Ok(v) => {
@@ -230,13 +262,20 @@ impl Section {
                 let msg = e.message().to_string();
                 // Unknown fields are reported by the field visitor, which has no span: use the
                 // span of the key that was being read.
-                let (span, field) = match (msg.starts_with("unknown field"), last_key.borrow().clone()) {
-                    (true, Some((k, s))) => (Some(s), Some(format!("{key}.{k}"))),
-                    _ => {
-                        let f = last_key.borrow().as_ref().map(|(k, _)| format!("{key}.{k}"));
-                        (e.span().or_else(|| find_section_span(&self.doc.text, key)), f)
-                    }
-                };
+                let (span, field) =
+                    match (msg.starts_with("unknown field"), last_key.borrow().clone()) {
+                        (true, Some((k, s))) => (Some(s), Some(format!("{key}.{k}"))),
+                        _ => {
+                            let f = last_key
+                                .borrow()
+                                .as_ref()
+                                .map(|(k, _)| format!("{key}.{k}"));
+                            (
+                                e.span().or_else(|| find_section_span(&self.doc.text, key)),
+                                f,
+                            )
+                        }
+                    };
                 Err(self.doc.error_at(span, field, msg))
             }
         }
@@ -250,7 +289,12 @@ fn find_field_span(text: &str, section: &str, field: &str) -> Option<Range<usize
     for line in text.split_inclusive('\n') {
         let t = line.trim();
         if t.starts_with('[') {
-            let name = t.trim_start_matches('[').split(']').next().unwrap_or("").trim();
+            let name = t
+                .trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim();
             in_section = name == section || name.starts_with(&format!("{section}."));
         } else if in_section {
             let k = t.split('=').next().unwrap_or("").trim().trim_matches('"');
@@ -268,7 +312,9 @@ fn find_section_span(text: &str, section: &str) -> Option<Range<usize>> {
     let mut offset = 0;
     for line in text.split_inclusive('\n') {
         let t = line.trim();
-        if t.starts_with('[') && t.trim_start_matches('[').split(']').next().map(str::trim) == Some(section) {
+        if t.starts_with('[')
+            && t.trim_start_matches('[').split(']').next().map(str::trim) == Some(section)
+        {
             return Some(offset..offset + line.trim_end().len());
         }
         offset += line.len();
@@ -347,7 +393,10 @@ struct FilterTag<'a, A> {
 
 impl<'de, A: MapAccess<'de>> MapAccess<'de> for FilterTag<'_, A> {
     type Error = A::Error;
-    fn next_key_seed<K: DeserializeSeed<'de>>(&mut self, seed: K) -> Result<Option<K::Value>, A::Error> {
+    fn next_key_seed<K: DeserializeSeed<'de>>(
+        &mut self,
+        seed: K,
+    ) -> Result<Option<K::Value>, A::Error> {
         loop {
             match self.inner.next_key::<toml::Spanned<String>>()? {
                 None => return Ok(None),
@@ -393,7 +442,6 @@ pub struct Config {
     resolved: Arc<Mutex<BTreeMap<SectionKind, toml::Value>>>,
 }
 
-
 impl Config {
     /// Reads and parses a config file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
@@ -432,49 +480,64 @@ impl Config {
             return Err(doc.error_at(
                 find_field_span(text, "pipeline", "rate_hz"),
                 Some("pipeline.rate_hz".into()),
-                format!("expected a positive rate in Hz, found {}", raw.pipeline.rate_hz),
+                format!(
+                    "expected a positive rate in Hz, found {}",
+                    raw.pipeline.rate_hz
+                ),
             ));
         }
         let resolved = Arc::new(Mutex::new(BTreeMap::new()));
-        let section = |kind: SectionKind, raw: Option<&toml::Spanned<BTreeMap<String, toml::Spanned<toml::Value>>>>| -> Result<Option<Section>, ConfigError> {
-            let Some(raw) = raw else { return Ok(None) };
-            let tag = kind.tag();
-            let Some(v) = raw.get_ref().get(tag) else {
-                return Err(doc.error_at(
-                    Some(raw.span()),
-                    Some(format!("{}.{tag}", kind.key())),
-                    format!("missing field `{tag}`: the [{}] section must name its plugin", kind.key()),
-                ));
+        let section =
+            |kind: SectionKind,
+             raw: Option<&toml::Spanned<BTreeMap<String, toml::Spanned<toml::Value>>>>|
+             -> Result<Option<Section>, ConfigError> {
+                let Some(raw) = raw else { return Ok(None) };
+                let tag = kind.tag();
+                let Some(v) = raw.get_ref().get(tag) else {
+                    return Err(doc.error_at(
+                        Some(raw.span()),
+                        Some(format!("{}.{tag}", kind.key())),
+                        format!(
+                            "missing field `{tag}`: the [{}] section must name its plugin",
+                            kind.key()
+                        ),
+                    ));
+                };
+                let Some(name) = v.get_ref().as_str() else {
+                    return Err(doc.error_at(
+                        Some(v.span()),
+                        Some(format!("{}.{tag}", kind.key())),
+                        "expected a string (a registered name)",
+                    ));
+                };
+                Ok(Some(Section {
+                    kind,
+                    name: name.to_string(),
+                    name_span: Some(v.span()),
+                    doc: doc.clone(),
+                    explicit: true,
+                    resolved: resolved.clone(),
+                    alias: None,
+                }))
             };
-            let Some(name) = v.get_ref().as_str() else {
-                return Err(doc.error_at(Some(v.span()), Some(format!("{}.{tag}", kind.key())), "expected a string (a registered name)"));
-            };
-            Ok(Some(Section {
-                kind,
-                name: name.to_string(),
-                name_span: Some(v.span()),
-                doc: doc.clone(),
-                explicit: true,
-                resolved: resolved.clone(),
-                alias: None,
-            }))
-        };
         let source = section(SectionKind::Source, Some(&raw.source))?.unwrap();
         let synergy = section(SectionKind::Synergy, Some(&raw.synergy))?.unwrap();
-        let mapping = section(SectionKind::Mapping, raw.mapping.as_ref())?.unwrap_or_else(|| Section {
-            kind: SectionKind::Mapping,
-            name: "identity".into(),
-            name_span: None,
-            doc: doc.clone(),
-            explicit: false,
-            resolved: resolved.clone(),
-            alias: None,
-        });
-        let target = section(SectionKind::Target, raw.target.as_ref())?.unwrap_or_else(|| Section {
-            kind: SectionKind::Target,
-            alias: Some(SectionKind::Source),
-            ..source.clone()
-        });
+        let mapping =
+            section(SectionKind::Mapping, raw.mapping.as_ref())?.unwrap_or_else(|| Section {
+                kind: SectionKind::Mapping,
+                name: "identity".into(),
+                name_span: None,
+                doc: doc.clone(),
+                explicit: false,
+                resolved: resolved.clone(),
+                alias: None,
+            });
+        let target =
+            section(SectionKind::Target, raw.target.as_ref())?.unwrap_or_else(|| Section {
+                kind: SectionKind::Target,
+                alias: Some(SectionKind::Source),
+                ..source.clone()
+            });
         Ok(Self {
             source,
             synergy,
@@ -508,6 +571,25 @@ impl Config {
     }
 }
 
+impl Section {
+    /// A section with only a plugin name and no parameters, as if written
+    /// `[<kind>]\n<tag> = "<name>"` in a file named `<inline>`.
+    pub fn named(kind: SectionKind, name: &str) -> Self {
+        Section {
+            kind,
+            name: name.to_string(),
+            name_span: None,
+            doc: Arc::new(ConfigText {
+                file: PathBuf::from("<inline>"),
+                text: String::new(),
+            }),
+            explicit: false,
+            resolved: Arc::new(Mutex::new(BTreeMap::new())),
+            alias: None,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -538,12 +620,20 @@ mod tests {
         let e = c.synergy.params::<P>().unwrap_err();
         assert_eq!(e.line, Some(7), "{e}");
         assert_eq!(e.field.as_deref(), Some("synergy.bogus"));
-        assert!(e.to_string().starts_with("c.toml:7:1: field `synergy.bogus`: unknown field"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("c.toml:7:1: field `synergy.bogus`: unknown field"),
+            "{e}"
+        );
     }
 
     #[test]
     fn wrong_type_names_line() {
-        let c = Config::parse(&GOOD.replace("components = 2", "components = \"two\""), "c.toml").unwrap();
+        let c = Config::parse(
+            &GOOD.replace("components = 2", "components = \"two\""),
+            "c.toml",
+        )
+        .unwrap();
         let e = c.synergy.params::<P>().unwrap_err();
         assert_eq!(e.line, Some(6), "{e}");
         assert_eq!(e.field.as_deref(), Some("synergy.components"), "{e}");
@@ -554,7 +644,11 @@ mod tests {
         let e = Config::parse(&format!("{GOOD}[extra]\nx = 1\n"), "c.toml").unwrap_err();
         assert_eq!(e.line, Some(7), "{e}");
         assert!(e.to_string().contains("unknown field `extra`"), "{e}");
-        let e = Config::parse("[source]\nname = \"h\"\n[synergy]\nmethod = \"pca\"\n", "c.toml").unwrap_err();
+        let e = Config::parse(
+            "[source]\nname = \"h\"\n[synergy]\nmethod = \"pca\"\n",
+            "c.toml",
+        )
+        .unwrap_err();
         assert_eq!(e.field.as_deref(), Some("source.hand"), "{e}");
         assert_eq!(e.line, Some(1), "{e}");
     }
@@ -563,24 +657,5 @@ mod tests {
     fn line_col_counts_from_one() {
         assert_eq!(line_col("ab\ncd", 3), (2, 1));
         assert_eq!(line_col("ab\ncd", 1), (1, 2));
-    }
-}
-
-impl Section {
-    /// A section with only a plugin name and no parameters, as if written
-    /// `[<kind>]\n<tag> = "<name>"` in a file named `<inline>`.
-    pub fn named(kind: SectionKind, name: &str) -> Self {
-        Section {
-            kind,
-            name: name.to_string(),
-            name_span: None,
-            doc: Arc::new(ConfigText {
-                file: PathBuf::from("<inline>"),
-                text: String::new(),
-            }),
-            explicit: false,
-            resolved: Arc::new(Mutex::new(BTreeMap::new())),
-            alias: None,
-        }
     }
 }

@@ -98,7 +98,10 @@ pub enum SynergyError {
     #[error("synergy source `{0}` has no inverse (encode is not defined for this method)")]
     NotInvertible(String),
     #[error("synergy source `{source_name}`: {message}")]
-    Fit { source_name: String, message: String },
+    Fit {
+        source_name: String,
+        message: String,
+    },
     #[error("posture table {file}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
     Table {
         file: PathBuf,

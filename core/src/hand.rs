@@ -121,7 +121,12 @@ pub trait HandKinematics: Send + Sync {
     /// Joint values from actuator values, through the couplings.
     fn joint_positions(&self, q_a: &[f64], q: &mut [f64]) -> Result<(), HandError> {
         let joints = self.joints();
-        check_len(self.name(), "actuator vector", q_a.len(), self.n_actuators())?;
+        check_len(
+            self.name(),
+            "actuator vector",
+            q_a.len(),
+            self.n_actuators(),
+        )?;
         check_len(self.name(), "joint vector", q.len(), joints.len())?;
         for (qj, j) in q.iter_mut().zip(joints) {
             *qj = j.coupling.apply(q_a[j.coupling.actuator]);
@@ -141,7 +146,12 @@ pub trait HandKinematics: Send + Sync {
 }
 
 /// A dimension check that names the hand.
-pub fn check_len(hand: &str, what: &'static str, got: usize, expected: usize) -> Result<(), HandError> {
+pub fn check_len(
+    hand: &str,
+    what: &'static str,
+    got: usize,
+    expected: usize,
+) -> Result<(), HandError> {
     if got == expected {
         Ok(())
     } else {
@@ -158,7 +168,11 @@ pub fn check_len(hand: &str, what: &'static str, got: usize, expected: usize) ->
 /// that the actuator drives stays inside its own limits.
 ///
 /// Fails when the range is empty (the couplings and limits contradict each other).
-pub fn actuator_limits(hand: &str, joints: &[JointInfo], n_actuators: usize) -> Result<Vec<[f64; 2]>, HandError> {
+pub fn actuator_limits(
+    hand: &str,
+    joints: &[JointInfo],
+    n_actuators: usize,
+) -> Result<Vec<[f64; 2]>, HandError> {
     let mut lim = vec![[f64::NEG_INFINITY, f64::INFINITY]; n_actuators];
     for j in joints {
         let c = j.coupling;
@@ -221,12 +235,21 @@ pub struct JointSpaceHand {
 impl JointSpaceHand {
     /// A hand from its actuators `(name, kind)` and joints; each joint's coupling names an
     /// actuator index. Actuator limits follow from the joints ([`actuator_limits`]).
-    pub fn new(name: &str, actuators: Vec<(String, JointKind)>, joints: Vec<JointInfo>) -> Result<Self, HandError> {
+    pub fn new(
+        name: &str,
+        actuators: Vec<(String, JointKind)>,
+        joints: Vec<JointInfo>,
+    ) -> Result<Self, HandError> {
         for j in &joints {
             if j.coupling.actuator >= actuators.len() {
                 return Err(HandError::Invalid {
                     hand: name.into(),
-                    message: format!("joint `{}` is driven by actuator {}, but there are {}", j.name, j.coupling.actuator, actuators.len()),
+                    message: format!(
+                        "joint `{}` is driven by actuator {}, but there are {}",
+                        j.name,
+                        j.coupling.actuator,
+                        actuators.len()
+                    ),
                 });
             }
         }
@@ -265,11 +288,21 @@ impl HandKinematics for JointSpaceHand {
         &[]
     }
     fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
-        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
+        check_len(
+            &self.name,
+            "actuator vector",
+            q_a.len(),
+            self.actuators.len(),
+        )?;
         check_len(&self.name, "reference point buffer", out.len(), 0)
     }
     fn reference_jacobian(&self, q_a: &[f64], out: faer::MatMut<'_, f64>) -> Result<(), HandError> {
-        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
+        check_len(
+            &self.name,
+            "actuator vector",
+            q_a.len(),
+            self.actuators.len(),
+        )?;
         check_len(&self.name, "Jacobian rows", out.nrows(), 0)
     }
 }

@@ -30,7 +30,9 @@ pub mod tree;
 
 pub use config::{Config, Section, SectionKind};
 pub use error::{ConfigError, Error, HandError, MappingError, StepError, SynergyError};
-pub use hand::{ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind, JointSpaceHand, ReferencePoint};
+pub use hand::{
+    ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind, JointSpaceHand, ReferencePoint,
+};
 pub use linear::{LinearSynergies, LinearSynergiesModel};
 pub use mapping::{MappingStrategy, SourceMotion};
 pub use pipeline::{Pipeline, StepReport};

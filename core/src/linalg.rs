@@ -36,7 +36,11 @@ pub fn pseudo_inverse(a: MatRef<'_, f64>, tol: Option<f64>, damping: f64) -> (Ma
             continue;
         }
         rank += 1;
-        let f = if damping > 0.0 { si / (si * si + damping * damping) } else { 1.0 / si };
+        let f = if damping > 0.0 {
+            si / (si * si + damping * damping)
+        } else {
+            1.0 / si
+        };
         for c in 0..m {
             let uc = u[(c, i)] * f;
             if uc == 0.0 {
@@ -63,7 +67,13 @@ pub fn singular_values(a: MatRef<'_, f64>) -> Vec<f64> {
 /// Used for the joint-limit–constrained synergy decode (Xu et al., Eq. 19), where `H = EᵀE`,
 /// `g = Eᵀ r` and the rows of `A` are the limit constraints on the reconstructed posture.
 /// Returns `None` if `z0` is infeasible or the method does not converge.
-pub fn active_set_qp(h: MatRef<'_, f64>, g: &[f64], a: MatRef<'_, f64>, b: &[f64], z0: &[f64]) -> Option<Vec<f64>> {
+pub fn active_set_qp(
+    h: MatRef<'_, f64>,
+    g: &[f64],
+    a: MatRef<'_, f64>,
+    b: &[f64],
+    z0: &[f64],
+) -> Option<Vec<f64>> {
     let k = h.nrows();
     let m = a.nrows();
     let feas_tol = 1e-10;
@@ -160,9 +170,17 @@ mod tests {
     fn qp_projects_onto_a_box() {
         // min ½|z|² − gᵀz, z ≤ 1 componentwise, −z ≤ 1: answer = clamp(g, −1, 1)
         let h = Mat::<f64>::identity(2, 2);
-        let a = Mat::from_fn(4, 2, |r, c| [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]][r][c]);
-        let z = active_set_qp(h.as_ref(), &[3.0, -0.5], a.as_ref(), &[1.0; 4], &[0.0, 0.0]).unwrap();
-        assert!((z[0] - 1.0).abs() < 1e-12 && (z[1] + 0.5).abs() < 1e-12, "{z:?}");
-        assert!(active_set_qp(h.as_ref(), &[0.0, 0.0], a.as_ref(), &[1.0; 4], &[2.0, 0.0]).is_none());
+        let a = Mat::from_fn(4, 2, |r, c| {
+            [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]][r][c]
+        });
+        let z =
+            active_set_qp(h.as_ref(), &[3.0, -0.5], a.as_ref(), &[1.0; 4], &[0.0, 0.0]).unwrap();
+        assert!(
+            (z[0] - 1.0).abs() < 1e-12 && (z[1] + 0.5).abs() < 1e-12,
+            "{z:?}"
+        );
+        assert!(
+            active_set_qp(h.as_ref(), &[0.0, 0.0], a.as_ref(), &[1.0; 4], &[2.0, 0.0]).is_none()
+        );
     }
 }

@@ -35,7 +35,12 @@ pub struct LinearSynergiesModel {
 
 impl LinearSynergies {
     /// A model from a mean and a basis; fails on inconsistent sizes or non-finite values.
-    pub fn new(method: &str, actuators: Vec<String>, mean: Vec<f64>, basis: Mat<f64>) -> Result<Self, SynergyError> {
+    pub fn new(
+        method: &str,
+        actuators: Vec<String>,
+        mean: Vec<f64>,
+        basis: Mat<f64>,
+    ) -> Result<Self, SynergyError> {
         check_dim(method, "mean posture", mean.len(), actuators.len())?;
         check_dim(method, "synergy basis rows", basis.nrows(), actuators.len())?;
         if basis.ncols() == 0 {
@@ -83,7 +88,13 @@ impl LinearSynergies {
         LinearSynergiesModel {
             actuators: self.actuators.clone(),
             mean: self.mean.clone(),
-            basis: (0..self.basis.ncols()).map(|c| (0..self.basis.nrows()).map(|r| self.basis[(r, c)]).collect()).collect(),
+            basis: (0..self.basis.ncols())
+                .map(|c| {
+                    (0..self.basis.nrows())
+                        .map(|r| self.basis[(r, c)])
+                        .collect()
+                })
+                .collect(),
         }
     }
 
@@ -92,7 +103,10 @@ impl LinearSynergies {
         if k == 0 || k > self.basis.ncols() {
             return Err(SynergyError::Fit {
                 source_name: self.method.clone(),
-                message: format!("asked for {k} synergies; the basis has {}", self.basis.ncols()),
+                message: format!(
+                    "asked for {k} synergies; the basis has {}",
+                    self.basis.ncols()
+                ),
             });
         }
         let b = Mat::from_fn(self.basis.nrows(), k, |r, c| self.basis[(r, c)]);
@@ -125,7 +139,12 @@ impl LinearSynergies {
     /// `min_z ‖q − q̄ − E z‖` subject to `lower ≤ q̄ + E z ≤ upper`, solved exactly as a QP.
     ///
     /// Needs the mean posture inside the limits (it is the feasible start `z = 0`).
-    pub fn encode_within_limits(&self, posture: &[f64], limits: &[[f64; 2]], z: &mut [f64]) -> Result<(), SynergyError> {
+    pub fn encode_within_limits(
+        &self,
+        posture: &[f64],
+        limits: &[[f64; 2]],
+        z: &mut [f64],
+    ) -> Result<(), SynergyError> {
         let d = self.actuators.len();
         let k = self.basis.ncols();
         check_dim(&self.method, "posture", posture.len(), d)?;
@@ -144,7 +163,13 @@ impl LinearSynergies {
         }
         let e = &self.basis;
         let h = e.transpose() * e;
-        let g: Vec<f64> = (0..k).map(|c| (0..d).map(|r| e[(r, c)] * (posture[r] - self.mean[r])).sum()).collect();
+        let g: Vec<f64> = (0..k)
+            .map(|c| {
+                (0..d)
+                    .map(|r| e[(r, c)] * (posture[r] - self.mean[r]))
+                    .sum()
+            })
+            .collect();
         let mut rows: Vec<(usize, f64, f64)> = Vec::new(); // (actuator, sign, bound)
         for (i, l) in limits.iter().enumerate() {
             if l[1].is_finite() {
@@ -156,10 +181,13 @@ impl LinearSynergies {
         }
         let a = Mat::from_fn(rows.len(), k, |r, c| rows[r].1 * e[(rows[r].0, c)]);
         let b: Vec<f64> = rows.iter().map(|r| r.2).collect();
-        let sol = active_set_qp(h.as_ref(), &g, a.as_ref(), &b, &vec![0.0; k]).ok_or_else(|| SynergyError::Fit {
-            source_name: self.method.clone(),
-            message: "the constrained decode did not converge".into(),
-        })?;
+        let sol =
+            active_set_qp(h.as_ref(), &g, a.as_ref(), &b, &vec![0.0; k]).ok_or_else(|| {
+                SynergyError::Fit {
+                    source_name: self.method.clone(),
+                    message: "the constrained decode did not converge".into(),
+                }
+            })?;
         z.copy_from_slice(&sol);
         Ok(())
     }
@@ -181,9 +209,19 @@ impl SynergySource for LinearSynergies {
     fn posture_dim(&self) -> usize {
         self.actuators.len()
     }
-    fn decode(&mut self, input: &[f64], z: &mut [f64], posture: &mut [f64]) -> Result<(), SynergyError> {
+    fn decode(
+        &mut self,
+        input: &[f64],
+        z: &mut [f64],
+        posture: &mut [f64],
+    ) -> Result<(), SynergyError> {
         check_dim(&self.method, "input", input.len(), self.basis.ncols())?;
-        check_dim(&self.method, "synergy coordinates", z.len(), self.basis.ncols())?;
+        check_dim(
+            &self.method,
+            "synergy coordinates",
+            z.len(),
+            self.basis.ncols(),
+        )?;
         check_dim(&self.method, "posture", posture.len(), self.actuators.len())?;
         z.copy_from_slice(input);
         self.reconstruct(input, posture);
@@ -191,18 +229,40 @@ impl SynergySource for LinearSynergies {
     }
     fn encode(&self, posture: &[f64], z: &mut [f64]) -> Result<(), SynergyError> {
         check_dim(&self.method, "posture", posture.len(), self.actuators.len())?;
-        check_dim(&self.method, "synergy coordinates", z.len(), self.basis.ncols())?;
+        check_dim(
+            &self.method,
+            "synergy coordinates",
+            z.len(),
+            self.basis.ncols(),
+        )?;
         for (c, zc) in z.iter_mut().enumerate() {
-            *zc = (0..posture.len()).map(|r| self.pinv[(c, r)] * (posture[r] - self.mean[r])).sum();
+            *zc = (0..posture.len())
+                .map(|r| self.pinv[(c, r)] * (posture[r] - self.mean[r]))
+                .sum();
         }
         Ok(())
     }
-    fn encode_within_limits(&self, posture: &[f64], limits: &[[f64; 2]], z: &mut [f64]) -> Result<(), SynergyError> {
+    fn encode_within_limits(
+        &self,
+        posture: &[f64],
+        limits: &[[f64; 2]],
+        z: &mut [f64],
+    ) -> Result<(), SynergyError> {
         LinearSynergies::encode_within_limits(self, posture, limits, z)
     }
     fn synergy_matrix(&self, _z: &[f64], mut s: MatMut<'_, f64>) -> Result<(), SynergyError> {
-        check_dim(&self.method, "synergy matrix rows", s.nrows(), self.basis.nrows())?;
-        check_dim(&self.method, "synergy matrix columns", s.ncols(), self.basis.ncols())?;
+        check_dim(
+            &self.method,
+            "synergy matrix rows",
+            s.nrows(),
+            self.basis.nrows(),
+        )?;
+        check_dim(
+            &self.method,
+            "synergy matrix columns",
+            s.ncols(),
+            self.basis.ncols(),
+        )?;
         s.copy_from(&self.basis);
         Ok(())
     }
@@ -218,7 +278,13 @@ mod tests {
     #[test]
     fn encode_inverts_decode_for_non_orthonormal_basis() {
         let e = Mat::from_fn(3, 2, |r, c| [[1.0, 0.5], [0.0, 2.0], [1.0, 1.0]][r][c]);
-        let mut s = LinearSynergies::new("t", vec!["a".into(), "b".into(), "c".into()], vec![0.1, 0.2, 0.3], e).unwrap();
+        let mut s = LinearSynergies::new(
+            "t",
+            vec!["a".into(), "b".into(), "c".into()],
+            vec![0.1, 0.2, 0.3],
+            e,
+        )
+        .unwrap();
         let mut q = [0.0; 3];
         let mut z = [0.0; 2];
         s.decode(&[0.7, -0.2], &mut z, &mut q).unwrap();
@@ -233,7 +299,8 @@ mod tests {
         let s = LinearSynergies::new("t", vec!["a".into(), "b".into()], vec![0.0, 0.0], e).unwrap();
         let mut z = [0.0];
         // unconstrained answer is z = 2, but a ≤ 1
-        s.encode_within_limits(&[2.0, 2.0], &[[-1.0, 1.0], [-5.0, 5.0]], &mut z).unwrap();
+        s.encode_within_limits(&[2.0, 2.0], &[[-1.0, 1.0], [-5.0, 5.0]], &mut z)
+            .unwrap();
         assert!((z[0] - 1.0).abs() < 1e-12, "{z:?}");
     }
 }

@@ -37,7 +37,11 @@ pub trait MappingStrategy: Send {
 
     /// Sets the initial state: called once before the first step, with the first source posture
     /// and the target posture the hand starts from.
-    fn reset(&mut self, _source_posture: &[f64], _target_posture: &[f64]) -> Result<(), MappingError> {
+    fn reset(
+        &mut self,
+        _source_posture: &[f64],
+        _target_posture: &[f64],
+    ) -> Result<(), MappingError> {
         Ok(())
     }
 

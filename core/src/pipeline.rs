@@ -56,7 +56,13 @@ impl Pipeline {
             &target_hand,
             (source.posture_dim(), source.synergy_dim()),
         )?;
-        Self::new(source_hand, target_hand, source, mapping, config.pipeline.rate_hz)
+        Self::new(
+            source_hand,
+            target_hand,
+            source,
+            mapping,
+            config.pipeline.rate_hz,
+        )
     }
 
     /// A pipeline from parts. Fails if the source's posture does not fit the source hand.
@@ -68,19 +74,25 @@ impl Pipeline {
         rate_hz: f64,
     ) -> Result<Self, Error> {
         if source.posture_dim() != source_hand.n_actuators() {
-            return Err(Error::Step(StepError::Synergy(crate::error::SynergyError::Dimension {
-                source_name: source.method().to_string(),
-                what: "posture (source hand actuators)",
-                got: source.posture_dim(),
-                expected: source_hand.n_actuators(),
-            })));
+            return Err(Error::Step(StepError::Synergy(
+                crate::error::SynergyError::Dimension {
+                    source_name: source.method().to_string(),
+                    what: "posture (source hand actuators)",
+                    got: source.posture_dim(),
+                    expected: source_hand.n_actuators(),
+                },
+            )));
         }
         let nz = source.synergy_dim();
         let nq = source.posture_dim();
         let nt = target_hand.n_actuators();
         let mut initial_target = vec![0.0; nt];
         crate::hand::clamp_to_limits(target_hand.actuators(), &mut initial_target);
-        let s_h = if mapping.needs_synergy_matrix() { Mat::zeros(nq, nz) } else { Mat::zeros(0, 0) };
+        let s_h = if mapping.needs_synergy_matrix() {
+            Mat::zeros(nq, nz)
+        } else {
+            Mat::zeros(0, 0)
+        };
         Ok(Self {
             source_hand,
             target_hand,
@@ -158,7 +170,10 @@ impl Pipeline {
     pub fn step(&mut self, input: &[f64], command: &mut [f64]) -> Result<StepReport, StepError> {
         let ni = self.source.input_dim();
         if input.len() != ni {
-            return Err(StepError::InputLength { got: input.len(), expected: ni });
+            return Err(StepError::InputLength {
+                got: input.len(),
+                expected: ni,
+            });
         }
         if command.len() != self.target.len() {
             return Err(StepError::CommandLength {
@@ -176,14 +191,16 @@ impl Pipeline {
             }
             let (lo, hi) = self.source.input_range(i);
             if v < lo || v > hi {
-                return Err(StepError::Synergy(crate::error::SynergyError::InputOutOfRange {
-                    source_name: self.source.method().to_string(),
-                    index: i,
-                    name: self.source.input_names()[i].clone(),
-                    value: v,
-                    lo,
-                    hi,
-                }));
+                return Err(StepError::Synergy(
+                    crate::error::SynergyError::InputOutOfRange {
+                        source_name: self.source.method().to_string(),
+                        index: i,
+                        name: self.source.input_names()[i].clone(),
+                        value: v,
+                        lo,
+                        hi,
+                    },
+                ));
             }
         }
         self.source.decode(input, &mut self.z, &mut self.q_h)?;

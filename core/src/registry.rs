@@ -39,9 +39,12 @@ pub struct MappingContext<'a> {
     pub registry: &'a Registry,
 }
 
-pub type HandFactory = Box<dyn Fn(&HandContext<'_>) -> Result<Arc<dyn HandKinematics>, Error> + Send + Sync>;
-pub type SynergyFactory = Box<dyn Fn(&SynergyContext<'_>) -> Result<Box<dyn SynergySource>, Error> + Send + Sync>;
-pub type MappingFactory = Box<dyn Fn(&MappingContext<'_>) -> Result<Box<dyn MappingStrategy>, Error> + Send + Sync>;
+pub type HandFactory =
+    Box<dyn Fn(&HandContext<'_>) -> Result<Arc<dyn HandKinematics>, Error> + Send + Sync>;
+pub type SynergyFactory =
+    Box<dyn Fn(&SynergyContext<'_>) -> Result<Box<dyn SynergySource>, Error> + Send + Sync>;
+pub type MappingFactory =
+    Box<dyn Fn(&MappingContext<'_>) -> Result<Box<dyn MappingStrategy>, Error> + Send + Sync>;
 
 /// A registered plugin: a one-line description and its factory.
 pub struct Entry<F> {
@@ -83,19 +86,31 @@ pub struct Registry {
 pub fn nearest<'a>(name: &str, known: impl IntoIterator<Item = &'a String>) -> Option<&'a String> {
     known
         .into_iter()
-        .map(|k| (strsim::damerau_levenshtein(&name.to_lowercase(), &k.to_lowercase()), k))
+        .map(|k| {
+            (
+                strsim::damerau_levenshtein(&name.to_lowercase(), &k.to_lowercase()),
+                k,
+            )
+        })
         .filter(|(d, k)| *d <= 3.max(k.len() / 3))
         .min_by_key(|(d, _)| *d)
         .map(|(_, k)| k)
 }
 
 fn unknown(section: &Section, what: &str, known: Vec<&String>) -> ConfigError {
-    let list = known.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ");
+    let list = known
+        .iter()
+        .map(|s| s.as_str())
+        .collect::<Vec<_>>()
+        .join(", ");
     let hint = match nearest(&section.name, known.iter().copied()) {
         Some(n) => format!(" Did you mean `{n}`?"),
         None => String::new(),
     };
-    section.name_error(format!("unknown {what} `{}`. Registered: {list}.{hint}", section.name))
+    section.name_error(format!(
+        "unknown {what} `{}`. Registered: {list}.{hint}",
+        section.name
+    ))
 }
 
 impl Registry {
@@ -111,31 +126,64 @@ impl Registry {
 
     /// Registers a hand under `name`. A second registration of a name is ignored and reported by
     /// [`duplicates`](Self::duplicates).
-    pub fn register_hand(&mut self, name: &str, description: &str, factory: HandFactory) -> &mut Self {
+    pub fn register_hand(
+        &mut self,
+        name: &str,
+        description: &str,
+        factory: HandFactory,
+    ) -> &mut Self {
         if self.hands.contains_key(name) {
             self.duplicates.push(format!("hand `{name}`"));
         } else {
-            self.hands.insert(name.into(), Entry { description: description.into(), factory });
+            self.hands.insert(
+                name.into(),
+                Entry {
+                    description: description.into(),
+                    factory,
+                },
+            );
         }
         self
     }
 
     /// Registers a synergy source under `name`.
-    pub fn register_synergy(&mut self, name: &str, description: &str, factory: SynergyFactory) -> &mut Self {
+    pub fn register_synergy(
+        &mut self,
+        name: &str,
+        description: &str,
+        factory: SynergyFactory,
+    ) -> &mut Self {
         if self.synergies.contains_key(name) {
             self.duplicates.push(format!("synergy method `{name}`"));
         } else {
-            self.synergies.insert(name.into(), Entry { description: description.into(), factory });
+            self.synergies.insert(
+                name.into(),
+                Entry {
+                    description: description.into(),
+                    factory,
+                },
+            );
         }
         self
     }
 
     /// Registers a mapping strategy under `name`.
-    pub fn register_mapping(&mut self, name: &str, description: &str, factory: MappingFactory) -> &mut Self {
+    pub fn register_mapping(
+        &mut self,
+        name: &str,
+        description: &str,
+        factory: MappingFactory,
+    ) -> &mut Self {
         if self.mappings.contains_key(name) {
             self.duplicates.push(format!("mapping `{name}`"));
         } else {
-            self.mappings.insert(name.into(), Entry { description: description.into(), factory });
+            self.mappings.insert(
+                name.into(),
+                Entry {
+                    description: description.into(),
+                    factory,
+                },
+            );
         }
         self
     }
@@ -159,10 +207,14 @@ impl Registry {
         self.hands.iter().map(|(k, v)| (k, v.description.as_str()))
     }
     pub fn synergies(&self) -> impl Iterator<Item = (&String, &str)> {
-        self.synergies.iter().map(|(k, v)| (k, v.description.as_str()))
+        self.synergies
+            .iter()
+            .map(|(k, v)| (k, v.description.as_str()))
     }
     pub fn mappings(&self) -> impl Iterator<Item = (&String, &str)> {
-        self.mappings.iter().map(|(k, v)| (k, v.description.as_str()))
+        self.mappings
+            .iter()
+            .map(|(k, v)| (k, v.description.as_str()))
     }
     pub fn datasets(&self) -> impl Iterator<Item = &Dataset> {
         self.datasets.values()
@@ -173,17 +225,33 @@ impl Registry {
 
     /// Builds the hand a `[source]` or `[target]` section names.
     pub fn build_hand(&self, section: &Section) -> Result<Arc<dyn HandKinematics>, Error> {
-        let e = self.hands.get(&section.name).ok_or_else(|| unknown(section, "hand", self.hands.keys().collect()))?;
-        (e.factory)(&HandContext { section, registry: self }).map_err(|e| section.locate(e))
+        let e = self
+            .hands
+            .get(&section.name)
+            .ok_or_else(|| unknown(section, "hand", self.hands.keys().collect()))?;
+        (e.factory)(&HandContext {
+            section,
+            registry: self,
+        })
+        .map_err(|e| section.locate(e))
     }
 
     /// Builds the synergy source a `[synergy]` section names, on `hand`.
-    pub fn build_synergy(&self, section: &Section, hand: &Arc<dyn HandKinematics>) -> Result<Box<dyn SynergySource>, Error> {
+    pub fn build_synergy(
+        &self,
+        section: &Section,
+        hand: &Arc<dyn HandKinematics>,
+    ) -> Result<Box<dyn SynergySource>, Error> {
         let e = self
             .synergies
             .get(&section.name)
             .ok_or_else(|| unknown(section, "synergy method", self.synergies.keys().collect()))?;
-        (e.factory)(&SynergyContext { section, hand, registry: self }).map_err(|e| section.locate(e))
+        (e.factory)(&SynergyContext {
+            section,
+            hand,
+            registry: self,
+        })
+        .map_err(|e| section.locate(e))
     }
 
     /// Builds the mapping a `[mapping]` section names.

@@ -53,7 +53,12 @@ pub trait SynergySource: Send {
     /// Produces the posture (and the synergy coordinates it came from) for `input`.
     ///
     /// Stateful sources advance their state by one sample, which is why this takes `&mut self`.
-    fn decode(&mut self, input: &[f64], z: &mut [f64], posture: &mut [f64]) -> Result<(), SynergyError>;
+    fn decode(
+        &mut self,
+        input: &[f64],
+        z: &mut [f64],
+        posture: &mut [f64],
+    ) -> Result<(), SynergyError>;
 
     /// The synergy coordinates that best explain `posture`, where the method has an inverse.
     fn encode(&self, _posture: &[f64], _z: &mut [f64]) -> Result<(), SynergyError> {
@@ -62,8 +67,16 @@ pub trait SynergySource: Send {
 
     /// The synergy coordinates that best explain `posture` while keeping the reconstruction inside
     /// `limits` (Xu et al., Eq. 19), where the method supports it.
-    fn encode_within_limits(&self, _posture: &[f64], _limits: &[[f64; 2]], _z: &mut [f64]) -> Result<(), SynergyError> {
-        Err(SynergyError::NotInvertible(format!("{} (limit-constrained encode)", self.method())))
+    fn encode_within_limits(
+        &self,
+        _posture: &[f64],
+        _limits: &[[f64; 2]],
+        _z: &mut [f64],
+    ) -> Result<(), SynergyError> {
+        Err(SynergyError::NotInvertible(format!(
+            "{} (limit-constrained encode)",
+            self.method()
+        )))
     }
 
     /// The local synergy matrix `S = ∂q_h/∂z` at `z` (`posture_dim × synergy_dim`).
@@ -104,8 +117,19 @@ pub fn reconstruct(
     set: &crate::table::PostureSet,
     limits: Option<&[[f64; 2]]>,
 ) -> Result<Reconstruction, SynergyError> {
+    if source.input_kind() != InputKind::SynergyCoordinates {
+        return Err(SynergyError::NotInvertible(format!(
+            "{} (its input is not its synergy coordinates, so a posture cannot be re-generated from them)",
+            source.method()
+        )));
+    }
     let d = source.posture_dim();
-    check_dim(source.method(), "posture table rows", set.postures.nrows(), d)?;
+    check_dim(
+        source.method(),
+        "posture table rows",
+        set.postures.nrows(),
+        d,
+    )?;
     let nz = source.synergy_dim();
     let mut z = vec![0.0; nz];
     let mut zz = vec![0.0; nz];
@@ -117,14 +141,13 @@ pub fn reconstruct(
             Some(l) => source.encode_within_limits(&q, l, &mut z)?,
             None => source.encode(&q, &mut z)?,
         }
-        if source.input_kind() != InputKind::SynergyCoordinates {
-            return Err(SynergyError::NotInvertible(format!(
-                "{} (its input is not its synergy coordinates, so a posture cannot be re-generated from them)",
-                source.method()
-            )));
-        }
         source.decode(&z, &mut zz, &mut back)?;
-        let e = q.iter().zip(&back).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+        let e = q
+            .iter()
+            .zip(&back)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt();
         errors.push((set.labels[n].clone(), e));
     }
     let xi = errors.iter().map(|e| e.1).sum::<f64>() / errors.len().max(1) as f64;
@@ -137,7 +160,12 @@ pub fn reconstruct(
 }
 
 /// Checks a slice length for a source.
-pub fn check_dim(source: &str, what: &'static str, got: usize, expected: usize) -> Result<(), SynergyError> {
+pub fn check_dim(
+    source: &str,
+    what: &'static str,
+    got: usize,
+    expected: usize,
+) -> Result<(), SynergyError> {
     if got == expected {
         Ok(())
     } else {

@@ -61,7 +61,12 @@ fn table_err(origin: &Path, line: Option<usize>, message: impl Into<String>) -> 
 
 impl PostureSet {
     /// Reads a table from text for `hand`.
-    pub fn parse(text: &str, origin: &Path, unit: AngleUnit, hand: &dyn HandKinematics) -> Result<Self, SynergyError> {
+    pub fn parse(
+        text: &str,
+        origin: &Path,
+        unit: AngleUnit,
+        hand: &dyn HandKinematics,
+    ) -> Result<Self, SynergyError> {
         let mut rdr = csv::ReaderBuilder::new()
             .comment(Some(b'#'))
             .trim(csv::Trim::All)
@@ -69,7 +74,13 @@ impl PostureSet {
             .from_reader(text.as_bytes());
         let header: Vec<String> = rdr
             .headers()
-            .map_err(|e| table_err(origin, e.position().map(|p| p.line() as usize), format!("cannot read the header: {e}")))?
+            .map_err(|e| {
+                table_err(
+                    origin,
+                    e.position().map(|p| p.line() as usize),
+                    format!("cannot read the header: {e}"),
+                )
+            })?
             .iter()
             .map(|s| s.to_string())
             .collect();
@@ -96,26 +107,48 @@ impl PostureSet {
             ));
         }
         let meta_cols: Vec<usize> = (0..header.len()).filter(|c| !col_of.contains(c)).collect();
-        let label_col = header.iter().position(|h| h == "id").or_else(|| header.iter().position(|h| h == "label"));
+        let label_col = header
+            .iter()
+            .position(|h| h == "id")
+            .or_else(|| header.iter().position(|h| h == "label"));
         let mut values: Vec<Vec<f64>> = Vec::new();
         let mut labels = Vec::new();
         let mut lines = Vec::new();
-        let mut metadata: Vec<(String, Vec<String>)> = meta_cols.iter().map(|&c| (header[c].clone(), Vec::new())).collect();
+        let mut metadata: Vec<(String, Vec<String>)> = meta_cols
+            .iter()
+            .map(|&c| (header[c].clone(), Vec::new()))
+            .collect();
         for rec in rdr.records() {
             let rec = rec.map_err(|e| {
-                table_err(origin, e.position().map(|p| p.line() as usize), format!("{e} (every row needs {} fields)", header.len()))
+                table_err(
+                    origin,
+                    e.position().map(|p| p.line() as usize),
+                    format!("{e} (every row needs {} fields)", header.len()),
+                )
             })?;
             let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
             let mut row = Vec::with_capacity(acts.len());
             for (a, &c) in acts.iter().zip(&col_of) {
                 let s = &rec[c];
                 let v: f64 = s.parse().map_err(|_| {
-                    table_err(origin, Some(line), format!("column `{}`: `{s}` is not a number", a.name))
+                    table_err(
+                        origin,
+                        Some(line),
+                        format!("column `{}`: `{s}` is not a number", a.name),
+                    )
                 })?;
                 if !v.is_finite() {
-                    return Err(table_err(origin, Some(line), format!("column `{}`: value {v} is not finite", a.name)));
+                    return Err(table_err(
+                        origin,
+                        Some(line),
+                        format!("column `{}`: value {v} is not finite", a.name),
+                    ));
                 }
-                let f = if a.kind.is_angular() { unit.to_rad() } else { 1.0 };
+                let f = if a.kind.is_angular() {
+                    unit.to_rad()
+                } else {
+                    1.0
+                };
                 row.push(v * f);
             }
             values.push(row);
@@ -129,7 +162,11 @@ impl PostureSet {
             lines.push(line);
         }
         if values.is_empty() {
-            return Err(table_err(origin, None, "the table has a header but no postures"));
+            return Err(table_err(
+                origin,
+                None,
+                "the table has a header but no postures",
+            ));
         }
         let postures = faer::Mat::from_fn(acts.len(), values.len(), |i, j| values[j][i]);
         Ok(Self {
@@ -143,8 +180,13 @@ impl PostureSet {
     }
 
     /// Reads a table from a file.
-    pub fn read(path: &Path, unit: AngleUnit, hand: &dyn HandKinematics) -> Result<Self, SynergyError> {
-        let text = std::fs::read_to_string(path).map_err(|e| table_err(path, None, format!("cannot read: {e}")))?;
+    pub fn read(
+        path: &Path,
+        unit: AngleUnit,
+        hand: &dyn HandKinematics,
+    ) -> Result<Self, SynergyError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| table_err(path, None, format!("cannot read: {e}")))?;
         Self::parse(&text, path, unit, hand)
     }
 
@@ -160,7 +202,10 @@ impl PostureSet {
 
     /// The values of metadata column `name`.
     pub fn metadata(&self, name: &str) -> Option<&[String]> {
-        self.metadata.iter().find(|m| m.0 == name).map(|m| m.1.as_slice())
+        self.metadata
+            .iter()
+            .find(|m| m.0 == name)
+            .map(|m| m.1.as_slice())
     }
 
     /// Keeps the postures for which `keep(index)` is true.
@@ -170,8 +215,14 @@ impl PostureSet {
             origin: self.origin.clone(),
             actuators: self.actuators.clone(),
             labels: idx.iter().map(|&i| self.labels[i].clone()).collect(),
-            metadata: self.metadata.iter().map(|(n, v)| (n.clone(), idx.iter().map(|&i| v[i].clone()).collect())).collect(),
-            postures: faer::Mat::from_fn(self.postures.nrows(), idx.len(), |r, c| self.postures[(r, idx[c])]),
+            metadata: self
+                .metadata
+                .iter()
+                .map(|(n, v)| (n.clone(), idx.iter().map(|&i| v[i].clone()).collect()))
+                .collect(),
+            postures: faer::Mat::from_fn(self.postures.nrows(), idx.len(), |r, c| {
+                self.postures[(r, idx[c])]
+            }),
             lines: idx.iter().map(|&i| self.lines[i]).collect(),
         }
     }
@@ -179,13 +230,24 @@ impl PostureSet {
     /// Keeps the postures whose `set` column is one of `sets`. Fails if there is no `set` column or
     /// nothing is left.
     pub fn select_sets(&self, sets: &[i64]) -> Result<Self, SynergyError> {
-        let col = self
-            .metadata("set")
-            .ok_or_else(|| table_err(&self.origin, Some(1), "`sets` was given but the table has no `set` column"))?;
-        let keep: Vec<bool> = col.iter().map(|s| s.parse::<i64>().map(|v| sets.contains(&v)).unwrap_or(false)).collect();
+        let col = self.metadata("set").ok_or_else(|| {
+            table_err(
+                &self.origin,
+                Some(1),
+                "`sets` was given but the table has no `set` column",
+            )
+        })?;
+        let keep: Vec<bool> = col
+            .iter()
+            .map(|s| s.parse::<i64>().map(|v| sets.contains(&v)).unwrap_or(false))
+            .collect();
         let out = self.retain(|i| keep[i]);
         if out.is_empty() {
-            return Err(table_err(&self.origin, None, format!("no posture has a `set` in {sets:?}")));
+            return Err(table_err(
+                &self.origin,
+                None,
+                format!("no posture has a `set` in {sets:?}"),
+            ));
         }
         Ok(out)
     }
@@ -194,7 +256,11 @@ impl PostureSet {
     pub fn select_labels(&self, labels: &[String]) -> Result<Self, SynergyError> {
         for l in labels {
             if !self.labels.contains(l) {
-                return Err(table_err(&self.origin, None, format!("no posture labelled `{l}`; labels are {:?}", self.labels)));
+                return Err(table_err(
+                    &self.origin,
+                    None,
+                    format!("no posture labelled `{l}`; labels are {:?}", self.labels),
+                ));
             }
         }
         Ok(self.retain(|i| labels.contains(&self.labels[i])))

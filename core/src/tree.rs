@@ -6,7 +6,10 @@
 //! Jacobian then walk a precomputed root-to-point path per reference point with stack values only.
 
 use crate::error::HandError;
-use crate::hand::{actuator_limits, check_len, ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind, ReferencePoint};
+use crate::hand::{
+    actuator_limits, check_len, ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind,
+    ReferencePoint,
+};
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -152,12 +155,21 @@ impl KinematicTreeBuilder {
         let mut joint_links = Vec::with_capacity(self.joints.len());
         for (ji, j) in self.joints.iter().enumerate() {
             if !seen_joint.insert(j.name.clone()) {
-                return Err(invalid(hand, format!("joint `{}` is defined twice", j.name)));
+                return Err(invalid(
+                    hand,
+                    format!("joint `{}` is defined twice", j.name),
+                ));
             }
             let p = add_link(&j.parent, &mut links);
             let c = add_link(&j.child, &mut links);
             if p == c {
-                return Err(invalid(hand, format!("joint `{}` has link `{}` as both parent and child", j.name, j.parent)));
+                return Err(invalid(
+                    hand,
+                    format!(
+                        "joint `{}` has link `{}` as both parent and child",
+                        j.name, j.parent
+                    ),
+                ));
             }
             if let Some(prev) = links[c].parent_joint {
                 return Err(invalid(
@@ -171,18 +183,31 @@ impl KinematicTreeBuilder {
             links[c].parent_joint = Some(ji);
             joint_links.push((p, c));
             let o = &j.origin;
-            if !(o.translation.vector.iter().all(|v| v.is_finite()) && o.rotation.coords.iter().all(|v| v.is_finite())) {
-                return Err(invalid(hand, format!("joint `{}` has a non-finite origin", j.name)));
+            if !(o.translation.vector.iter().all(|v| v.is_finite())
+                && o.rotation.coords.iter().all(|v| v.is_finite()))
+            {
+                return Err(invalid(
+                    hand,
+                    format!("joint `{}` has a non-finite origin", j.name),
+                ));
             }
         }
-        let roots: Vec<&str> = links.iter().filter(|l| l.parent_joint.is_none()).map(|l| l.name.as_str()).collect();
+        let roots: Vec<&str> = links
+            .iter()
+            .filter(|l| l.parent_joint.is_none())
+            .map(|l| l.name.as_str())
+            .collect();
         if roots.len() != 1 {
             return Err(invalid(
                 hand,
                 if roots.is_empty() {
                     "the joints form a cycle: no root link".to_string()
                 } else {
-                    format!("the model has {} root links {:?}; a hand needs exactly one", roots.len(), roots)
+                    format!(
+                        "the model has {} root links {:?}; a hand needs exactly one",
+                        roots.len(),
+                        roots
+                    )
                 },
             ));
         }
@@ -194,13 +219,21 @@ impl KinematicTreeBuilder {
                 cur = joint_links[pj].0;
                 steps += 1;
                 if steps > links.len() {
-                    return Err(invalid(hand, format!("link `{}` lies on a cycle of joints", links[li].name)));
+                    return Err(invalid(
+                        hand,
+                        format!("link `{}` lies on a cycle of joints", links[li].name),
+                    ));
                 }
             }
         }
 
         // Movable joints and actuators, in model order; mimic joints resolved transitively.
-        let by_name: BTreeMap<&str, usize> = self.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i)).collect();
+        let by_name: BTreeMap<&str, usize> = self
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| (j.name.as_str(), i))
+            .collect();
         let mut movable_index = vec![None; self.joints.len()];
         let mut joints: Vec<JointInfo> = Vec::new();
         let mut actuator_of: BTreeMap<usize, usize> = BTreeMap::new();
@@ -215,17 +248,29 @@ impl KinematicTreeBuilder {
             let limits = if kind == JointKind::Continuous {
                 [f64::NEG_INFINITY, f64::INFINITY]
             } else {
-                if !(j.limits[0].is_finite() && j.limits[1].is_finite()) || j.limits[0] > j.limits[1] {
+                if !(j.limits[0].is_finite() && j.limits[1].is_finite())
+                    || j.limits[0] > j.limits[1]
+                {
                     return Err(invalid(
                         hand,
-                        format!("joint `{}`: limits [{}, {}] must be finite with lower <= upper", j.name, j.limits[0], j.limits[1]),
+                        format!(
+                            "joint `{}`: limits [{}, {}] must be finite with lower <= upper",
+                            j.name, j.limits[0], j.limits[1]
+                        ),
                     ));
                 }
                 j.limits
             };
             let n = j.axis.norm();
             if !(n.is_finite() && n > 1e-9) {
-                return Err(invalid(hand, format!("joint `{}`: axis {:?} has no direction", j.name, j.axis.as_slice())));
+                return Err(invalid(
+                    hand,
+                    format!(
+                        "joint `{}`: axis {:?} has no direction",
+                        j.name,
+                        j.axis.as_slice()
+                    ),
+                ));
             }
             movable_index[ji] = Some(joints.len());
             joints.push(JointInfo {
@@ -244,17 +289,31 @@ impl KinematicTreeBuilder {
             return Err(invalid(hand, "the model has no independent movable joint"));
         }
         for (ji, j) in self.joints.iter().enumerate() {
-            let Some(mi) = movable_index[ji] else { continue };
+            let Some(mi) = movable_index[ji] else {
+                continue;
+            };
             let mut mult = 1.0;
             let mut off = 0.0;
             let mut cur = ji;
             let mut hops = 0;
             while let Some(m) = &self.joints[cur].mimic {
                 let &master = by_name.get(m.joint.as_str()).ok_or_else(|| {
-                    invalid(hand, format!("joint `{}` mimics `{}`, which does not exist", self.joints[cur].name, m.joint))
+                    invalid(
+                        hand,
+                        format!(
+                            "joint `{}` mimics `{}`, which does not exist",
+                            self.joints[cur].name, m.joint
+                        ),
+                    )
                 })?;
                 if movable_index[master].is_none() {
-                    return Err(invalid(hand, format!("joint `{}` mimics the fixed joint `{}`", self.joints[cur].name, m.joint)));
+                    return Err(invalid(
+                        hand,
+                        format!(
+                            "joint `{}` mimics the fixed joint `{}`",
+                            self.joints[cur].name, m.joint
+                        ),
+                    ));
                 }
                 if !(m.multiplier.is_finite() && m.offset.is_finite()) || m.multiplier == 0.0 {
                     return Err(invalid(
@@ -268,7 +327,10 @@ impl KinematicTreeBuilder {
                 cur = master;
                 hops += 1;
                 if hops > self.joints.len() {
-                    return Err(invalid(hand, format!("joint `{}`: its mimic relations form a cycle", j.name)));
+                    return Err(invalid(
+                        hand,
+                        format!("joint `{}`: its mimic relations form a cycle", j.name),
+                    ));
                 }
             }
             joints[mi].coupling = Coupling {
@@ -320,7 +382,11 @@ impl KinematicTree {
     /// through fixed joints only (Allegro's `wrist`, Panda's TCP) and sensors fixed to a link that
     /// carries whole fingers (Shadow's `imu` and `ee_link` below the wrist joints).
     pub fn default_fingertips(&self) -> Vec<String> {
-        let has_children: BTreeSet<usize> = self.tree_joints.iter().map(|j| self.link_index(&j.parent).unwrap()).collect();
+        let has_children: BTreeSet<usize> = self
+            .tree_joints
+            .iter()
+            .map(|j| self.link_index(&j.parent).unwrap())
+            .collect();
         let mut tips = Vec::new();
         for (li, l) in self.links.iter().enumerate() {
             if has_children.contains(&li) {
@@ -372,14 +438,26 @@ impl KinematicTree {
         for s in specs {
             let li = self.link_index(&s.link).ok_or_else(|| {
                 let known: Vec<&str> = self.links.iter().map(|l| l.name.as_str()).collect();
-                invalid(&self.name, format!("reference point on link `{}`, which does not exist; links are {known:?}", s.link))
+                invalid(
+                    &self.name,
+                    format!(
+                        "reference point on link `{}`, which does not exist; links are {known:?}",
+                        s.link
+                    ),
+                )
             })?;
             if !s.offset.iter().all(|v| v.is_finite()) {
-                return Err(invalid(&self.name, format!("reference point on `{}`: offset must be finite", s.link)));
+                return Err(invalid(
+                    &self.name,
+                    format!("reference point on `{}`: offset must be finite", s.link),
+                ));
             }
             let name = s.name.clone().unwrap_or_else(|| s.link.clone());
             if !names.insert(name.clone()) {
-                return Err(invalid(&self.name, format!("two reference points are named `{name}`")));
+                return Err(invalid(
+                    &self.name,
+                    format!("two reference points are named `{name}`"),
+                ));
             }
             // chain of tree joints from root to link
             let mut chain = Vec::new();
@@ -446,9 +524,19 @@ impl KinematicTree {
     /// Poses of every link in the base frame at actuator values `q_a` (allocates; for drawing and
     /// inspection, not for control loops).
     pub fn link_poses(&self, q_a: &[f64]) -> Result<Vec<Isometry3<f64>>, HandError> {
-        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
+        check_len(
+            &self.name,
+            "actuator vector",
+            q_a.len(),
+            self.actuators.len(),
+        )?;
         let mut poses: Vec<Option<Isometry3<f64>>> = vec![None; self.links.len()];
-        fn pose_of(t: &KinematicTree, li: usize, q_a: &[f64], poses: &mut Vec<Option<Isometry3<f64>>>) -> Isometry3<f64> {
+        fn pose_of(
+            t: &KinematicTree,
+            li: usize,
+            q_a: &[f64],
+            poses: &mut Vec<Option<Isometry3<f64>>>,
+        ) -> Isometry3<f64> {
             if let Some(p) = poses[li] {
                 return p;
             }
@@ -479,8 +567,14 @@ impl KinematicTree {
 #[inline]
 fn joint_motion(kind: JointKind, axis: &Unit<Vector3<f64>>, q: f64) -> Isometry3<f64> {
     match kind {
-        JointKind::Prismatic => Isometry3::from_parts(Translation3::from(axis.into_inner() * q), UnitQuaternion::identity()),
-        _ => Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(axis, q)),
+        JointKind::Prismatic => Isometry3::from_parts(
+            Translation3::from(axis.into_inner() * q),
+            UnitQuaternion::identity(),
+        ),
+        _ => Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_axis_angle(axis, q),
+        ),
     }
 }
 
@@ -499,8 +593,18 @@ impl HandKinematics for KinematicTree {
     }
 
     fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
-        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
-        check_len(&self.name, "reference point buffer", out.len(), self.paths.len())?;
+        check_len(
+            &self.name,
+            "actuator vector",
+            q_a.len(),
+            self.actuators.len(),
+        )?;
+        check_len(
+            &self.name,
+            "reference point buffer",
+            out.len(),
+            self.paths.len(),
+        )?;
         for (path, o) in self.paths.iter().zip(out.iter_mut()) {
             let mut t = self.base;
             for s in &path.segments {
@@ -514,10 +618,29 @@ impl HandKinematics for KinematicTree {
 
     /// Column `a` of point `i` is `Σ_j k_j · (z_j × (p_i − o_j))` over the revolute joints `j` on
     /// the point's path driven by actuator `a` with multiplier `k_j` (`k_j · z_j` for prismatic ones).
-    fn reference_jacobian(&self, q_a: &[f64], mut out: faer::MatMut<'_, f64>) -> Result<(), HandError> {
-        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
-        check_len(&self.name, "Jacobian rows", out.nrows(), 3 * self.paths.len())?;
-        check_len(&self.name, "Jacobian columns", out.ncols(), self.actuators.len())?;
+    fn reference_jacobian(
+        &self,
+        q_a: &[f64],
+        mut out: faer::MatMut<'_, f64>,
+    ) -> Result<(), HandError> {
+        check_len(
+            &self.name,
+            "actuator vector",
+            q_a.len(),
+            self.actuators.len(),
+        )?;
+        check_len(
+            &self.name,
+            "Jacobian rows",
+            out.nrows(),
+            3 * self.paths.len(),
+        )?;
+        check_len(
+            &self.name,
+            "Jacobian columns",
+            out.ncols(),
+            self.actuators.len(),
+        )?;
         out.fill(0.0);
         for (i, path) in self.paths.iter().enumerate() {
             // point position
@@ -573,8 +696,10 @@ mod tests {
 
     fn planar_two_link() -> KinematicTree {
         let mut b = KinematicTreeBuilder::new("planar");
-        b.joints.push(rev("j1", "base", "l1", [0.0; 3], [0.0, 0.0, 1.0]));
-        b.joints.push(rev("j2", "l1", "l2", [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]));
+        b.joints
+            .push(rev("j1", "base", "l1", [0.0; 3], [0.0, 0.0, 1.0]));
+        b.joints
+            .push(rev("j2", "l1", "l2", [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]));
         b.joints.push(TreeJoint {
             kind: TreeJointKind::Fixed,
             ..rev("tip", "l2", "tip", [0.5, 0.0, 0.0], [1.0, 0.0, 0.0])
@@ -603,11 +728,20 @@ mod tests {
     fn mimic_before_master_and_chained() {
         let mut b = KinematicTreeBuilder::new("m");
         let mut j2 = rev("j2", "l1", "l2", [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
-        j2.mimic = Some(Mimic { joint: "j3".into(), multiplier: 2.0, offset: 0.1 });
+        j2.mimic = Some(Mimic {
+            joint: "j3".into(),
+            multiplier: 2.0,
+            offset: 0.1,
+        });
         let mut j3 = rev("j3", "l2", "l3", [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]);
-        j3.mimic = Some(Mimic { joint: "j1".into(), multiplier: 0.5, offset: 0.0 });
+        j3.mimic = Some(Mimic {
+            joint: "j1".into(),
+            multiplier: 0.5,
+            offset: 0.0,
+        });
         b.joints.push(j2);
-        b.joints.push(rev("j1", "base", "l1", [0.0; 3], [0.0, 0.0, 1.0]));
+        b.joints
+            .push(rev("j1", "base", "l1", [0.0; 3], [0.0, 0.0, 1.0]));
         b.joints.push(j3);
         let t = b.build().unwrap();
         assert_eq!(t.actuators().len(), 1);
@@ -629,13 +763,24 @@ mod tests {
         assert!(e.contains("2 root links"), "{e}");
         let mut b = KinematicTreeBuilder::new("c");
         let mut a = rev("a", "x", "y", [0.0; 3], [0.0, 0.0, 1.0]);
-        a.mimic = Some(Mimic { joint: "b".into(), multiplier: 1.0, offset: 0.0 });
+        a.mimic = Some(Mimic {
+            joint: "b".into(),
+            multiplier: 1.0,
+            offset: 0.0,
+        });
         let mut bb = rev("b", "y", "z", [0.0; 3], [0.0, 0.0, 1.0]);
-        bb.mimic = Some(Mimic { joint: "a".into(), multiplier: 1.0, offset: 0.0 });
+        bb.mimic = Some(Mimic {
+            joint: "a".into(),
+            multiplier: 1.0,
+            offset: 0.0,
+        });
         b.joints.push(a);
         b.joints.push(bb);
         let e = b.build().unwrap_err().to_string();
-        assert!(e.contains("no independent movable joint") || e.contains("cycle"), "{e}");
+        assert!(
+            e.contains("no independent movable joint") || e.contains("cycle"),
+            "{e}"
+        );
     }
 }
 

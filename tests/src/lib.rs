@@ -7,19 +7,38 @@ use synhand_core::{HandKinematics, Section, SectionKind};
 /// Every shipped hand with geometry, built from the default registry.
 pub fn geometric_hands() -> Vec<(String, Arc<dyn HandKinematics>)> {
     let reg = synhand::registry();
-    ["allegro", "leap", "shadow", "dclaw", "barrett", "paradigmatic", "dlr-hit2", "modular"]
-        .iter()
-        .map(|n| (n.to_string(), reg.build_hand(&Section::named(SectionKind::Source, n)).unwrap()))
-        .collect()
+    [
+        "allegro",
+        "leap",
+        "shadow",
+        "dclaw",
+        "barrett",
+        "paradigmatic",
+        "dlr-hit2",
+        "modular",
+    ]
+    .iter()
+    .map(|n| {
+        (
+            n.to_string(),
+            reg.build_hand(&Section::named(SectionKind::Source, n))
+                .unwrap(),
+        )
+    })
+    .collect()
 }
 
 /// A deterministic pseudo-random configuration inside the hand's limits (unbounded ones in ±1).
 pub fn sample_configuration(hand: &dyn HandKinematics, seed: u64) -> Vec<f64> {
-    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     hand.actuators()
         .iter()
         .map(|a| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let u = (s >> 11) as f64 / (1u64 << 53) as f64;
             let lo = a.limits[0].max(-1.0);
             let hi = a.limits[1].min(1.0);

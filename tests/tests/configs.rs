@@ -5,14 +5,20 @@ use std::path::{Path, PathBuf};
 use synhand_core::{Config, Error, Pipeline};
 
 fn fixtures(sub: &str) -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures").join(sub);
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(sub);
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     v.sort();
     v
 }
 
 fn expectation<'a>(text: &'a str, key: &str) -> Option<&'a str> {
-    text.lines().find_map(|l| l.strip_prefix(&format!("# expect-{key}: ")))
+    text.lines()
+        .find_map(|l| l.strip_prefix(&format!("# expect-{key}: ")))
 }
 
 fn build(path: &Path) -> Result<Pipeline, Error> {
@@ -32,23 +38,48 @@ fn every_bad_config_names_its_file_line_and_field() {
         };
         let msg = err.to_string();
         if let Some(m) = expectation(&text, "message") {
-            assert!(msg.contains(m), "{}: message `{msg}` lacks `{m}`", f.display());
+            assert!(
+                msg.contains(m),
+                "{}: message `{msg}` lacks `{m}`",
+                f.display()
+            );
         }
         let fname = f.file_name().unwrap().to_str().unwrap();
-        assert!(msg.contains(fname) || !matches!(err, Error::Config(_)), "{}: `{msg}` does not name the file", f.display());
+        assert!(
+            msg.contains(fname) || !matches!(err, Error::Config(_)),
+            "{}: `{msg}` does not name the file",
+            f.display()
+        );
         if let Some(field) = expectation(&text, "field") {
             match &err {
-                Error::Config(c) => assert_eq!(c.field.as_deref(), Some(field), "{}: {msg}", f.display()),
-                other => panic!("{}: expected a config error naming `{field}`, got `{other}`", f.display()),
+                Error::Config(c) => {
+                    assert_eq!(c.field.as_deref(), Some(field), "{}: {msg}", f.display())
+                }
+                other => panic!(
+                    "{}: expected a config error naming `{field}`, got `{other}`",
+                    f.display()
+                ),
             }
         }
         if let Some(pat) = expectation(&text, "line-of") {
-            let want = text.lines().enumerate().find(|(_, l)| !l.starts_with('#') && l.contains(pat)).map(|(i, _)| i + 1).unwrap();
+            let want = text
+                .lines()
+                .enumerate()
+                .find(|(_, l)| !l.starts_with('#') && l.contains(pat))
+                .map(|(i, _)| i + 1)
+                .unwrap();
             match &err {
                 Error::Config(c) => assert_eq!(c.line, Some(want), "{}: {msg}", f.display()),
-                other => panic!("{}: expected a config error at line {want}, got `{other}`", f.display()),
+                other => panic!(
+                    "{}: expected a config error at line {want}, got `{other}`",
+                    f.display()
+                ),
             }
-            assert!(msg.contains(&format!("{fname}:{want}:")), "{}: `{msg}`", f.display());
+            assert!(
+                msg.contains(&format!("{fname}:{want}:")),
+                "{}: `{msg}`",
+                f.display()
+            );
         }
     }
 }
@@ -57,10 +88,19 @@ fn every_bad_config_names_its_file_line_and_field() {
 fn every_bad_urdf_gives_its_error_with_the_file() {
     for f in fixtures("urdf/bad") {
         let text = std::fs::read_to_string(&f).unwrap();
-        let want = text.lines().find_map(|l| l.trim().strip_prefix("<!-- expect: ").and_then(|s| s.strip_suffix(" -->")));
-        let err = synhand_hand_urdf::load_urdf(&f, &Default::default()).err().unwrap_or_else(|| panic!("{} loaded", f.display()));
+        let want = text.lines().find_map(|l| {
+            l.trim()
+                .strip_prefix("<!-- expect: ")
+                .and_then(|s| s.strip_suffix(" -->"))
+        });
+        let err = synhand_hand_urdf::load_urdf(&f, &Default::default())
+            .err()
+            .unwrap_or_else(|| panic!("{} loaded", f.display()));
         let msg = err.to_string();
-        assert!(msg.contains(f.file_name().unwrap().to_str().unwrap()), "{msg}");
+        assert!(
+            msg.contains(f.file_name().unwrap().to_str().unwrap()),
+            "{msg}"
+        );
         match want {
             Some(w) => assert!(msg.contains(w), "{}: `{msg}` lacks `{w}`", f.display()),
             None => assert!(msg.contains("not a readable URDF"), "{msg}"),
@@ -68,7 +108,10 @@ fn every_bad_urdf_gives_its_error_with_the_file() {
     }
     // the missing limit is located
     let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/urdf/bad/missing-limit.urdf");
-    let msg = synhand_hand_urdf::load_urdf(&f, &Default::default()).err().unwrap().to_string();
+    let msg = synhand_hand_urdf::load_urdf(&f, &Default::default())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(msg.contains("missing-limit.urdf:5:"), "{msg}");
 }
 
@@ -107,8 +150,13 @@ fn swapping_identity_for_unit_joint_to_joint_changes_nothing() {
         .iter()
         .map(|a| format!("{{ source = \"{a}\", target = \"{a}\", scale = 1.0, offset = 0.0 }}"))
         .collect();
-    let j2j = format!("{base}[mapping]\nmethod = \"joint-to-joint\"\njoints = [{}]\n", rows.join(", "));
-    let inputs: Vec<[f64; 2]> = (0..200).map(|i| [(i as f64 * 0.05).sin() * 2.0, (i as f64 * 0.03).cos()]).collect();
+    let j2j = format!(
+        "{base}[mapping]\nmethod = \"joint-to-joint\"\njoints = [{}]\n",
+        rows.join(", ")
+    );
+    let inputs: Vec<[f64; 2]> = (0..200)
+        .map(|i| [(i as f64 * 0.05).sin() * 2.0, (i as f64 * 0.03).cos()])
+        .collect();
     let a = commands(&identity, &inputs);
     let b = commands(&j2j, &inputs);
     assert_eq!(a, b);

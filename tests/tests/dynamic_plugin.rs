@@ -9,21 +9,36 @@ use synhand_hand_dynamic::DynamicHand;
 use synhand_tests::jacobian_fd_error;
 
 fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
 }
 
 /// Builds the example plugin with the same cargo and target directory, and returns its path.
 fn example_plugin() -> PathBuf {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let target = std::env::var("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|_| workspace().join("target"));
+    let target = std::env::var("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| workspace().join("target"));
     let status = Command::new(cargo)
         .current_dir(workspace())
-        .args(["build", "--quiet", "-p", "synhand-example-hand", "--target-dir"])
+        .args([
+            "build",
+            "--quiet",
+            "-p",
+            "synhand-example-hand",
+            "--target-dir",
+        ])
         .arg(&target)
         .status()
         .expect("cargo runs");
     assert!(status.success(), "building the example plugin failed");
-    let lib = target.join("debug").join(format!("{}synhand_example_hand{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX));
+    let lib = target.join("debug").join(format!(
+        "{}synhand_example_hand{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    ));
     assert!(lib.exists(), "{}", lib.display());
     lib
 }
@@ -62,13 +77,23 @@ fn the_rust_example_plugin_loads_and_its_kinematics_are_right() {
     assert_eq!(q, vec![0.4, 0.2, 0.2, 0.1]);
     let mut p = vec![Point3::origin(); 2];
     hand.reference_positions(&[0.0, 0.0], &mut p).unwrap();
-    assert!((p[0] - Point3::new(0.0, 0.03, 0.09)).norm() < 1e-15, "{:?}", p[0]);
+    assert!(
+        (p[0] - Point3::new(0.0, 0.03, 0.09)).norm() < 1e-15,
+        "{:?}",
+        p[0]
+    );
     for q in [[0.1, 0.2], [0.7, 1.1], [1.4, 0.0]] {
         assert!(jacobian_fd_error(&hand, &q, 1e-6) < 1e-6);
     }
     // bad config: the plugin's own message comes back
-    let e = DynamicHand::load(&lib, &serde_json::json!({ "fingers": 3 })).err().unwrap().to_string();
-    assert!(e.contains("refused to create a hand") && e.contains("unknown config key `fingers`"), "{e}");
+    let e = DynamicHand::load(&lib, &serde_json::json!({ "fingers": 3 }))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("refused to create a hand") && e.contains("unknown config key `fingers`"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -90,7 +115,10 @@ fn a_dynamic_hand_runs_in_a_pipeline_from_config() {
     // mapping to a coupled joint of the plugin is refused by name
     let bad = cfg.replace("target = \"left_proximal\"", "target = \"left_distal\"");
     let c = Config::parse(&bad, dir.join("dyn.toml")).unwrap();
-    let e = Pipeline::from_config(&c, &synhand::registry()).err().unwrap().to_string();
+    let e = Pipeline::from_config(&c, &synhand::registry())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("coupled joint"), "{e}");
     drop(p);
     std::fs::remove_dir_all(&dir).ok();
@@ -125,7 +153,10 @@ const SynhandHandVTable *synhand_hand_plugin(void) { return &table; }
 
 #[test]
 fn a_plugin_written_in_c_loads() {
-    let lib = c_library("c_pendulum", &format!("#define VERSION SYNHAND_HAND_ABI_VERSION\n{C_HAND}"));
+    let lib = c_library(
+        "c_pendulum",
+        &format!("#define VERSION SYNHAND_HAND_ABI_VERSION\n{C_HAND}"),
+    );
     let hand = DynamicHand::load(&lib, &serde_json::json!({})).unwrap();
     assert_eq!(hand.name(), "c-pendulum");
     let mut p = [Point3::origin()];
@@ -145,9 +176,15 @@ fn load_err(lib: &Path) -> String {
 fn bad_plugins_are_clear_errors() {
     let wrong_version = c_library("wrong_version", &format!("#define VERSION 99u\n{C_HAND}"));
     let e = load_err(&wrong_version);
-    assert!(e.contains("plugin ABI version 99") && e.contains("libwrong_version.so"), "{e}");
+    assert!(
+        e.contains("plugin ABI version 99") && e.contains("libwrong_version.so"),
+        "{e}"
+    );
 
-    let no_table = c_library("no_table", &format!("#define VERSION SYNHAND_HAND_ABI_VERSION\n#define NO_TABLE\n{C_HAND}"));
+    let no_table = c_library(
+        "no_table",
+        &format!("#define VERSION SYNHAND_HAND_ABI_VERSION\n#define NO_TABLE\n{C_HAND}"),
+    );
     let e = load_err(&no_table);
     assert!(e.contains("missing symbol `synhand_hand_plugin`"), "{e}");
 
@@ -156,7 +193,10 @@ fn bad_plugins_are_clear_errors() {
     assert!(e.contains("not a synhand hand plugin"), "{e}");
 
     let e = load_err(Path::new("/no/such/libhand.so"));
-    assert!(e.contains("/no/such/libhand.so") && e.contains("no such file"), "{e}");
+    assert!(
+        e.contains("/no/such/libhand.so") && e.contains("no such file"),
+        "{e}"
+    );
 
     let text = std::env::temp_dir().join(format!("synhand-not-elf-{}.so", std::process::id()));
     std::fs::write(&text, "not a library").unwrap();
@@ -165,10 +205,15 @@ fn bad_plugins_are_clear_errors() {
     std::fs::remove_file(&text).ok();
 
     // through a config, the error also names the config and the section
-    let cfg = format!("[source]\nhand = \"dynamic\"\nlibrary = \"{}\"\n[synergy]\nmethod = \"pca\"\n", wrong_version.display());
+    let cfg = format!(
+        "[source]\nhand = \"dynamic\"\nlibrary = \"{}\"\n[synergy]\nmethod = \"pca\"\n",
+        wrong_version.display()
+    );
     let c = Config::parse(&cfg, "plugin.toml").unwrap();
     match Pipeline::from_config(&c, &synhand::registry()) {
-        Err(Error::InSection { location, .. }) => assert!(location.starts_with("plugin.toml:2"), "{location}"),
+        Err(Error::InSection { location, .. }) => {
+            assert!(location.starts_with("plugin.toml:2"), "{location}")
+        }
         Err(other) => panic!("{other}"),
         Ok(_) => panic!("loaded"),
     }

@@ -17,7 +17,11 @@ fn rpy_matrix(r: f64, p: f64, y: f64) -> Matrix3<f64> {
 }
 
 fn triple(s: Option<&str>) -> [f64; 3] {
-    let v: Vec<f64> = s.unwrap_or("0 0 0").split_whitespace().map(|x| x.parse().unwrap()).collect();
+    let v: Vec<f64> = s
+        .unwrap_or("0 0 0")
+        .split_whitespace()
+        .map(|x| x.parse().unwrap())
+        .collect();
     [v[0], v[1], v[2]]
 }
 
@@ -25,14 +29,38 @@ fn triple(s: Option<&str>) -> [f64; 3] {
 fn chain_origins(urdf: &str) -> HashMap<String, Vector3<f64>> {
     let doc = roxmltree::Document::parse(urdf).unwrap();
     let mut parent_of: HashMap<String, (String, Matrix3<f64>, Vector3<f64>)> = HashMap::new();
-    for j in doc.descendants().filter(|n| n.has_tag_name("joint") && n.parent().map(|p| p.has_tag_name("robot")).unwrap_or(false)) {
-        assert!(j.children().all(|c| !c.has_tag_name("mimic")), "shipped hands have no mimic joints");
-        let parent = j.children().find(|c| c.has_tag_name("parent")).unwrap().attribute("link").unwrap().to_string();
-        let child = j.children().find(|c| c.has_tag_name("child")).unwrap().attribute("link").unwrap().to_string();
+    for j in doc.descendants().filter(|n| {
+        n.has_tag_name("joint") && n.parent().map(|p| p.has_tag_name("robot")).unwrap_or(false)
+    }) {
+        assert!(
+            j.children().all(|c| !c.has_tag_name("mimic")),
+            "shipped hands have no mimic joints"
+        );
+        let parent = j
+            .children()
+            .find(|c| c.has_tag_name("parent"))
+            .unwrap()
+            .attribute("link")
+            .unwrap()
+            .to_string();
+        let child = j
+            .children()
+            .find(|c| c.has_tag_name("child"))
+            .unwrap()
+            .attribute("link")
+            .unwrap()
+            .to_string();
         let o = j.children().find(|c| c.has_tag_name("origin"));
         let xyz = triple(o.and_then(|o| o.attribute("xyz")));
         let rpy = triple(o.and_then(|o| o.attribute("rpy")));
-        parent_of.insert(child, (parent, rpy_matrix(rpy[0], rpy[1], rpy[2]), Vector3::from(xyz)));
+        parent_of.insert(
+            child,
+            (
+                parent,
+                rpy_matrix(rpy[0], rpy[1], rpy[2]),
+                Vector3::from(xyz),
+            ),
+        );
     }
     let mut out = HashMap::new();
     for link in parent_of.keys() {
@@ -58,10 +86,16 @@ fn urdf_fk_at_zero_equals_chained_origins() {
         let tree = tree_from_urdf(h.urdf, h.path.as_ref(), &UrdfHandParams::default()).unwrap();
         let expected = chain_origins(h.urdf);
         let mut pts = vec![Point3::origin(); tree.reference_points().len()];
-        tree.reference_positions(&vec![0.0; tree.n_actuators()], &mut pts).unwrap();
+        tree.reference_positions(&vec![0.0; tree.n_actuators()], &mut pts)
+            .unwrap();
         for (rp, p) in tree.reference_points().iter().zip(&pts) {
             let e = expected[&rp.link];
-            assert!((p.coords - e).norm() < 1e-12, "{}: {} at {p:?}, chained {e:?}", h.name, rp.link);
+            assert!(
+                (p.coords - e).norm() < 1e-12,
+                "{}: {} at {p:?}, chained {e:?}",
+                h.name,
+                rp.link
+            );
         }
     }
 }
@@ -70,26 +104,75 @@ fn urdf_fk_at_zero_equals_chained_origins() {
 fn urdf_fk_at_zero_equals_dex_urdf_tip_positions() {
     // From dex-urdf's summary (numpy, rounded to 1 nm): shared/data/hands/summary.json.
     let tips: &[(&str, &[(&str, [f64; 3])])] = &[
-        ("allegro", &[("link_3.0_tip", [0.0, 0.056355472, 0.145396718]), ("link_7.0_tip", [0.0, 0.0, 0.1482]), ("link_11.0_tip", [0.0, -0.056355472, 0.145396718]), ("link_15.0_tip", [-0.0132, 0.179658389, -0.087116789])]),
-        ("leap", &[("index_tip_head", [0.01950112, 0.045600418, 0.228199801]), ("middle_tip_head", [0.01950112, 0.000200418, 0.228099801]), ("ring_tip_head", [0.01950112, -0.045199582, 0.228099801]), ("thumb_tip_head", [0.021899669, 0.174700092, 0.015700021])]),
-        ("shadow", &[("thtip", [0.018580651, 0.102942794, 0.344952911]), ("fftip", [0.010000209, 0.032999937, 0.43801]), ("mftip", [0.01000007, 0.010999937, 0.44201]), ("rftip", [0.00999993, -0.011000063, 0.43801]), ("lftip", [0.009999791, -0.033000066, 0.429609998])]),
-        ("dclaw", &[("link_f1_head", [-0.053644326, 0.030642899, 0.234826715]), ("link_f2_head", [0.053064866, 0.029246418, 0.234821105]), ("link_f3_head", [-0.001664218, -0.059682133, 0.234828037])]),
-        ("barrett", &[("finger_1_dist_link", [0.02500043, 0.119936, 0.0784]), ("finger_2_dist_link", [-0.024999572, 0.119917, 0.0788087]), ("finger_3_dist_link", [2.68e-07, -0.119936, 0.0784])]),
+        (
+            "allegro",
+            &[
+                ("link_3.0_tip", [0.0, 0.056355472, 0.145396718]),
+                ("link_7.0_tip", [0.0, 0.0, 0.1482]),
+                ("link_11.0_tip", [0.0, -0.056355472, 0.145396718]),
+                ("link_15.0_tip", [-0.0132, 0.179658389, -0.087116789]),
+            ],
+        ),
+        (
+            "leap",
+            &[
+                ("index_tip_head", [0.01950112, 0.045600418, 0.228199801]),
+                ("middle_tip_head", [0.01950112, 0.000200418, 0.228099801]),
+                ("ring_tip_head", [0.01950112, -0.045199582, 0.228099801]),
+                ("thumb_tip_head", [0.021899669, 0.174700092, 0.015700021]),
+            ],
+        ),
+        (
+            "shadow",
+            &[
+                ("thtip", [0.018580651, 0.102942794, 0.344952911]),
+                ("fftip", [0.010000209, 0.032999937, 0.43801]),
+                ("mftip", [0.01000007, 0.010999937, 0.44201]),
+                ("rftip", [0.00999993, -0.011000063, 0.43801]),
+                ("lftip", [0.009999791, -0.033000066, 0.429609998]),
+            ],
+        ),
+        (
+            "dclaw",
+            &[
+                ("link_f1_head", [-0.053644326, 0.030642899, 0.234826715]),
+                ("link_f2_head", [0.053064866, 0.029246418, 0.234821105]),
+                ("link_f3_head", [-0.001664218, -0.059682133, 0.234828037]),
+            ],
+        ),
+        (
+            "barrett",
+            &[
+                ("finger_1_dist_link", [0.02500043, 0.119936, 0.0784]),
+                ("finger_2_dist_link", [-0.024999572, 0.119917, 0.0788087]),
+                ("finger_3_dist_link", [2.68e-07, -0.119936, 0.0784]),
+            ],
+        ),
     ];
     let reg = synhand::registry();
     for (name, expected) in tips {
-        let hand = reg.build_hand(&Section::named(SectionKind::Target, name)).unwrap();
-        let links: Vec<&str> = hand.reference_points().iter().map(|r| r.link.as_str()).collect();
+        let hand = reg
+            .build_hand(&Section::named(SectionKind::Target, name))
+            .unwrap();
+        let links: Vec<&str> = hand
+            .reference_points()
+            .iter()
+            .map(|r| r.link.as_str())
+            .collect();
         let mut want: Vec<&str> = expected.iter().map(|e| e.0).collect();
         let mut got = links.clone();
         want.sort();
         got.sort();
         assert_eq!(got, want, "{name}: default fingertips");
         let mut pts = vec![Point3::origin(); links.len()];
-        hand.reference_positions(&vec![0.0; hand.n_actuators()], &mut pts).unwrap();
+        hand.reference_positions(&vec![0.0; hand.n_actuators()], &mut pts)
+            .unwrap();
         for (l, xyz) in expected.iter() {
             let p = pts[links.iter().position(|x| x == l).unwrap()];
-            assert!((p.coords - Vector3::from(*xyz)).norm() < 2e-9, "{name} {l}: {p:?} vs {xyz:?}");
+            assert!(
+                (p.coords - Vector3::from(*xyz)).norm() < 2e-9,
+                "{name} {l}: {p:?} vs {xyz:?}"
+            );
         }
     }
 }
@@ -114,7 +197,14 @@ fn fixture() -> (String, std::path::PathBuf) {
 fn mimic_couplings_hold_in_fk_and_jacobian() {
     let (text, path) = fixture();
     let coupled = tree_from_urdf(&text, &path, &UrdfHandParams::default()).unwrap();
-    assert_eq!(coupled.actuators().iter().map(|a| a.name.as_str()).collect::<Vec<_>>(), ["proximal", "medial", "slide"]);
+    assert_eq!(
+        coupled
+            .actuators()
+            .iter()
+            .map(|a| a.name.as_str())
+            .collect::<Vec<_>>(),
+        ["proximal", "medial", "slide"]
+    );
     // The same hand with the mimic tags removed: every joint independent.
     let free_text = text
         .lines()
@@ -123,7 +213,10 @@ fn mimic_couplings_hold_in_fk_and_jacobian() {
         .join("\n");
     let free = tree_from_urdf(&free_text, &path, &UrdfHandParams::default()).unwrap();
     let names: Vec<&str> = free.actuators().iter().map(|a| a.name.as_str()).collect();
-    assert_eq!(names, ["distal", "proximal", "medial", "slide", "slide_follow"]);
+    assert_eq!(
+        names,
+        ["distal", "proximal", "medial", "slide", "slide_follow"]
+    );
     for seed in 0..5 {
         let qa = sample_configuration(&coupled, seed);
         let mut qj = vec![0.0; coupled.joints().len()];
@@ -131,18 +224,30 @@ fn mimic_couplings_hold_in_fk_and_jacobian() {
         // distal = 0.5·proximal + 0.2; slide_follow = −1.5·slide
         let dist = qj[coupled.joint_index("distal").unwrap()];
         assert!((dist - (0.5 * qa[0] + 0.2)).abs() < 1e-15);
-        let free_q: Vec<f64> = names.iter().map(|n| qj[coupled.joint_index(n).unwrap()]).collect();
+        let free_q: Vec<f64> = names
+            .iter()
+            .map(|n| qj[coupled.joint_index(n).unwrap()])
+            .collect();
         let (mut a, mut b) = (vec![Point3::origin(); 2], vec![Point3::origin(); 2]);
         coupled.reference_positions(&qa, &mut a).unwrap();
         free.reference_positions(&free_q, &mut b).unwrap();
         for k in 0..2 {
-            assert!((a[k] - b[k]).norm() < 1e-14, "seed {seed}: {:?} vs {:?}", a[k], b[k]);
+            assert!(
+                (a[k] - b[k]).norm() < 1e-14,
+                "seed {seed}: {:?} vs {:?}",
+                a[k],
+                b[k]
+            );
         }
         assert!(jacobian_fd_error(&coupled, &qa, 1e-6) < 1e-6);
     }
     // limits of the actuator respect the coupled joint's limits: slide_follow ∈ [−0.1, 0.1] ⇒ slide ≤ 0.0667
     let slide = &coupled.actuators()[2];
-    assert!((slide.limits[1] - 0.1 / 1.5).abs() < 1e-15, "{:?}", slide.limits);
+    assert!(
+        (slide.limits[1] - 0.1 / 1.5).abs() < 1e-15,
+        "{:?}",
+        slide.limits
+    );
 }
 
 #[test]
@@ -162,7 +267,11 @@ fn reference_points_from_config_use_link_and_offset() {
     assert_eq!(h.reference_points().len(), 2);
     assert_eq!(h.reference_points()[0].name, "index_pad");
     let mut p = vec![Point3::origin(); 2];
-    h.reference_positions(&vec![0.0; 16], &mut p).unwrap();
+    h.reference_positions(&[0.0; 16], &mut p).unwrap();
     let tip = nalgebra::Vector3::new(0.0, 0.056355472, 0.145396718);
-    assert!(((p[0].coords - tip).norm() - 0.01).abs() < 1e-8, "{:?}", p[0]);
+    assert!(
+        ((p[0].coords - tip).norm() - 0.01).abs() < 1e-8,
+        "{:?}",
+        p[0]
+    );
 }

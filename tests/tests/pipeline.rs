@@ -45,7 +45,10 @@ fn demo() -> Pipeline {
 fn one_step_allocates_nothing() {
     for (mut p, label) in [
         (demo(), "xu pca -> allegro"),
-        (pipeline(synhand::bench::SANTELLO_ALLEGRO, "santello-allegro.toml"), "santello -> allegro"),
+        (
+            pipeline(synhand::bench::SANTELLO_ALLEGRO, "santello-allegro.toml"),
+            "santello -> allegro",
+        ),
     ] {
         let mut cmd = vec![0.0; p.target_hand().n_actuators()];
         let mut z = vec![0.0; p.source().input_dim()];
@@ -56,7 +59,12 @@ fn one_step_allocates_nothing() {
             p.step(&z, &mut cmd).unwrap();
         }
         let after = allocations();
-        assert_eq!(after - before, 0, "{label}: {} allocations in 1000 steps", after - before);
+        assert_eq!(
+            after - before,
+            0,
+            "{label}: {} allocations in 1000 steps",
+            after - before
+        );
     }
 }
 
@@ -64,13 +72,34 @@ fn one_step_allocates_nothing() {
 fn nan_and_wrong_length_are_errors_and_leave_the_command_alone() {
     let mut p = demo();
     let mut cmd = vec![7.0; p.target_hand().n_actuators()];
-    assert!(matches!(p.step(&[f64::NAN, 0.0], &mut cmd), Err(StepError::InputNotFinite { index: 0, .. })));
-    assert!(matches!(p.step(&[0.0, f64::INFINITY], &mut cmd), Err(StepError::InputNotFinite { index: 1, .. })));
-    assert!(matches!(p.step(&[0.0], &mut cmd), Err(StepError::InputLength { got: 1, expected: 2 })));
-    assert!(matches!(p.step(&[0.0, 0.0, 0.0], &mut cmd), Err(StepError::InputLength { .. })));
+    assert!(matches!(
+        p.step(&[f64::NAN, 0.0], &mut cmd),
+        Err(StepError::InputNotFinite { index: 0, .. })
+    ));
+    assert!(matches!(
+        p.step(&[0.0, f64::INFINITY], &mut cmd),
+        Err(StepError::InputNotFinite { index: 1, .. })
+    ));
+    assert!(matches!(
+        p.step(&[0.0], &mut cmd),
+        Err(StepError::InputLength {
+            got: 1,
+            expected: 2
+        })
+    ));
+    assert!(matches!(
+        p.step(&[0.0, 0.0, 0.0], &mut cmd),
+        Err(StepError::InputLength { .. })
+    ));
     let mut short = vec![0.0; 3];
-    assert!(matches!(p.step(&[0.0, 0.0], &mut short), Err(StepError::CommandLength { .. })));
-    assert!(cmd.iter().all(|&v| v == 7.0), "a failed step must not write a command");
+    assert!(matches!(
+        p.step(&[0.0, 0.0], &mut short),
+        Err(StepError::CommandLength { .. })
+    ));
+    assert!(
+        cmd.iter().all(|&v| v == 7.0),
+        "a failed step must not write a command"
+    );
     let e = p.step(&[f64::NAN, 0.0], &mut cmd).unwrap_err().to_string();
     assert!(e.contains("z1"), "{e}");
 }
@@ -87,7 +116,12 @@ fn every_command_is_within_the_limits_even_for_huge_inputs() {
         let r = p.step(&z, &mut cmd).unwrap();
         clamped_steps += (r.clamped > 0) as usize;
         for (v, l) in cmd.iter().zip(&acts) {
-            assert!(v.is_finite() && *v >= l.limits[0] && *v <= l.limits[1], "{}: {v} outside {:?}", l.name, l.limits);
+            assert!(
+                v.is_finite() && *v >= l.limits[0] && *v <= l.limits[1],
+                "{}: {v} outside {:?}",
+                l.name,
+                l.limits
+            );
         }
     }
     assert!(clamped_steps > 0, "inputs this large must hit the limits");
@@ -100,6 +134,11 @@ fn unmapped_target_actuators_start_inside_their_limits() {
     let mut p = demo();
     let mut cmd = vec![0.0; 16];
     p.step(&[0.0, 0.0], &mut cmd).unwrap();
-    let i12 = p.target_hand().actuators().iter().position(|a| a.name == "joint_12.0").unwrap();
+    let i12 = p
+        .target_hand()
+        .actuators()
+        .iter()
+        .position(|a| a.name == "joint_12.0")
+        .unwrap();
     assert!(cmd[i12] >= 0.263);
 }

@@ -52,11 +52,20 @@ fn time(name: &str, calls: usize, mut f: impl FnMut()) -> Figure {
 fn machine() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_else(|| std::env::consts::ARCH.to_string())
 }
 
-fn pipeline_figure(name: &str, config: &Config, registry: &Registry, calls: usize) -> Result<Figure, Error> {
+fn pipeline_figure(
+    name: &str,
+    config: &Config,
+    registry: &Registry,
+    calls: usize,
+) -> Result<Figure, Error> {
     let mut p = Pipeline::from_config(config, registry)?;
     let nz = p.source().input_dim();
     let mut cmd = vec![0.0; p.target_hand().n_actuators()];
@@ -71,10 +80,18 @@ fn pipeline_figure(name: &str, config: &Config, registry: &Registry, calls: usiz
     }))
 }
 
-fn fk_jacobian_figure(name: &str, hand: &dyn HandKinematics, calls: usize) -> Result<Figure, Error> {
+fn fk_jacobian_figure(
+    name: &str,
+    hand: &dyn HandKinematics,
+    calls: usize,
+) -> Result<Figure, Error> {
     let n = hand.n_actuators();
     let np = hand.reference_points().len();
-    let mut q: Vec<f64> = hand.actuators().iter().map(|a| 0.5 * (a.limits[0].max(-1.0) + a.limits[1].min(1.0))).collect();
+    let mut q: Vec<f64> = hand
+        .actuators()
+        .iter()
+        .map(|a| 0.5 * (a.limits[0].max(-1.0) + a.limits[1].min(1.0)))
+        .collect();
     let mut pts = vec![Point3::origin(); np];
     let mut j = faer::Mat::zeros(3 * np, n);
     hand.reference_positions(&q, &mut pts)?;
@@ -82,7 +99,7 @@ fn fk_jacobian_figure(name: &str, hand: &dyn HandKinematics, calls: usize) -> Re
     let mut k = 0u64;
     Ok(time(name, calls, || {
         k += 1;
-        q[0] += if k % 2 == 0 { 1e-6 } else { -1e-6 };
+        q[0] += if k.is_multiple_of(2) { 1e-6 } else { -1e-6 };
         let _ = black_box(hand.reference_positions(black_box(&q), &mut pts));
         let _ = black_box(hand.reference_jacobian(black_box(&q), j.as_mut()));
     }))
@@ -90,9 +107,12 @@ fn fk_jacobian_figure(name: &str, hand: &dyn HandKinematics, calls: usize) -> Re
 
 /// Runs every benchmark.
 pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
-    let calls = if quick { 2_000 } else { 100_000 };
+    let calls = if quick { 200 } else { 100_000 };
     let mut figures = Vec::new();
-    let santello = Config::parse(SANTELLO_ALLEGRO, "apps/synhand/configs/santello-allegro.toml")?;
+    let santello = Config::parse(
+        SANTELLO_ALLEGRO,
+        "apps/synhand/configs/santello-allegro.toml",
+    )?;
     figures.push(pipeline_figure(
         "pipeline step: paradigmatic hand, linear synergy decode (k=2) + joint-to-joint -> Allegro",
         &santello,
@@ -100,15 +120,34 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
         calls,
     )?);
     let demo = Config::parse(crate::demo::DEMO_CONFIG, crate::demo::DEMO_CONFIG_PATH)?;
-    figures.push(pipeline_figure("pipeline step: Xu hand, PCA decode (k=2) + joint-to-joint -> Allegro", &demo, registry, calls)?);
+    figures.push(pipeline_figure(
+        "pipeline step: Xu hand, PCA decode (k=2) + joint-to-joint -> Allegro",
+        &demo,
+        registry,
+        calls,
+    )?);
     let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
-    figures.push(fk_jacobian_figure("FK + Jacobian, 20-DoF paradigmatic hand (5 points, 15x20)", para.as_ref(), calls)?);
+    figures.push(fk_jacobian_figure(
+        "FK + Jacobian, 20-DoF paradigmatic hand (5 points, 15x20)",
+        para.as_ref(),
+        calls,
+    )?);
     let allegro = registry.build_hand(&Section::named(SectionKind::Source, "allegro"))?;
-    figures.push(fk_jacobian_figure("FK + Jacobian, Allegro URDF (4 points, 12x16)", allegro.as_ref(), calls)?);
+    figures.push(fk_jacobian_figure(
+        "FK + Jacobian, Allegro URDF (4 points, 12x16)",
+        allegro.as_ref(),
+        calls,
+    )?);
     Ok(BenchReport {
         machine: machine(),
-        cores: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
-        profile: if cfg!(debug_assertions) { "debug" } else { "release" },
+        cores: std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
+        profile: if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        },
         figures,
     })
 }

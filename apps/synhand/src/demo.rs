@@ -22,7 +22,13 @@ pub fn min_jerk(s: f64) -> f64 {
 
 /// A trajectory through `waypoints` (synergy coordinates): `move_s` seconds of minimum-jerk motion
 /// to each, then `hold_s` seconds holding it, sampled at `dt`.
-pub fn waypoint_trajectory(start: &[f64], waypoints: &[Vec<f64>], move_s: f64, hold_s: f64, dt: f64) -> Vec<Vec<f64>> {
+pub fn waypoint_trajectory(
+    start: &[f64],
+    waypoints: &[Vec<f64>],
+    move_s: f64,
+    hold_s: f64,
+    dt: f64,
+) -> Vec<Vec<f64>> {
     let mut out = Vec::new();
     let mut from = start.to_vec();
     let n_move = (move_s / dt).round() as usize;
@@ -72,14 +78,18 @@ pub fn run(out_dir: &Path, registry: &Registry) -> Result<DemoSummary, Error> {
     let mut pipe = Pipeline::from_config(&config, registry)?;
     let report = pipe.source().fit_report().unwrap_or_default();
     let source_hand = pipe.source_hand().clone();
-    let ds = registry.dataset("xu2015").ok_or_else(|| Error::io("xu2015", "the shipped dataset is not registered"))?;
+    let ds = registry
+        .dataset("xu2015")
+        .ok_or_else(|| Error::io("xu2015", "the shipped dataset is not registered"))?;
     let all = PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, source_hand.as_ref())?;
     let fit = reconstruct(pipe.source_mut(), &all, None)?;
     let grasps = all.select_sets(&[1])?;
     let k = pipe.source().synergy_dim();
     let mut waypoints = Vec::new();
     for n in 0..grasps.len() {
-        let q: Vec<f64> = (0..grasps.postures.nrows()).map(|r| grasps.postures[(r, n)]).collect();
+        let q: Vec<f64> = (0..grasps.postures.nrows())
+            .map(|r| grasps.postures[(r, n)])
+            .collect();
         let mut z = vec![0.0; k];
         pipe.source().encode(&q, &mut z)?;
         waypoints.push(z);
@@ -106,7 +116,12 @@ pub fn run(out_dir: &Path, registry: &Registry) -> Result<DemoSummary, Error> {
         }
     }
     let path = out_dir.join("commands.csv");
-    crate::io::write_commands(&path, &acts.iter().map(|a| a.name.clone()).collect::<Vec<_>>(), pipe.dt(), &rows)?;
+    crate::io::write_commands(
+        &path,
+        &acts.iter().map(|a| a.name.clone()).collect::<Vec<_>>(),
+        pipe.dt(),
+        &rows,
+    )?;
     Ok(DemoSummary {
         config: DEMO_CONFIG_PATH.into(),
         source_hand: source_hand.name().into(),
@@ -116,7 +131,12 @@ pub fn run(out_dir: &Path, registry: &Registry) -> Result<DemoSummary, Error> {
         components: k,
         eta: report["eta"].as_f64().unwrap_or(f64::NAN),
         xi_deg: fit.xi_deg,
-        grasps_visited: grasps.labels.iter().zip(grasps.metadata("label").unwrap_or(&[])).map(|(a, b)| format!("{a} {b}")).collect(),
+        grasps_visited: grasps
+            .labels
+            .iter()
+            .zip(grasps.metadata("label").unwrap_or(&[]))
+            .map(|(a, b)| format!("{a} {b}"))
+            .collect(),
         steps: rows.len(),
         duration_s: rows.len() as f64 * pipe.dt(),
         steps_clamped: clamped,

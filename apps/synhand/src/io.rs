@@ -11,8 +11,16 @@ use synhand_core::Error;
 /// Reads an inputs CSV; returns one row per step, columns in `names` order.
 pub fn read_inputs(path: &Path, names: &[String]) -> Result<Vec<Vec<f64>>, Error> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut rdr = csv::ReaderBuilder::new().comment(Some(b'#')).trim(csv::Trim::All).from_reader(text.as_bytes());
-    let header: Vec<String> = rdr.headers().map_err(|e| Error::io(path, e))?.iter().map(|s| s.to_string()).collect();
+    let mut rdr = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| Error::io(path, e))?
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     let mut cols = Vec::with_capacity(names.len());
     for n in names {
         match header.iter().position(|h| h == n) {
@@ -27,7 +35,10 @@ pub fn read_inputs(path: &Path, names: &[String]) -> Result<Vec<Vec<f64>>, Error
     }
     for h in &header {
         if !names.contains(h) && h != "t" {
-            return Err(Error::io(path, format!("line 1: unknown column `{h}`; expected {names:?} and optionally `t`")));
+            return Err(Error::io(
+                path,
+                format!("line 1: unknown column `{h}`; expected {names:?} and optionally `t`"),
+            ));
         }
     }
     let mut rows = Vec::new();
@@ -37,7 +48,12 @@ pub fn read_inputs(path: &Path, names: &[String]) -> Result<Vec<Vec<f64>>, Error
         let mut row = Vec::with_capacity(cols.len());
         for (&c, n) in cols.iter().zip(names) {
             let s = &rec[c];
-            row.push(s.parse::<f64>().map_err(|_| Error::io(path, format!("line {line}: column `{n}`: `{s}` is not a number")))?);
+            row.push(s.parse::<f64>().map_err(|_| {
+                Error::io(
+                    path,
+                    format!("line {line}: column `{n}`: `{s}` is not a number"),
+                )
+            })?);
         }
         rows.push(row);
     }
@@ -45,7 +61,12 @@ pub fn read_inputs(path: &Path, names: &[String]) -> Result<Vec<Vec<f64>>, Error
 }
 
 /// Writes commands as CSV.
-pub fn write_commands(path: &Path, actuators: &[String], dt: f64, rows: &[Vec<f64>]) -> Result<(), Error> {
+pub fn write_commands(
+    path: &Path,
+    actuators: &[String],
+    dt: f64,
+    rows: &[Vec<f64>],
+) -> Result<(), Error> {
     if let Some(d) = path.parent() {
         if !d.as_os_str().is_empty() {
             std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;

@@ -5,10 +5,17 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use synhand::{bench, demo, io, registry, show};
-use synhand_core::{reconstruct, AngleUnit, Config, Error, Pipeline, PostureSet, Section, SectionKind, SynergySource};
+use synhand_core::{
+    reconstruct, AngleUnit, Config, Error, Pipeline, PostureSet, Section, SectionKind,
+    SynergySource,
+};
 
 #[derive(Parser)]
-#[command(name = "synhand", version, about = "Device-independent synergy control of robot hands")]
+#[command(
+    name = "synhand",
+    version,
+    about = "Device-independent synergy control of robot hands"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -127,7 +134,9 @@ fn run(cli: Cli) -> Result<(), Error> {
                 println!("  {:<16} {} (hand `{}`)", d.name, d.description, d.hand);
             }
         }
-        Command::Hand { what: HandCommand::Show { hand, json } } => {
+        Command::Hand {
+            what: HandCommand::Show { hand, json },
+        } => {
             let h = show::resolve_hand(&hand, &reg)?;
             let s = show::summarize(h.as_ref())?;
             if json {
@@ -144,41 +153,68 @@ fn run(cli: Cli) -> Result<(), Error> {
             println!("# resolved config:");
             print!("{}", c.resolved());
         }
-        Command::Fit { config, output, json } => {
+        Command::Fit {
+            config,
+            output,
+            json,
+        } => {
             let c = Config::load(&config)?;
             let hand = reg.build_hand(&c.source)?;
             let src = reg.build_synergy(&c.synergy, &hand)?;
-            let model = src.model_json().ok_or_else(|| Error::io(&config, format!("method `{}` has no fitted model to save", src.method())))?;
+            let model = src.model_json().ok_or_else(|| {
+                Error::io(
+                    &config,
+                    format!("method `{}` has no fitted model to save", src.method()),
+                )
+            })?;
             if let Some(o) = &output {
-                std::fs::write(o, serde_json::to_string_pretty(&model).unwrap_or_default()).map_err(|e| Error::io(o, e))?;
+                std::fs::write(o, serde_json::to_string_pretty(&model).unwrap_or_default())
+                    .map_err(|e| Error::io(o, e))?;
             }
             let report = src.fit_report().unwrap_or(json!({}));
             if json {
                 print_json(&json!({ "config": config, "model": output, "fit": report }));
             } else {
                 println!("fitted `{}` on hand `{}`", src.method(), hand.name());
-                println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).unwrap_or_default()
+                );
                 if let Some(o) = output {
                     println!("model written to {}", o.display());
                 }
             }
         }
-        Command::Eval { source, data, units, sets, within_limits, json } => {
-            let (hand, mut src): (_, Box<dyn SynergySource>) = if source.extension().and_then(|e| e.to_str()) == Some("json") {
-                let text = std::fs::read_to_string(&source).map_err(|e| Error::io(&source, e))?;
-                let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::io(&source, e))?;
-                let hand_name = v["hand"].as_str().ok_or_else(|| Error::io(&source, "the model names no `hand`"))?;
-                let hand = reg.build_hand(&Section::named(SectionKind::Source, hand_name))?;
-                let src = synhand_pca::PcaSource::load(&source, hand.as_ref())?;
-                (hand, Box::new(src))
-            } else {
-                let c = Config::load(&source)?;
-                let hand = reg.build_hand(&c.source)?;
-                let src = reg.build_synergy(&c.synergy, &hand)?;
-                (hand, src)
-            };
+        Command::Eval {
+            source,
+            data,
+            units,
+            sets,
+            within_limits,
+            json,
+        } => {
+            let (hand, mut src): (_, Box<dyn SynergySource>) =
+                if source.extension().and_then(|e| e.to_str()) == Some("json") {
+                    let text =
+                        std::fs::read_to_string(&source).map_err(|e| Error::io(&source, e))?;
+                    let v: serde_json::Value =
+                        serde_json::from_str(&text).map_err(|e| Error::io(&source, e))?;
+                    let hand_name = v["hand"]
+                        .as_str()
+                        .ok_or_else(|| Error::io(&source, "the model names no `hand`"))?;
+                    let hand = reg.build_hand(&Section::named(SectionKind::Source, hand_name))?;
+                    let src = synhand_pca::PcaSource::load(&source, hand.as_ref())?;
+                    (hand, Box::new(src))
+                } else {
+                    let c = Config::load(&source)?;
+                    let hand = reg.build_hand(&c.source)?;
+                    let src = reg.build_synergy(&c.synergy, &hand)?;
+                    (hand, src)
+                };
             let set = match reg.dataset(&data) {
-                Some(ds) => PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand.as_ref())?,
+                Some(ds) => {
+                    PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand.as_ref())?
+                }
                 None => {
                     let u = match units.as_deref() {
                         Some("deg") => AngleUnit::Deg,
@@ -207,7 +243,17 @@ fn run(cli: Cli) -> Result<(), Error> {
                     "errors": r.errors_rad.iter().map(|(l, e)| json!({"posture": l, "error_rad": e, "error_deg": e.to_degrees()})).collect::<Vec<_>>(),
                 }));
             } else {
-                println!("{} on `{}`: {} postures{}", src.method(), hand.name(), set.len(), if within_limits { ", encoded within the joint limits (Eq. 19)" } else { "" });
+                println!(
+                    "{} on `{}`: {} postures{}",
+                    src.method(),
+                    hand.name(),
+                    set.len(),
+                    if within_limits {
+                        ", encoded within the joint limits (Eq. 19)"
+                    } else {
+                        ""
+                    }
+                );
                 if let Some(e) = report.get("eta") {
                     println!("eta = {e}");
                 }
@@ -217,7 +263,11 @@ fn run(cli: Cli) -> Result<(), Error> {
                 println!("xi = {:.3} deg ({:.5} rad)", r.xi_deg, r.xi_rad);
             }
         }
-        Command::Map { config, input, output } => {
+        Command::Map {
+            config,
+            input,
+            output,
+        } => {
             let c = Config::load(&config)?;
             let mut p = Pipeline::from_config(&c, &reg)?;
             let names = p.source().input_names().to_vec();
@@ -226,13 +276,26 @@ fn run(cli: Cli) -> Result<(), Error> {
             let mut rows = Vec::with_capacity(inputs.len());
             let mut clamped = 0;
             for (i, u) in inputs.iter().enumerate() {
-                let r = p.step(u, &mut cmd).map_err(|e| Error::io(&input, format!("data row {}: {e}", i + 1)))?;
+                let r = p
+                    .step(u, &mut cmd)
+                    .map_err(|e| Error::io(&input, format!("data row {}: {e}", i + 1)))?;
                 clamped += (r.clamped > 0) as usize;
                 rows.push(cmd.clone());
             }
-            let acts: Vec<String> = p.target_hand().actuators().iter().map(|a| a.name.clone()).collect();
+            let acts: Vec<String> = p
+                .target_hand()
+                .actuators()
+                .iter()
+                .map(|a| a.name.clone())
+                .collect();
             io::write_commands(&output, &acts, p.dt(), &rows)?;
-            println!("{} steps -> {} ({} steps clamped to the limits of `{}`)", rows.len(), output.display(), clamped, p.target_hand().name());
+            println!(
+                "{} steps -> {} ({} steps clamped to the limits of `{}`)",
+                rows.len(),
+                output.display(),
+                clamped,
+                p.target_hand().name()
+            );
         }
         Command::Demo { output, json } => {
             let s = demo::run(&output, &reg)?;
@@ -241,7 +304,11 @@ fn run(cli: Cli) -> Result<(), Error> {
             } else {
                 println!("synhand demo ({})", s.config);
                 println!("  {} synergies of `{}` fitted by {} on {} postures: eta = {:.2}%, xi = {:.2} deg", s.components, s.source_hand, s.method, s.postures_fitted, 100.0 * s.eta, s.xi_deg);
-                println!("  trajectory through {} encoded grasps: {}", s.grasps_visited.len(), s.grasps_visited.join(", "));
+                println!(
+                    "  trajectory through {} encoded grasps: {}",
+                    s.grasps_visited.len(),
+                    s.grasps_visited.join(", ")
+                );
                 println!("  mapped joint to joint onto `{}`: {} steps ({:.2} s at 1 kHz), {} steps clamped, max limit violation {}", s.target_hand, s.steps, s.duration_s, s.steps_clamped, s.max_limit_violation);
                 println!("  mean step time {:.2} us", s.mean_step_us);
                 println!("  commands written to {}", s.commands);
@@ -252,9 +319,15 @@ fn run(cli: Cli) -> Result<(), Error> {
             if json {
                 print_json(&r);
             } else {
-                println!("machine: {} ({} cores), {} build", r.machine, r.cores, r.profile);
+                println!(
+                    "machine: {} ({} cores), {} build",
+                    r.machine, r.cores, r.profile
+                );
                 for f in &r.figures {
-                    println!("  {:<90} median {:>9.1} ns  min {:>9.1} ns", f.name, f.median_ns, f.min_ns);
+                    println!(
+                        "  {:<90} median {:>9.1} ns  min {:>9.1} ns",
+                        f.name, f.median_ns, f.min_ns
+                    );
                 }
             }
         }

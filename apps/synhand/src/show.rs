@@ -52,7 +52,11 @@ pub fn resolve_hand(what: &str, registry: &Registry) -> Result<Arc<dyn HandKinem
     }
     if what.ends_with(".toml") {
         let c = Config::load(p)?;
-        let sec = if c.target.explicit { &c.target } else { &c.source };
+        let sec = if c.target.explicit {
+            &c.target
+        } else {
+            &c.source
+        };
         return registry.build_hand(sec);
     }
     registry.build_hand(&Section::named(SectionKind::Target, what))
@@ -84,7 +88,10 @@ pub fn summarize(hand: &dyn HandKinematics) -> Result<HandSummary, Error> {
                 lower: j.limits[0],
                 upper: j.limits[1],
                 coupling: (j.mimic || j.coupling.is_coupled()).then(|| {
-                    format!("= {} * {} + {}", j.coupling.multiplier, acts[j.coupling.actuator].name, j.coupling.offset)
+                    format!(
+                        "= {} * {} + {}",
+                        j.coupling.multiplier, acts[j.coupling.actuator].name, j.coupling.offset
+                    )
                 }),
             })
             .collect(),
@@ -98,14 +105,24 @@ pub fn summarize(hand: &dyn HandKinematics) -> Result<HandSummary, Error> {
                 xyz: [p.x, p.y, p.z],
             })
             .collect(),
-        zero_outside_limits: acts.iter().filter(|a| a.limits[0] > 0.0 || a.limits[1] < 0.0).map(|a| a.name.clone()).collect(),
+        zero_outside_limits: acts
+            .iter()
+            .filter(|a| a.limits[0] > 0.0 || a.limits[1] < 0.0)
+            .map(|a| a.name.clone())
+            .collect(),
     })
 }
 
 /// The summary as text.
 pub fn render(s: &HandSummary) -> String {
     let mut o = String::new();
-    o.push_str(&format!("hand `{}`: {} actuators, {} joints, {} reference points\n", s.name, s.actuators.len(), s.joints.len(), s.reference_points_at_zero.len()));
+    o.push_str(&format!(
+        "hand `{}`: {} actuators, {} joints, {} reference points\n",
+        s.name,
+        s.actuators.len(),
+        s.joints.len(),
+        s.reference_points_at_zero.len()
+    ));
     o.push_str("\nactuators (limits in rad | deg)\n");
     for a in &s.actuators {
         o.push_str(&format!(
@@ -120,17 +137,30 @@ pub fn render(s: &HandSummary) -> String {
     }
     o.push_str("\njoints\n");
     for j in &s.joints {
-        o.push_str(&format!("  {:<22} {:<10} [{:>8.4}, {:>8.4}] {}\n", j.name, j.kind, j.lower, j.upper, j.coupling.as_deref().unwrap_or("")));
+        o.push_str(&format!(
+            "  {:<22} {:<10} [{:>8.4}, {:>8.4}] {}\n",
+            j.name,
+            j.kind,
+            j.lower,
+            j.upper,
+            j.coupling.as_deref().unwrap_or("")
+        ));
     }
     o.push_str("\nreference points at q = 0 (m, hand base frame)\n");
     for p in &s.reference_points_at_zero {
-        o.push_str(&format!("  {:<22} on {:<22} ({:>9.5}, {:>9.5}, {:>9.5})\n", p.name, p.link, p.xyz[0], p.xyz[1], p.xyz[2]));
+        o.push_str(&format!(
+            "  {:<22} on {:<22} ({:>9.5}, {:>9.5}, {:>9.5})\n",
+            p.name, p.link, p.xyz[0], p.xyz[1], p.xyz[2]
+        ));
     }
     if s.reference_points_at_zero.is_empty() {
         o.push_str("  (none: a joint-space hand)\n");
     }
     if !s.zero_outside_limits.is_empty() {
-        o.push_str(&format!("\nnote: q = 0 lies outside the limits of {:?}\n", s.zero_outside_limits));
+        o.push_str(&format!(
+            "\nnote: q = 0 lies outside the limits of {:?}\n",
+            s.zero_outside_limits
+        ));
     }
     o
 }

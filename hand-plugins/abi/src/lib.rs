@@ -61,17 +61,36 @@ pub struct ReferencePoint {
     pub offset: [f64; 3],
 }
 
-pub type CreateFn = unsafe extern "C" fn(config_json: *const c_char, err: *mut c_char, err_len: usize) -> *mut c_void;
+pub type CreateFn = unsafe extern "C" fn(
+    config_json: *const c_char,
+    err: *mut c_char,
+    err_len: usize,
+) -> *mut c_void;
 pub type DestroyFn = unsafe extern "C" fn(hand: *mut c_void);
 pub type NameFn = unsafe extern "C" fn(hand: *mut c_void) -> *const c_char;
 pub type CountFn = unsafe extern "C" fn(hand: *mut c_void) -> usize;
 pub type ActuatorFn = unsafe extern "C" fn(hand: *mut c_void, i: usize, out: *mut Actuator) -> i32;
 pub type JointFn = unsafe extern "C" fn(hand: *mut c_void, i: usize, out: *mut Joint) -> i32;
-pub type ReferencePointFn = unsafe extern "C" fn(hand: *mut c_void, i: usize, out: *mut ReferencePoint) -> i32;
-pub type PositionsFn = unsafe extern "C" fn(hand: *mut c_void, q_a: *const f64, n_a: usize, out_xyz: *mut f64, n_out: usize) -> i32;
+pub type ReferencePointFn =
+    unsafe extern "C" fn(hand: *mut c_void, i: usize, out: *mut ReferencePoint) -> i32;
+pub type PositionsFn = unsafe extern "C" fn(
+    hand: *mut c_void,
+    q_a: *const f64,
+    n_a: usize,
+    out_xyz: *mut f64,
+    n_out: usize,
+) -> i32;
 /// Element `(r, c)` goes to `out[r * row_stride + c * col_stride]`.
-pub type JacobianFn =
-    unsafe extern "C" fn(hand: *mut c_void, q_a: *const f64, n_a: usize, out: *mut f64, rows: usize, cols: usize, row_stride: isize, col_stride: isize) -> i32;
+pub type JacobianFn = unsafe extern "C" fn(
+    hand: *mut c_void,
+    q_a: *const f64,
+    n_a: usize,
+    out: *mut f64,
+    rows: usize,
+    cols: usize,
+    row_stride: isize,
+    col_stride: isize,
+) -> i32;
 
 /// The function table a plugin exports.
 #[repr(C)]

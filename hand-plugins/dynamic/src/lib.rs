@@ -95,13 +95,19 @@ impl DynamicHand {
             return Err(perr(path, "no such file"));
         }
         // SAFETY: loading a library runs its initialisers; that is the contract of a plugin.
-        let library = unsafe { Library::new(path) }.map_err(|e| perr(path, format!("cannot be loaded as a shared library: {e}")))?;
+        let library = unsafe { Library::new(path) }
+            .map_err(|e| perr(path, format!("cannot be loaded as a shared library: {e}")))?;
         let library = Arc::new(library);
         // SAFETY: the symbol's type is fixed by the ABI; it is only called if present.
         let version = unsafe {
             let f = library
                 .get::<unsafe extern "C" fn() -> u32>(abi::VERSION_SYMBOL)
-                .map_err(|_| perr(path, "not a synhand hand plugin: it does not export `synhand_hand_abi_version`"))?;
+                .map_err(|_| {
+                    perr(
+                        path,
+                        "not a synhand hand plugin: it does not export `synhand_hand_abi_version`",
+                    )
+                })?;
             f()
         };
         if version != abi::ABI_VERSION {
@@ -114,7 +120,12 @@ impl DynamicHand {
         let table = unsafe {
             let f = library
                 .get::<unsafe extern "C" fn() -> *const abi::HandVTable>(abi::PLUGIN_SYMBOL)
-                .map_err(|_| perr(path, "missing symbol `synhand_hand_plugin` (a version-1 plugin must export it)"))?;
+                .map_err(|_| {
+                    perr(
+                        path,
+                        "missing symbol `synhand_hand_plugin` (a version-1 plugin must export it)",
+                    )
+                })?;
             f()
         };
         if table.is_null() {
@@ -122,7 +133,9 @@ impl DynamicHand {
         }
         // SAFETY: non-null and of the agreed layout; we only read the first two fields before the size check.
         let (abi_version, size) = unsafe { ((*table).abi_version, (*table).struct_size) };
-        if abi_version != abi::ABI_VERSION || size as usize != std::mem::size_of::<abi::HandVTable>() {
+        if abi_version != abi::ABI_VERSION
+            || size as usize != std::mem::size_of::<abi::HandVTable>()
+        {
             return Err(perr(
                 path,
                 format!(
@@ -133,13 +146,22 @@ impl DynamicHand {
             ));
         }
         let vtable = unsafe { *table };
-        let cfg = CString::new(config.to_string()).map_err(|_| perr(path, "the config holds a NUL byte"))?;
+        let cfg = CString::new(config.to_string())
+            .map_err(|_| perr(path, "the config holds a NUL byte"))?;
         let mut err = vec![0 as c_char; 1024];
         // SAFETY: valid NUL-terminated config, a writable error buffer of the given length.
         let handle = unsafe { (vtable.create)(cfg.as_ptr(), err.as_mut_ptr(), err.len()) };
         if handle.is_null() {
-            let msg = unsafe { CStr::from_ptr(err.as_ptr()) }.to_string_lossy().into_owned();
-            return Err(perr(path, format!("the plugin refused to create a hand: {}", if msg.is_empty() { "(no message)" } else { &msg })));
+            let msg = unsafe { CStr::from_ptr(err.as_ptr()) }
+                .to_string_lossy()
+                .into_owned();
+            return Err(perr(
+                path,
+                format!(
+                    "the plugin refused to create a hand: {}",
+                    if msg.is_empty() { "(no message)" } else { &msg }
+                ),
+            ));
         }
         let mut hand = DynamicHand {
             vtable,
@@ -166,15 +188,26 @@ impl DynamicHand {
             let nj = (v.n_joints)(h);
             let nr = (v.n_reference_points)(h);
             if na == 0 || nj < na || na > 1024 || nj > 4096 || nr > 1024 {
-                return Err(perr(&p, format!("implausible sizes: {na} actuators, {nj} joints, {nr} reference points")));
+                return Err(perr(
+                    &p,
+                    format!(
+                        "implausible sizes: {na} actuators, {nj} joints, {nr} reference points"
+                    ),
+                ));
             }
             let mut act_kinds = Vec::with_capacity(na);
             for i in 0..na {
-                let mut a = abi::Actuator { name: std::ptr::null(), kind: 0 };
+                let mut a = abi::Actuator {
+                    name: std::ptr::null(),
+                    kind: 0,
+                };
                 if (v.actuator)(h, i, &mut a) != abi::OK {
                     return Err(perr(&p, format!("actuator({i}) failed")));
                 }
-                act_kinds.push((c_string(&p, a.name, &format!("actuator {i}'s name"))?, kind(&p, a.kind, &format!("actuator {i}"))?));
+                act_kinds.push((
+                    c_string(&p, a.name, &format!("actuator {i}'s name"))?,
+                    kind(&p, a.kind, &format!("actuator {i}"))?,
+                ));
             }
             for i in 0..nj {
                 let mut j = abi::Joint {
@@ -192,11 +225,26 @@ impl DynamicHand {
                 let name = c_string(&p, j.name, &format!("joint {i}'s name"))?;
                 let k = kind(&p, j.kind, &format!("joint `{name}`"))?;
                 if j.actuator as usize >= na {
-                    return Err(perr(&p, format!("joint `{name}` is driven by actuator {}, but there are {na}", j.actuator)));
+                    return Err(perr(
+                        &p,
+                        format!(
+                            "joint `{name}` is driven by actuator {}, but there are {na}",
+                            j.actuator
+                        ),
+                    ));
                 }
-                let limits = if k == JointKind::Continuous { [f64::NEG_INFINITY, f64::INFINITY] } else { [j.lower, j.upper] };
-                if k != JointKind::Continuous && !(limits[0].is_finite() && limits[1].is_finite() && limits[0] <= limits[1]) {
-                    return Err(perr(&p, format!("joint `{name}` has limits [{}, {}]", limits[0], limits[1])));
+                let limits = if k == JointKind::Continuous {
+                    [f64::NEG_INFINITY, f64::INFINITY]
+                } else {
+                    [j.lower, j.upper]
+                };
+                if k != JointKind::Continuous
+                    && !(limits[0].is_finite() && limits[1].is_finite() && limits[0] <= limits[1])
+                {
+                    return Err(perr(
+                        &p,
+                        format!("joint `{name}` has limits [{}, {}]", limits[0], limits[1]),
+                    ));
                 }
                 let coupling = Coupling {
                     actuator: j.actuator as usize,
@@ -204,10 +252,21 @@ impl DynamicHand {
                     offset: j.offset,
                 };
                 let mimic = act_kinds[j.actuator as usize].0 != name;
-                self.joints.push(JointInfo { name, kind: k, limits, coupling, mimic });
+                self.joints.push(JointInfo {
+                    name,
+                    kind: k,
+                    limits,
+                    coupling,
+                    mimic,
+                });
             }
-            let lims = actuator_limits(&self.name, &self.joints, na).map_err(|e| perr(&p, e.to_string()))?;
-            self.actuators = act_kinds.into_iter().zip(lims).map(|((name, kind), limits)| ActuatorInfo { name, kind, limits }).collect();
+            let lims = actuator_limits(&self.name, &self.joints, na)
+                .map_err(|e| perr(&p, e.to_string()))?;
+            self.actuators = act_kinds
+                .into_iter()
+                .zip(lims)
+                .map(|((name, kind), limits)| ActuatorInfo { name, kind, limits })
+                .collect();
             for i in 0..nr {
                 let mut r = abi::ReferencePoint {
                     name: std::ptr::null(),
@@ -235,7 +294,14 @@ impl DynamicHand {
     fn call_failed(&self, what: &str, code: i32) -> HandError {
         perr(
             &self.library_path,
-            format!("{what} failed with code {code}{}", if code == abi::ERR_PANIC { " (the plugin panicked)" } else { "" }),
+            format!(
+                "{what} failed with code {code}{}",
+                if code == abi::ERR_PANIC {
+                    " (the plugin panicked)"
+                } else {
+                    ""
+                }
+            ),
         )
     }
 }
@@ -254,32 +320,82 @@ impl HandKinematics for DynamicHand {
         &self.reference_points
     }
     fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
-        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
-        check_len(&self.name, "reference point buffer", out.len(), self.reference_points.len())?;
+        check_len(
+            &self.name,
+            "actuator vector",
+            q_a.len(),
+            self.actuators.len(),
+        )?;
+        check_len(
+            &self.name,
+            "reference point buffer",
+            out.len(),
+            self.reference_points.len(),
+        )?;
         // SAFETY: Point3<f64> is #[repr(C)] over [f64; 3], so `out` is 3·len contiguous doubles.
-        let code = unsafe { (self.vtable.reference_positions)(self.handle, q_a.as_ptr(), q_a.len(), out.as_mut_ptr() as *mut f64, 3 * out.len()) };
+        let code = unsafe {
+            (self.vtable.reference_positions)(
+                self.handle,
+                q_a.as_ptr(),
+                q_a.len(),
+                out.as_mut_ptr() as *mut f64,
+                3 * out.len(),
+            )
+        };
         if code != abi::OK {
             return Err(self.call_failed("reference_positions", code));
         }
         if out.iter().any(|p| !p.coords.iter().all(|v| v.is_finite())) {
-            return Err(perr(&self.library_path, "reference_positions returned a non-finite value"));
+            return Err(perr(
+                &self.library_path,
+                "reference_positions returned a non-finite value",
+            ));
         }
         Ok(())
     }
     fn reference_jacobian(&self, q_a: &[f64], out: faer::MatMut<'_, f64>) -> Result<(), HandError> {
-        check_len(&self.name, "actuator vector", q_a.len(), self.actuators.len())?;
-        check_len(&self.name, "Jacobian rows", out.nrows(), 3 * self.reference_points.len())?;
-        check_len(&self.name, "Jacobian columns", out.ncols(), self.actuators.len())?;
+        check_len(
+            &self.name,
+            "actuator vector",
+            q_a.len(),
+            self.actuators.len(),
+        )?;
+        check_len(
+            &self.name,
+            "Jacobian rows",
+            out.nrows(),
+            3 * self.reference_points.len(),
+        )?;
+        check_len(
+            &self.name,
+            "Jacobian columns",
+            out.ncols(),
+            self.actuators.len(),
+        )?;
         let (rows, cols, rs, cs) = (out.nrows(), out.ncols(), out.row_stride(), out.col_stride());
         // SAFETY: the strides and sizes are those of `out`, which we hold mutably.
-        let code = unsafe { (self.vtable.reference_jacobian)(self.handle, q_a.as_ptr(), q_a.len(), out.as_ptr_mut(), rows, cols, rs, cs) };
+        let code = unsafe {
+            (self.vtable.reference_jacobian)(
+                self.handle,
+                q_a.as_ptr(),
+                q_a.len(),
+                out.as_ptr_mut(),
+                rows,
+                cols,
+                rs,
+                cs,
+            )
+        };
         if code != abi::OK {
             return Err(self.call_failed("reference_jacobian", code));
         }
         for c in 0..cols {
             for r in 0..rows {
                 if !out[(r, c)].is_finite() {
-                    return Err(perr(&self.library_path, "reference_jacobian returned a non-finite value"));
+                    return Err(perr(
+                        &self.library_path,
+                        "reference_jacobian returned a non-finite value",
+                    ));
                 }
             }
         }
@@ -309,7 +425,8 @@ impl Plugin for DynamicHandsPlugin {
             Box::new(|ctx: &HandContext<'_>| {
                 let p: DynamicHandParams = ctx.section.params()?;
                 let path = ctx.section.resolve_path(&p.library);
-                let cfg = serde_json::to_value(&p.config).map_err(|e| ctx.section.error("config", e.to_string()))?;
+                let cfg = serde_json::to_value(&p.config)
+                    .map_err(|e| ctx.section.error("config", e.to_string()))?;
                 Ok(Arc::new(DynamicHand::load(&path, &cfg)?) as Arc<dyn HandKinematics>)
             }),
         );

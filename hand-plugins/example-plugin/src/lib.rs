@@ -21,7 +21,12 @@ struct Gripper {
 
 const NAME: &CStr = c"example-gripper";
 const ACTUATORS: [&CStr; 2] = [c"left_proximal", c"right_proximal"];
-const JOINTS: [&CStr; 4] = [c"left_proximal", c"left_distal", c"right_proximal", c"right_distal"];
+const JOINTS: [&CStr; 4] = [
+    c"left_proximal",
+    c"left_distal",
+    c"right_proximal",
+    c"right_distal",
+];
 const TIPS: [&CStr; 2] = [c"left_tip", c"right_tip"];
 const LINKS: [&CStr; 2] = [c"left_distal_link", c"right_distal_link"];
 
@@ -38,20 +43,36 @@ impl Gripper {
         let s = Self::side(f);
         let q12 = q1 + self.coupling * q1;
         let y0 = -s * self.width / 2.0;
-        [0.0, y0 + s * (self.l1 * q1.sin() + self.l2 * q12.sin()), self.l1 * q1.cos() + self.l2 * q12.cos()]
+        [
+            0.0,
+            y0 + s * (self.l1 * q1.sin() + self.l2 * q12.sin()),
+            self.l1 * q1.cos() + self.l2 * q12.cos(),
+        ]
     }
     fn dtip(&self, f: usize, q1: f64) -> [f64; 3] {
         let s = Self::side(f);
         let k = 1.0 + self.coupling;
         let q12 = k * q1;
-        [0.0, s * (self.l1 * q1.cos() + k * self.l2 * q12.cos()), -(self.l1 * q1.sin() + k * self.l2 * q12.sin())]
+        [
+            0.0,
+            s * (self.l1 * q1.cos() + k * self.l2 * q12.cos()),
+            -(self.l1 * q1.sin() + k * self.l2 * q12.sin()),
+        ]
     }
 }
 
-unsafe extern "C" fn create(config: *const c_char, err: *mut c_char, err_len: usize) -> *mut c_void {
+unsafe extern "C" fn create(
+    config: *const c_char,
+    err: *mut c_char,
+    err_len: usize,
+) -> *mut c_void {
     let mut out: *mut c_void = std::ptr::null_mut();
     abi::guard(|| {
-        let text = if config.is_null() { "{}" } else { CStr::from_ptr(config).to_str().unwrap_or("") };
+        let text = if config.is_null() {
+            "{}"
+        } else {
+            CStr::from_ptr(config).to_str().unwrap_or("")
+        };
         let v: serde_json::Value = match serde_json::from_str(text) {
             Ok(v) => v,
             Err(e) => {
@@ -59,11 +80,19 @@ unsafe extern "C" fn create(config: *const c_char, err: *mut c_char, err_len: us
                 return abi::ERR_ARGUMENT;
             }
         };
-        let mut g = Gripper { l1: 0.05, l2: 0.04, width: 0.06, coupling: 0.8 };
+        let mut g = Gripper {
+            l1: 0.05,
+            l2: 0.04,
+            width: 0.06,
+            coupling: 0.8,
+        };
         if let Some(obj) = v.as_object() {
             for (k, val) in obj {
                 let ok = match k.as_str() {
-                    "finger_length" => match val.as_array().map(|a| a.iter().filter_map(|x| x.as_f64()).collect::<Vec<_>>()) {
+                    "finger_length" => match val
+                        .as_array()
+                        .map(|a| a.iter().filter_map(|x| x.as_f64()).collect::<Vec<_>>())
+                    {
                         Some(a) if a.len() == 2 && a.iter().all(|x| *x > 0.0) => {
                             g.l1 = a[0];
                             g.l2 = a[1];
@@ -74,12 +103,22 @@ unsafe extern "C" fn create(config: *const c_char, err: *mut c_char, err_len: us
                     "width" => val.as_f64().map(|w| g.width = w).is_some(),
                     "coupling" => val.as_f64().map(|c| g.coupling = c).is_some(),
                     _ => {
-                        abi::write_error(err, err_len, &format!("unknown config key `{k}`; expected finger_length, width, coupling"));
+                        abi::write_error(
+                            err,
+                            err_len,
+                            &format!(
+                                "unknown config key `{k}`; expected finger_length, width, coupling"
+                            ),
+                        );
                         return abi::ERR_ARGUMENT;
                     }
                 };
                 if !ok {
-                    abi::write_error(err, err_len, &format!("config key `{k}` has a bad value: {val}"));
+                    abi::write_error(
+                        err,
+                        err_len,
+                        &format!("config key `{k}` has a bad value: {val}"),
+                    );
                     return abi::ERR_ARGUMENT;
                 }
             }
@@ -116,7 +155,10 @@ unsafe extern "C" fn actuator(_h: *mut c_void, i: usize, out: *mut abi::Actuator
     if i >= 2 || out.is_null() {
         return abi::ERR_ARGUMENT;
     }
-    *out = abi::Actuator { name: ACTUATORS[i].as_ptr(), kind: abi::KIND_REVOLUTE };
+    *out = abi::Actuator {
+        name: ACTUATORS[i].as_ptr(),
+        kind: abi::KIND_REVOLUTE,
+    };
     abi::OK
 }
 
@@ -138,15 +180,29 @@ unsafe extern "C" fn joint(h: *mut c_void, i: usize, out: *mut abi::Joint) -> i3
     abi::OK
 }
 
-unsafe extern "C" fn reference_point(_h: *mut c_void, i: usize, out: *mut abi::ReferencePoint) -> i32 {
+unsafe extern "C" fn reference_point(
+    _h: *mut c_void,
+    i: usize,
+    out: *mut abi::ReferencePoint,
+) -> i32 {
     if i >= 2 || out.is_null() {
         return abi::ERR_ARGUMENT;
     }
-    *out = abi::ReferencePoint { name: TIPS[i].as_ptr(), link: LINKS[i].as_ptr(), offset: [0.0; 3] };
+    *out = abi::ReferencePoint {
+        name: TIPS[i].as_ptr(),
+        link: LINKS[i].as_ptr(),
+        offset: [0.0; 3],
+    };
     abi::OK
 }
 
-unsafe extern "C" fn reference_positions(h: *mut c_void, q: *const f64, n_a: usize, out: *mut f64, n_out: usize) -> i32 {
+unsafe extern "C" fn reference_positions(
+    h: *mut c_void,
+    q: *const f64,
+    n_a: usize,
+    out: *mut f64,
+    n_out: usize,
+) -> i32 {
     abi::guard(|| {
         if h.is_null() || q.is_null() || out.is_null() || n_a != 2 || n_out != 6 {
             return abi::ERR_ARGUMENT;
@@ -161,7 +217,16 @@ unsafe extern "C" fn reference_positions(h: *mut c_void, q: *const f64, n_a: usi
     })
 }
 
-unsafe extern "C" fn reference_jacobian(h: *mut c_void, q: *const f64, n_a: usize, out: *mut f64, rows: usize, cols: usize, rs: isize, cs: isize) -> i32 {
+unsafe extern "C" fn reference_jacobian(
+    h: *mut c_void,
+    q: *const f64,
+    n_a: usize,
+    out: *mut f64,
+    rows: usize,
+    cols: usize,
+    rs: isize,
+    cs: isize,
+) -> i32 {
     abi::guard(|| {
         if h.is_null() || q.is_null() || out.is_null() || n_a != 2 || rows != 6 || cols != 2 {
             return abi::ERR_ARGUMENT;

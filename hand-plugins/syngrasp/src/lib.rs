@@ -27,7 +27,9 @@ use std::sync::Arc;
 use synhand_core::error::HandError;
 use synhand_core::registry::{HandContext, Plugin, Registry};
 use synhand_core::tree::{TreeJoint, TreeJointKind};
-use synhand_core::{BasePose, HandKinematics, KinematicTree, KinematicTreeBuilder, ReferencePointSpec};
+use synhand_core::{
+    BasePose, HandKinematics, KinematicTree, KinematicTreeBuilder, ReferencePointSpec,
+};
 
 /// One DH row, `[alpha, a, theta, d]` (a and d in mm).
 #[derive(Debug, Clone, Deserialize)]
@@ -123,16 +125,31 @@ fn model_err(file: &Path, message: impl Into<String>) -> HandError {
 
 /// The fixed part of a DH row, `Tz(d)·Tx(a)·Rx(alpha)`, with lengths converted from mm to m.
 fn dh_fixed(r: &DhRow) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::new(0.0, 0.0, r.d * 1e-3), UnitQuaternion::identity())
-        * Isometry3::from_parts(Translation3::new(r.a * 1e-3, 0.0, 0.0), UnitQuaternion::identity())
-        * Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&Vector3::x_axis(), r.alpha))
+    Isometry3::from_parts(
+        Translation3::new(0.0, 0.0, r.d * 1e-3),
+        UnitQuaternion::identity(),
+    ) * Isometry3::from_parts(
+        Translation3::new(r.a * 1e-3, 0.0, 0.0),
+        UnitQuaternion::identity(),
+    ) * Isometry3::from_parts(
+        Translation3::identity(),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), r.alpha),
+    )
 }
 
 /// Builds the kinematic tree of a SynGrasp model file.
-pub fn tree_from_dh(file: &DhHandFile, origin: &Path, default_limits: Option<[f64; 2]>, params: &DhHandParams) -> Result<KinematicTree, HandError> {
+pub fn tree_from_dh(
+    file: &DhHandFile,
+    origin: &Path,
+    default_limits: Option<[f64; 2]>,
+    params: &DhHandParams,
+) -> Result<KinematicTree, HandError> {
     let n = file.joint_order.len();
     if file.joint_limits.lower_rad.len() != n || file.joint_limits.upper_rad.len() != n {
-        return Err(model_err(origin, format!("joint_limits must have {n} values each (one per joint in joint_order)")));
+        return Err(model_err(
+            origin,
+            format!("joint_limits must have {n} values each (one per joint in joint_order)"),
+        ));
     }
     let mut b = KinematicTreeBuilder::new(file.name.clone());
     b.base = params.base.isometry();
@@ -148,21 +165,37 @@ pub fn tree_from_dh(file: &DhHandFile, origin: &Path, default_limits: Option<[f6
     }));
     for (k, _) in params.limits.iter() {
         if !file.joint_order.contains(k) {
-            return Err(model_err(origin, format!("`limits` names joint `{k}`, which the model does not have; joints are {:?}", file.joint_order)));
+            return Err(model_err(
+                origin,
+                format!(
+                    "`limits` names joint `{k}`, which the model does not have; joints are {:?}",
+                    file.joint_order
+                ),
+            ));
         }
     }
     for f in &file.fingers {
         let m = Matrix3::from_fn(|r, c| f.base[r][c]);
         let rot = Rotation3::from_matrix_eps(&m, 1e-12, 100, Rotation3::identity());
         if (rot.matrix() - m).abs().max() > 1e-5 {
-            return Err(model_err(origin, format!("finger `{}`: the base rotation is not orthonormal", f.name)));
+            return Err(model_err(
+                origin,
+                format!("finger `{}`: the base rotation is not orthonormal", f.name),
+            ));
         }
         let base = Isometry3::from_parts(
-            Translation3::new(f.base[0][3] * 1e-3, f.base[1][3] * 1e-3, f.base[2][3] * 1e-3),
+            Translation3::new(
+                f.base[0][3] * 1e-3,
+                f.base[1][3] * 1e-3,
+                f.base[2][3] * 1e-3,
+            ),
             UnitQuaternion::from_rotation_matrix(&rot),
         );
         if f.dh.is_empty() {
-            return Err(model_err(origin, format!("finger `{}` has no DH rows", f.name)));
+            return Err(model_err(
+                origin,
+                format!("finger `{}` has no DH rows", f.name),
+            ));
         }
         let mut parent = "palm".to_string();
         for (i, row) in f.dh.iter().enumerate() {
@@ -170,13 +203,24 @@ pub fn tree_from_dh(file: &DhHandFile, origin: &Path, default_limits: Option<[f6
                 .joint_order
                 .iter()
                 .position(|j| *j == row.joint)
-                .ok_or_else(|| model_err(origin, format!("DH row names joint `{}`, which is not in joint_order", row.joint)))?;
+                .ok_or_else(|| {
+                    model_err(
+                        origin,
+                        format!(
+                            "DH row names joint `{}`, which is not in joint_order",
+                            row.joint
+                        ),
+                    )
+                })?;
             let limits = params
                 .limits
                 .get(&row.joint)
                 .copied()
                 .or(default_limits)
-                .unwrap_or([file.joint_limits.lower_rad[ji], file.joint_limits.upper_rad[ji]]);
+                .unwrap_or([
+                    file.joint_limits.lower_rad[ji],
+                    file.joint_limits.upper_rad[ji],
+                ]);
             let child = format!("{}_link{}", f.name, i + 1);
             b.joints.push(TreeJoint {
                 name: row.joint.clone(),
@@ -204,8 +248,17 @@ pub fn tree_from_dh(file: &DhHandFile, origin: &Path, default_limits: Option<[f6
     let tree = b.build()?;
     // SynGrasp's joint order is the model's: check that the tree kept it.
     let names: Vec<&str> = tree.actuators().iter().map(|a| a.name.as_str()).collect();
-    if names != file.joint_order.iter().map(|s| s.as_str()).collect::<Vec<_>>() {
-        return Err(model_err(origin, "the DH rows are not in joint_order's order"));
+    if names
+        != file
+            .joint_order
+            .iter()
+            .map(|s| s.as_str())
+            .collect::<Vec<_>>()
+    {
+        return Err(model_err(
+            origin,
+            "the DH rows are not in joint_order's order",
+        ));
     }
     Ok(tree)
 }
@@ -232,7 +285,8 @@ impl Plugin for SynGraspHandsPlugin {
                 h.description,
                 Box::new(move |ctx: &HandContext<'_>| {
                     let p: DhHandParams = ctx.section.params()?;
-                    let t = shipped(name, &p).ok_or_else(|| ctx.section.name_error("not a shipped SynGrasp hand"))??;
+                    let t = shipped(name, &p)
+                        .ok_or_else(|| ctx.section.name_error("not a shipped SynGrasp hand"))??;
                     Ok(Arc::new(t) as Arc<dyn HandKinematics>)
                 }),
             );
@@ -248,8 +302,16 @@ mod tests {
     #[test]
     fn paradigmatic_fingertips_at_zero_match_syngrasp() {
         // fingertips_at_q0_mm of paradigmatic_hand.json, computed by SynGrasp under Octave
-        let expected = [[-37.0, 95.0, 0.0], [-24.0, 155.0, 0.0], [-8.0, 165.0, 0.0], [8.0, 155.0, 0.0], [24.0, 135.0, 0.0]];
-        let t = shipped("paradigmatic", &DhHandParams::default()).unwrap().unwrap();
+        let expected = [
+            [-37.0, 95.0, 0.0],
+            [-24.0, 155.0, 0.0],
+            [-8.0, 165.0, 0.0],
+            [8.0, 155.0, 0.0],
+            [24.0, 135.0, 0.0],
+        ];
+        let t = shipped("paradigmatic", &DhHandParams::default())
+            .unwrap()
+            .unwrap();
         assert_eq!(t.n_actuators(), 20);
         let mut p = vec![Point3::origin(); 5];
         t.reference_positions(&[0.0; 20], &mut p).unwrap();

@@ -29,7 +29,9 @@ use std::sync::Arc;
 use synhand_core::error::{Error, HandError};
 use synhand_core::registry::{HandContext, Plugin, Registry};
 use synhand_core::tree::{pose_xyz_rpy, Mimic, TreeJoint, TreeJointKind};
-use synhand_core::{BasePose, HandKinematics, KinematicTree, KinematicTreeBuilder, ReferencePointSpec};
+use synhand_core::{
+    BasePose, HandKinematics, KinematicTree, KinematicTreeBuilder, ReferencePointSpec,
+};
 
 /// A robot hand model shipped with synhand.
 #[derive(Debug, Clone, Copy)]
@@ -58,7 +60,8 @@ pub const SHIPPED: &[ShippedHand] = &[
     },
     ShippedHand {
         name: "shadow",
-        description: "Shadow Dexterous Hand, right, with forearm and wrist (URDF, 24 DoF; Apache-2.0)",
+        description:
+            "Shadow Dexterous Hand, right, with forearm and wrist (URDF, 24 DoF; Apache-2.0)",
         path: "hand-plugins/urdf/models/shadow/shadow_hand_right.urdf",
         urdf: include_str!("../models/shadow/shadow_hand_right.urdf"),
     },
@@ -127,13 +130,22 @@ fn joint_element(text: &str, name: &str) -> (Option<usize>, bool) {
 }
 
 /// Reads a URDF text into a kinematic tree.
-pub fn tree_from_urdf(text: &str, file: &Path, params: &UrdfHandParams) -> Result<KinematicTree, HandError> {
-    let robot = urdf_rs::read_from_string(text).map_err(|e| model_err(file, None, format!("not a readable URDF: {e}")))?;
+pub fn tree_from_urdf(
+    text: &str,
+    file: &Path,
+    params: &UrdfHandParams,
+) -> Result<KinematicTree, HandError> {
+    let robot = urdf_rs::read_from_string(text)
+        .map_err(|e| model_err(file, None, format!("not a readable URDF: {e}")))?;
     let mut b = KinematicTreeBuilder::new(robot.name.clone());
     b.base = params.base.isometry();
     b.reference_points = params.reference_points.clone();
     if robot.joints.is_empty() {
-        return Err(model_err(file, None, format!("robot `{}` has no joints", robot.name)));
+        return Err(model_err(
+            file,
+            None,
+            format!("robot `{}` has no joints", robot.name),
+        ));
     }
     for j in &robot.joints {
         let (line, has_limit) = joint_element(text, &j.name);
@@ -184,7 +196,8 @@ pub fn tree_from_urdf(text: &str, file: &Path, params: &UrdfHandParams) -> Resul
 
 /// Loads a URDF hand from a file.
 pub fn load_urdf(path: &Path, params: &UrdfHandParams) -> Result<KinematicTree, HandError> {
-    let text = std::fs::read_to_string(path).map_err(|e| model_err(path, None, format!("cannot read the URDF: {e}")))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| model_err(path, None, format!("cannot read the URDF: {e}")))?;
     tree_from_urdf(&text, path, params)
 }
 
@@ -207,7 +220,10 @@ impl Plugin for UrdfHandsPlugin {
             Box::new(|ctx: &HandContext<'_>| {
                 let p: UrdfHandParams = ctx.section.params()?;
                 let Some(path) = &p.urdf else {
-                    return Err(ctx.section.error("urdf", "missing field `urdf`: the path of the URDF file").into());
+                    return Err(ctx
+                        .section
+                        .error("urdf", "missing field `urdf`: the path of the URDF file")
+                        .into());
                 };
                 let path: PathBuf = ctx.section.resolve_path(path);
                 let t = load_urdf(&path, &p)?;

@@ -24,7 +24,8 @@ use synhand_core::{AngleUnit, Coupling, HandKinematics, JointInfo, JointKind, Jo
 
 /// The actuator names, in Table 1's order.
 pub const ACTUATORS: [&str; 13] = [
-    "T_rot", "T_mcp", "T_ip", "T_abd", "I_mcp", "M_mcp", "R_mcp", "L_mcp", "I_pip", "M_pip", "R_pip", "L_pip", "I_abd",
+    "T_rot", "T_mcp", "T_ip", "T_abd", "I_mcp", "M_mcp", "R_mcp", "L_mcp", "I_pip", "M_pip",
+    "R_pip", "L_pip", "I_abd",
 ];
 
 /// The shipped posture table (degrees).
@@ -50,7 +51,12 @@ pub fn xu_prosthetic_hand() -> Result<JointSpaceHand, HandError> {
         coupling: Coupling::direct(act(driver)),
         mimic: name != driver,
     };
-    let mut joints = vec![joint("T_rot", "T_rot"), joint("T_abd", "T_abd"), joint("T_mcp", "T_mcp"), joint("T_ip", "T_ip")];
+    let mut joints = vec![
+        joint("T_rot", "T_rot"),
+        joint("T_abd", "T_abd"),
+        joint("T_mcp", "T_mcp"),
+        joint("T_ip", "T_ip"),
+    ];
     for f in ["I", "M", "R", "L"] {
         match f {
             "I" => joints.push(joint("I_abd", "I_abd")),
@@ -63,7 +69,10 @@ pub fn xu_prosthetic_hand() -> Result<JointSpaceHand, HandError> {
     }
     JointSpaceHand::new(
         "xu-prosthetic",
-        ACTUATORS.iter().map(|a| (a.to_string(), JointKind::Revolute)).collect(),
+        ACTUATORS
+            .iter()
+            .map(|a| (a.to_string(), JointKind::Revolute))
+            .collect(),
         joints,
     )
 }
@@ -87,7 +96,8 @@ impl Plugin for XuProstheticPlugin {
         );
         registry.register_dataset(Dataset {
             name: "xu2015".into(),
-            description: "18 postures of the Xu et al. prosthetic hand (Table 1; degrees; sets 1-3)".into(),
+            description:
+                "18 postures of the Xu et al. prosthetic hand (Table 1; degrees; sets 1-3)".into(),
             hand: "xu-prosthetic".into(),
             unit: AngleUnit::Deg,
             csv: XU2015_TABLE1,
@@ -130,7 +140,12 @@ mod tests {
         for n in 0..t.len() {
             for (i, a) in h.actuators().iter().enumerate() {
                 let v = t.postures[(i, n)];
-                assert!(v >= a.limits[0] - 1e-12 && v <= a.limits[1] + 1e-12, "{} {}", a.name, t.labels[n]);
+                assert!(
+                    v >= a.limits[0] - 1e-12 && v <= a.limits[1] + 1e-12,
+                    "{} {}",
+                    a.name,
+                    t.labels[n]
+                );
             }
         }
     }

@@ -103,7 +103,8 @@ impl MappingStrategy for JointToJoint {
     fn map(&mut self, motion: &SourceMotion<'_>, target: &mut [f64]) -> Result<(), MappingError> {
         target.copy_from_slice(&self.rest);
         for r in &self.rows {
-            target[r.target] = r.scale * r.source.apply(motion.posture[r.source.actuator]) + r.offset;
+            target[r.target] =
+                r.scale * r.source.apply(motion.posture[r.source.actuator]) + r.offset;
         }
         Ok(())
     }

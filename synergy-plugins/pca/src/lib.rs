@@ -31,7 +31,10 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use synhand_core::error::{Error, SynergyError};
 use synhand_core::registry::{Plugin, Registry, SynergyContext};
-use synhand_core::{AngleUnit, HandKinematics, InputKind, LinearSynergies, LinearSynergiesModel, PostureSet, Section, SynergySource};
+use synhand_core::{
+    AngleUnit, HandKinematics, InputKind, LinearSynergies, LinearSynergiesModel, PostureSet,
+    Section, SynergySource,
+};
 
 /// Where PCA centres the postures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -87,10 +90,19 @@ pub struct PcaModel {
     pub variance_ratio: Vec<f64>,
     /// The kept synergies: mean (centre) and the first `components` left singular vectors.
     pub synergies: LinearSynergiesModel,
+    /// `‖j_i − j̃_i‖` (Eq. 5) of every fitted posture, radians, with its label.
+    pub training_errors: Vec<(String, f64)>,
+    /// `ξ` over the fitted postures (Eq. 18), radians.
+    pub xi: f64,
 }
 
 /// Fits PCA on `set` (postures of `hand`), keeping `k` components.
-pub fn fit(set: &PostureSet, hand: &dyn HandKinematics, centre: Centring, k: usize) -> Result<PcaModel, SynergyError> {
+pub fn fit(
+    set: &PostureSet,
+    hand: &dyn HandKinematics,
+    centre: Centring,
+    k: usize,
+) -> Result<PcaModel, SynergyError> {
     let d = set.postures.nrows();
     let n = set.len();
     let err = |m: String| SynergyError::Fit {
@@ -98,15 +110,23 @@ pub fn fit(set: &PostureSet, hand: &dyn HandKinematics, centre: Centring, k: usi
         message: m,
     };
     if k == 0 || k > d.min(n) {
-        return Err(err(format!("components = {k}, but {n} postures of {d} actuators allow 1 to {}", d.min(n))));
+        return Err(err(format!(
+            "components = {k}, but {n} postures of {d} actuators allow 1 to {}",
+            d.min(n)
+        )));
     }
     let c: Vec<f64> = match centre {
-        Centring::Mean => (0..d).map(|r| (0..n).map(|j| set.postures[(r, j)]).sum::<f64>() / n as f64).collect(),
+        Centring::Mean => (0..d)
+            .map(|r| (0..n).map(|j| set.postures[(r, j)]).sum::<f64>() / n as f64)
+            .collect(),
         Centring::Midpoint => {
             let mut c = Vec::with_capacity(d);
             for a in hand.actuators() {
                 if !(a.limits[0].is_finite() && a.limits[1].is_finite()) {
-                    return Err(err(format!("centre = \"midpoint\" needs finite limits, but actuator `{}` is unbounded", a.name)));
+                    return Err(err(format!(
+                        "centre = \"midpoint\" needs finite limits, but actuator `{}` is unbounded",
+                        a.name
+                    )));
                 }
                 c.push(0.5 * (a.limits[0] + a.limits[1]));
             }
@@ -114,7 +134,9 @@ pub fn fit(set: &PostureSet, hand: &dyn HandKinematics, centre: Centring, k: usi
         }
     };
     let x = Mat::from_fn(d, n, |r, j| set.postures[(r, j)] - c[r]);
-    let svd = x.thin_svd().map_err(|e| err(format!("the SVD did not converge: {e:?}")))?;
+    let svd = x
+        .thin_svd()
+        .map_err(|e| err(format!("the SVD did not converge: {e:?}")))?;
     let s = svd.S().column_vector();
     let mut order: Vec<usize> = (0..s.nrows()).collect();
     order.sort_by(|&a, &b| s[b].partial_cmp(&s[a]).unwrap_or(std::cmp::Ordering::Equal));
@@ -138,14 +160,34 @@ pub fn fit(set: &PostureSet, hand: &dyn HandKinematics, centre: Centring, k: usi
         .map(|&col| {
             let mut v: Vec<f64> = (0..d).map(|r| u[(r, col)]).collect();
             // Deterministic sign: the largest-magnitude entry is positive.
-            let imax = (0..d).max_by(|&a, &b| v[a].abs().partial_cmp(&v[b].abs()).unwrap()).unwrap_or(0);
+            let imax = (0..d)
+                .max_by(|&a, &b| v[a].abs().partial_cmp(&v[b].abs()).unwrap())
+                .unwrap_or(0);
             if v[imax] < 0.0 {
                 v.iter_mut().for_each(|x| *x = -*x);
             }
             v
         })
         .collect();
+    // Reconstruction of the fitted postures: j̃ = c + U_k U_kᵀ (j − c) (Eq. 3–5, 18).
+    let training_errors: Vec<(String, f64)> = (0..n)
+        .map(|j| {
+            let x: Vec<f64> = (0..d).map(|r| set.postures[(r, j)] - c[r]).collect();
+            let mut res = x.clone();
+            for b in &basis {
+                let coef: f64 = b.iter().zip(&x).map(|(u, v)| u * v).sum();
+                res.iter_mut().zip(b).for_each(|(r, u)| *r -= coef * u);
+            }
+            (
+                set.labels[j].clone(),
+                res.iter().map(|v| v * v).sum::<f64>().sqrt(),
+            )
+        })
+        .collect();
+    let xi = training_errors.iter().map(|e| e.1).sum::<f64>() / n as f64;
     Ok(PcaModel {
+        training_errors,
+        xi,
         method: "pca".into(),
         hand: hand.name().to_string(),
         centre,
@@ -186,9 +228,17 @@ impl PcaSource {
             message: m,
         };
         let text = std::fs::read_to_string(path).map_err(|e| merr(format!("cannot read: {e}")))?;
-        let model: PcaModel = serde_json::from_str(&text).map_err(|e| merr(format!("not a PCA model: {e}")))?;
+        let model: PcaModel =
+            serde_json::from_str(&text).map_err(|e| merr(format!("not a PCA model: {e}")))?;
         let names: Vec<&str> = hand.actuators().iter().map(|a| a.name.as_str()).collect();
-        if model.synergies.actuators.iter().map(|s| s.as_str()).collect::<Vec<_>>() != names {
+        if model
+            .synergies
+            .actuators
+            .iter()
+            .map(|s| s.as_str())
+            .collect::<Vec<_>>()
+            != names
+        {
             return Err(merr(format!(
                 "the model is for hand `{}` with actuators {:?}, but the configured hand `{}` has {:?}",
                 model.hand,
@@ -217,13 +267,23 @@ impl SynergySource for PcaSource {
     fn posture_dim(&self) -> usize {
         self.linear.posture_dim()
     }
-    fn decode(&mut self, input: &[f64], z: &mut [f64], posture: &mut [f64]) -> Result<(), SynergyError> {
+    fn decode(
+        &mut self,
+        input: &[f64],
+        z: &mut [f64],
+        posture: &mut [f64],
+    ) -> Result<(), SynergyError> {
         self.linear.decode(input, z, posture)
     }
     fn encode(&self, posture: &[f64], z: &mut [f64]) -> Result<(), SynergyError> {
         self.linear.encode(posture, z)
     }
-    fn encode_within_limits(&self, posture: &[f64], limits: &[[f64; 2]], z: &mut [f64]) -> Result<(), SynergyError> {
+    fn encode_within_limits(
+        &self,
+        posture: &[f64],
+        limits: &[[f64; 2]],
+        z: &mut [f64],
+    ) -> Result<(), SynergyError> {
         self.linear.encode_within_limits(posture, limits, z)
     }
     fn synergy_matrix(&self, z: &[f64], s: faer::MatMut<'_, f64>) -> Result<(), SynergyError> {
@@ -243,6 +303,9 @@ impl SynergySource for PcaSource {
             "singular_values_deg": self.model.singular_values.iter().map(|v| v.to_degrees()).collect::<Vec<_>>(),
             "eta": self.model.variance_ratio.get(k - 1),
             "eta_by_components": self.model.variance_ratio,
+            "xi_rad": self.model.xi,
+            "xi_deg": self.model.xi.to_degrees(),
+            "errors": self.model.training_errors.iter().map(|(l, e)| serde_json::json!({"posture": l, "error_rad": e, "error_deg": e.to_degrees()})).collect::<Vec<_>>(),
         }))
     }
 }
@@ -261,7 +324,13 @@ pub fn read_dataset(
     let set = if let Some(ds) = registry.dataset(dataset) {
         if units.is_some() {
             return Err(section
-                .error("units", format!("dataset `{dataset}` is shipped and declares its own units ({:?})", ds.unit))
+                .error(
+                    "units",
+                    format!(
+                        "dataset `{dataset}` is shipped and declares its own units ({:?})",
+                        ds.unit
+                    ),
+                )
                 .into());
         }
         if ds.hand != hand.name() {

@@ -32,16 +32,25 @@ fn table_err(file: &str, line: Option<u64>, m: impl Into<String>) -> SynergyErro
 }
 
 fn read_rows(text: &str, file: &str) -> Result<Vec<(String, Vec<f64>)>, SynergyError> {
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
     let mut out = Vec::new();
     for rec in rdr.records() {
-        let rec = rec.map_err(|e| table_err(file, e.position().map(|p| p.line()), e.to_string()))?;
+        let rec =
+            rec.map_err(|e| table_err(file, e.position().map(|p| p.line()), e.to_string()))?;
         let line = rec.position().map(|p| p.line());
-        let name = rec.get(1).ok_or_else(|| table_err(file, line, "expected a joint_name column"))?.to_string();
+        let name = rec
+            .get(1)
+            .ok_or_else(|| table_err(file, line, "expected a joint_name column"))?
+            .to_string();
         let vals = rec
             .iter()
             .skip(2)
-            .map(|s| s.parse::<f64>().map_err(|_| table_err(file, line, format!("`{s}` is not a number"))))
+            .map(|s| {
+                s.parse::<f64>()
+                    .map_err(|_| table_err(file, line, format!("`{s}` is not a number")))
+            })
             .collect::<Result<Vec<_>, _>>()?;
         out.push((name, vals));
     }
@@ -50,14 +59,29 @@ fn read_rows(text: &str, file: &str) -> Result<Vec<(String, Vec<f64>)>, SynergyE
 
 /// The full 15-synergy Santello basis on the paradigmatic hand's 20 joints.
 pub fn santello_synergies() -> Result<LinearSynergies, SynergyError> {
-    let s = read_rows(SYNERGIES_CSV, "synergy-plugins/santello/data/santello_synergies.csv")?;
-    let m = read_rows(MEAN_CSV, "synergy-plugins/santello/data/santello_mean_posture.csv")?;
+    let s = read_rows(
+        SYNERGIES_CSV,
+        "synergy-plugins/santello/data/santello_synergies.csv",
+    )?;
+    let m = read_rows(
+        MEAN_CSV,
+        "synergy-plugins/santello/data/santello_mean_posture.csv",
+    )?;
     if s.len() != m.len() || s.iter().zip(&m).any(|(a, b)| a.0 != b.0) {
-        return Err(table_err("synergy-plugins/santello/data", None, "the synergy matrix and the mean posture list different joints"));
+        return Err(table_err(
+            "synergy-plugins/santello/data",
+            None,
+            "the synergy matrix and the mean posture list different joints",
+        ));
     }
     let k = s[0].1.len();
     let basis = Mat::from_fn(s.len(), k, |r, c| s[r].1[c]);
-    LinearSynergies::new("santello", s.iter().map(|r| r.0.clone()).collect(), m.iter().map(|r| r.1[0]).collect(), basis)
+    LinearSynergies::new(
+        "santello",
+        s.iter().map(|r| r.0.clone()).collect(),
+        m.iter().map(|r| r.1[0]).collect(),
+        basis,
+    )
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -109,9 +133,16 @@ mod tests {
         assert_eq!(s.basis().nrows(), 20);
         assert_eq!(s.basis().ncols(), 15);
         let b = s.basis();
-        let n2: Vec<f64> = (0..15).map(|c| (0..20).map(|r| b[(r, c)] * b[(r, c)]).sum()).collect();
-        let (lo, hi) = n2.iter().fold((f64::MAX, 0.0f64), |(l, h), v| (l.min(*v), h.max(*v)));
-        assert!((lo - 0.94).abs() < 0.01 && (hi - 1.62).abs() < 0.01, "{lo} {hi}");
+        let n2: Vec<f64> = (0..15)
+            .map(|c| (0..20).map(|r| b[(r, c)] * b[(r, c)]).sum())
+            .collect();
+        let (lo, hi) = n2
+            .iter()
+            .fold((f64::MAX, 0.0f64), |(l, h), v| (l.min(*v), h.max(*v)));
+        assert!(
+            (lo - 0.94).abs() < 0.01 && (hi - 1.62).abs() < 0.01,
+            "{lo} {hi}"
+        );
         // middle abduction row is zero
         assert!((0..15).all(|c| b[(8, c)] == 0.0));
     }

@@ -1,0 +1,227 @@
+//! The `synhand` binary end to end.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn synhand(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_synhand"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = synhand(args);
+    assert!(
+        o.status.success(),
+        "synhand {args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout).unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("synhand-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn hands_lists_every_registered_plugin() {
+    let out = ok(&["hands"]);
+    for n in [
+        "allegro",
+        "leap",
+        "shadow",
+        "dclaw",
+        "barrett",
+        "paradigmatic",
+        "xu-prosthetic",
+        "urdf",
+        "dynamic",
+        "pca",
+        "santello",
+        "identity",
+        "joint-to-joint",
+        "xu2015",
+    ] {
+        assert!(out.contains(n), "{n} missing from:\n{out}");
+    }
+}
+
+#[test]
+fn hand_show_works_on_every_shipped_hand_a_urdf_path_and_a_config() {
+    for h in [
+        "allegro",
+        "leap",
+        "shadow",
+        "dclaw",
+        "barrett",
+        "paradigmatic",
+        "dlr-hit2",
+        "modular",
+        "xu-prosthetic",
+    ] {
+        let v: serde_json::Value =
+            serde_json::from_str(&ok(&["hand", "show", h, "--json"])).unwrap();
+        assert!(!v["actuators"].as_array().unwrap().is_empty(), "{h}");
+    }
+    let out = ok(&[
+        "hand",
+        "show",
+        "hand-plugins/urdf/models/leap/leap_hand_right.urdf",
+    ]);
+    assert!(out.contains("thumb_tip_head"), "{out}");
+    let out = ok(&["hand", "show", "apps/synhand/configs/demo.toml"]);
+    assert!(
+        out.contains("joint_12.0") && out.contains("q = 0 lies outside the limits"),
+        "{out}"
+    );
+    let out = ok(&["hand", "show", "xu-prosthetic"]);
+    assert!(
+        out.contains("I_dip") && out.contains("= 1 * I_pip + 0"),
+        "{out}"
+    );
+}
+
+#[test]
+fn fit_then_eval_a_saved_model() {
+    let d = tmp("fit");
+    let model = d.join("pca.json");
+    let cfg = d.join("c.toml");
+    std::fs::write(&cfg, "[source]\nhand = \"xu-prosthetic\"\n[synergy]\nmethod = \"pca\"\ndataset = \"xu2015\"\ncomponents = 2\ncentre = \"midpoint\"\nsets = [1, 2]\n").unwrap();
+    let fit: serde_json::Value = serde_json::from_str(&ok(&[
+        "fit",
+        cfg.to_str().unwrap(),
+        "-o",
+        model.to_str().unwrap(),
+        "--json",
+    ]))
+    .unwrap();
+    let eta = fit["fit"]["eta"].as_f64().unwrap();
+    assert!((eta - 0.7237).abs() < 5e-4, "{eta}");
+    assert_eq!(
+        fit["fit"]["singular_values_rad"].as_array().unwrap().len(),
+        13
+    );
+    assert_eq!(fit["fit"]["errors"].as_array().unwrap().len(), 15);
+    let xi_fit = fit["fit"]["xi_rad"].as_f64().unwrap();
+    let ev: serde_json::Value = serde_json::from_str(&ok(&[
+        "eval",
+        model.to_str().unwrap(),
+        "--data",
+        "xu2015",
+        "--sets",
+        "1,2",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(ev["postures"], 15);
+    assert!((ev["xi_rad"].as_f64().unwrap() - xi_fit).abs() < 1e-12);
+    assert_eq!(ev["errors"].as_array().unwrap().len(), 15);
+    // constrained decode on the whole table
+    let ev: serde_json::Value = serde_json::from_str(&ok(&[
+        "eval",
+        cfg.to_str().unwrap(),
+        "--data",
+        "xu2015",
+        "--within-limits",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(ev["within_limits"], true);
+    assert_eq!(ev["postures"], 18);
+}
+
+#[test]
+fn map_writes_commands_within_limits() {
+    let d = tmp("map");
+    let inputs = d.join("in.csv");
+    let mut s = String::from("t,z1,z2\n");
+    for i in 0..100 {
+        s.push_str(&format!(
+            "{},{},{}\n",
+            i as f64 * 1e-3,
+            (i as f64 * 0.1).sin(),
+            0.5
+        ));
+    }
+    std::fs::write(&inputs, s).unwrap();
+    let out = d.join("cmd.csv");
+    ok(&[
+        "map",
+        "apps/synhand/configs/demo.toml",
+        "--input",
+        inputs.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    let head = lines.next().unwrap();
+    assert!(head.starts_with("step,t,joint_0.0,"), "{head}");
+    assert_eq!(lines.count(), 100);
+    // a bad inputs file names the file and the column
+    std::fs::write(&inputs, "z1,zz\n0,0\n").unwrap();
+    let o = synhand(&[
+        "map",
+        "apps/synhand/configs/demo.toml",
+        "--input",
+        inputs.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("in.csv") && e.contains("no column `z2`"), "{e}");
+    std::fs::write(&inputs, "z1,z2\n0,nan\n").unwrap();
+    let o = synhand(&[
+        "map",
+        "apps/synhand/configs/demo.toml",
+        "--input",
+        inputs.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("data row 1: input 1 (z2) is not finite"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn demo_runs_on_shipped_defaults() {
+    let d = tmp("demo");
+    let v: serde_json::Value =
+        serde_json::from_str(&ok(&["demo", "-o", d.to_str().unwrap(), "--json"])).unwrap();
+    assert_eq!(v["target_hand"], "allegro_right");
+    assert_eq!(v["max_limit_violation"], 0.0);
+    assert_eq!(v["steps"], 6750);
+    assert!(d.join("commands.csv").exists());
+}
+
+#[test]
+fn check_prints_the_resolved_config_and_bad_configs_fail_with_their_line() {
+    let out = ok(&["check", "apps/synhand/configs/santello-allegro.toml"]);
+    assert!(
+        out.contains("components = 2") && out.contains("rate_hz = 1000.0"),
+        "{out}"
+    );
+    let o = synhand(&["check", "tests/fixtures/configs/bad/unknown-hand.toml"]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("unknown-hand.toml:8:8: field `target.hand`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bench_quick_prints_its_figures() {
+    let out = ok(&["bench", "--quick", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["figures"].as_array().unwrap().len(), 4);
+    assert!(v["figures"][0]["median_ns"].as_f64().unwrap() > 0.0);
+}

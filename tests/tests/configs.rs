@@ -129,6 +129,17 @@ fn shipped_configs_build() {
     assert!(n >= 2);
 }
 
+#[test]
+fn good_fixture_configs_build_and_step() {
+    for f in fixtures("configs/good") {
+        let mut p = build(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        let mut cmd = vec![0.0; p.target_hand().n_actuators()];
+        let z = vec![0.1; p.source().input_dim()];
+        p.step(&z, &mut cmd).unwrap();
+        assert!(cmd.iter().all(|v| v.is_finite()));
+    }
+}
+
 fn commands(config: &str, inputs: &[[f64; 2]]) -> Vec<Vec<f64>> {
     let c = Config::parse(config, "swap.toml").unwrap();
     let mut p = Pipeline::from_config(&c, &synhand::registry()).unwrap();

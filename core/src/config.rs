@@ -46,6 +46,69 @@ pub struct PipelineSettings {
     /// Control rate in Hz; one step lasts `1 / rate_hz` seconds.
     #[serde(default = "default_rate")]
     pub rate_hz: f64,
+    /// The posture the target hand starts from: `"zero"` (every actuator at 0, clamped into its
+    /// limits; the default), `"midpoint"` (the middle of each actuator's range), or a list of
+    /// values in the target's actuator order (radians).
+    #[serde(default)]
+    pub initial_target: InitialPosture,
+}
+
+/// A starting posture, by name or by value.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(untagged)]
+pub enum InitialPosture {
+    Named(NamedPosture),
+    Values(Vec<f64>),
+}
+
+/// Named starting postures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NamedPosture {
+    Zero,
+    Midpoint,
+}
+
+impl Default for InitialPosture {
+    fn default() -> Self {
+        InitialPosture::Named(NamedPosture::Zero)
+    }
+}
+
+impl InitialPosture {
+    /// The posture for a hand with these actuators, clamped into the limits; `Err` names the
+    /// expected length when a list has the wrong one.
+    pub fn resolve(&self, actuators: &[crate::hand::ActuatorInfo]) -> Result<Vec<f64>, String> {
+        let mut q: Vec<f64> = match self {
+            InitialPosture::Named(NamedPosture::Zero) => vec![0.0; actuators.len()],
+            InitialPosture::Named(NamedPosture::Midpoint) => actuators
+                .iter()
+                .map(|a| {
+                    let m = 0.5 * (a.limits[0] + a.limits[1]);
+                    if m.is_finite() {
+                        m
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+            InitialPosture::Values(v) => {
+                if v.len() != actuators.len() {
+                    return Err(format!(
+                        "expected {} values (one per target actuator), found {}",
+                        actuators.len(),
+                        v.len()
+                    ));
+                }
+                if v.iter().any(|x| !x.is_finite()) {
+                    return Err("values must be finite".into());
+                }
+                v.clone()
+            }
+        };
+        crate::hand::clamp_to_limits(actuators, &mut q);
+        Ok(q)
+    }
 }
 
 fn default_rate() -> f64 {
@@ -56,6 +119,7 @@ impl Default for PipelineSettings {
     fn default() -> Self {
         Self {
             rate_hz: default_rate(),
+            initial_target: InitialPosture::default(),
         }
     }
 }
@@ -207,6 +271,11 @@ impl Section {
                 error: Box::new(other),
             },
         }
+    }
+
+    /// The file's text (for locating fields).
+    pub fn text(&self) -> &str {
+        &self.doc.text
     }
 
     /// A config error about the plugin name of this section.
@@ -552,6 +621,15 @@ impl Config {
     /// The file the config came from.
     pub fn file(&self) -> &Path {
         &self.doc.file
+    }
+
+    /// A config error at a `[pipeline]` field.
+    pub fn pipeline_error(&self, field: &str, message: impl Into<String>) -> ConfigError {
+        self.doc.error_at(
+            find_field_span(&self.doc.text, "pipeline", field),
+            Some(format!("pipeline.{field}")),
+            message,
+        )
     }
 
     /// The config with every default filled in, as TOML, once the pipeline has been built.

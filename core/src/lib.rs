@@ -28,7 +28,7 @@ pub mod synergy;
 pub mod table;
 pub mod tree;
 
-pub use config::{Config, Section, SectionKind};
+pub use config::{Config, InitialPosture, NamedPosture, Section, SectionKind};
 pub use error::{ConfigError, Error, HandError, MappingError, StepError, SynergyError};
 pub use hand::{
     ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind, JointSpaceHand, ReferencePoint,

@@ -184,3 +184,163 @@ mod tests {
         );
     }
 }
+
+/// How small a singular value may be before a pseudo-inverse treats it as zero.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RankTolerance {
+    /// `max(rows, cols) · σ_max · ε`, the default of Octave's and numpy's `pinv`.
+    #[default]
+    Default,
+    /// `σ ≤ rcond · σ_max` is zero.
+    Relative(f64),
+    /// `σ ≤ tol` is zero.
+    Absolute(f64),
+}
+
+impl RankTolerance {
+    /// The absolute threshold for a matrix of `rows × cols` with largest singular value `smax`.
+    pub fn threshold(self, rows: usize, cols: usize, smax: f64) -> f64 {
+        match self {
+            RankTolerance::Default => rows.max(cols) as f64 * smax * f64::EPSILON,
+            RankTolerance::Relative(r) => r * smax,
+            RankTolerance::Absolute(t) => t,
+        }
+    }
+}
+
+/// Solves `x = A^# b` (minimum-norm least squares, or damped least squares) for matrices of one
+/// fixed size, without allocating: the SVD's factors and scratch are allocated once, here.
+pub struct PseudoInverseSolver {
+    rows: usize,
+    cols: usize,
+    u: Mat<f64>,
+    v: Mat<f64>,
+    s: faer::Col<f64>,
+    tmp: Vec<f64>,
+    buf: faer::dyn_stack::MemBuffer,
+}
+
+impl PseudoInverseSolver {
+    /// A solver for `rows × cols` matrices.
+    pub fn new(rows: usize, cols: usize) -> Self {
+        let k = rows.min(cols);
+        let req = faer::linalg::svd::svd_scratch::<f64>(
+            rows,
+            cols,
+            faer::linalg::svd::ComputeSvdVectors::Thin,
+            faer::linalg::svd::ComputeSvdVectors::Thin,
+            faer::Par::Seq,
+            Default::default(),
+        );
+        Self {
+            rows,
+            cols,
+            u: Mat::zeros(rows, k),
+            v: Mat::zeros(cols, k),
+            s: faer::Col::zeros(k),
+            tmp: vec![0.0; k],
+            buf: faer::dyn_stack::MemBuffer::new(req),
+        }
+    }
+
+    pub fn shape(&self) -> (usize, usize) {
+        (self.rows, self.cols)
+    }
+
+    /// Factorises `a`, then writes `x = V diag(f(σ)) Uᵀ b` with `f(σ) = 1/σ` above the tolerance
+    /// (or `σ/(σ² + λ²)` with damping `λ > 0`) and 0 below it. Returns the rank kept, or `None` if
+    /// the SVD failed (then `x` is zero).
+    pub fn solve(
+        &mut self,
+        a: faer::MatRef<'_, f64>,
+        b: &[f64],
+        x: &mut [f64],
+        tol: RankTolerance,
+        damping: f64,
+    ) -> Option<usize> {
+        if self.factor(a).is_none() {
+            x.fill(0.0);
+            return None;
+        }
+        Some(self.apply(b, x, tol, damping))
+    }
+
+    /// Factorises `a` (`rows × cols`). `None` if the SVD failed.
+    pub fn factor(&mut self, a: faer::MatRef<'_, f64>) -> Option<()> {
+        debug_assert_eq!((a.nrows(), a.ncols()), (self.rows, self.cols));
+        if self.rows == 0 || self.cols == 0 {
+            return Some(());
+        }
+        let stack = faer::dyn_stack::MemStack::new(&mut self.buf);
+        faer::linalg::svd::svd(
+            a,
+            self.s.as_diagonal_mut(),
+            Some(self.u.as_mut()),
+            Some(self.v.as_mut()),
+            faer::Par::Seq,
+            stack,
+            Default::default(),
+        )
+        .ok()
+    }
+
+    /// Applies the pseudo-inverse of the last factorised matrix to `b`.
+    pub fn apply(&mut self, b: &[f64], x: &mut [f64], tol: RankTolerance, damping: f64) -> usize {
+        let k = self.s.nrows();
+        let smax = (0..k).map(|i| self.s[i]).fold(0.0, f64::max);
+        let thr = tol.threshold(self.rows, self.cols, smax);
+        let mut rank = 0;
+        for i in 0..k {
+            let si = self.s[i];
+            let f = if si <= thr {
+                0.0
+            } else if damping > 0.0 {
+                si / (si * si + damping * damping)
+            } else {
+                1.0 / si
+            };
+            rank += (si > thr) as usize;
+            let mut d = 0.0;
+            for (r, bv) in b.iter().enumerate() {
+                d += self.u[(r, i)] * bv;
+            }
+            self.tmp[i] = d * f;
+        }
+        for (c, xc) in x.iter_mut().enumerate() {
+            let mut v = 0.0;
+            for i in 0..k {
+                v += self.v[(c, i)] * self.tmp[i];
+            }
+            *xc = v;
+        }
+        rank
+    }
+
+    /// The singular values of the last factorised matrix, largest first.
+    pub fn singular_values(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.s.nrows()).map(|i| self.s[i])
+    }
+}
+
+#[cfg(test)]
+mod solver_tests {
+    use super::*;
+
+    #[test]
+    fn solver_matches_the_allocating_pseudo_inverse() {
+        let a = Mat::from_fn(4, 6, |r, c| {
+            ((r * 7 + c * 3) % 5) as f64 - 2.0 + 0.1 * r as f64
+        });
+        let b = [1.0, -2.0, 0.5, 3.0];
+        let (p, _) = pseudo_inverse(a.as_ref(), None, 0.0);
+        let mut x = [0.0; 6];
+        let mut s = PseudoInverseSolver::new(4, 6);
+        s.solve(a.as_ref(), &b, &mut x, RankTolerance::Default, 0.0)
+            .unwrap();
+        for c in 0..6 {
+            let want: f64 = (0..4).map(|r| p[(c, r)] * b[r]).sum();
+            assert!((x[c] - want).abs() < 1e-12);
+        }
+    }
+}

@@ -56,13 +56,20 @@ impl Pipeline {
             &target_hand,
             (source.posture_dim(), source.synergy_dim()),
         )?;
-        Self::new(
+        let initial = config
+            .pipeline
+            .initial_target
+            .resolve(target_hand.actuators())
+            .map_err(|m| config.pipeline_error("initial_target", m))?;
+        let mut p = Self::new(
             source_hand,
             target_hand,
             source,
             mapping,
             config.pipeline.rate_hz,
-        )
+        )?;
+        p.initial_target = initial;
+        Ok(p)
     }
 
     /// A pipeline from parts. Fails if the source's posture does not fit the source hand.

@@ -77,6 +77,30 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// How well each config's mapping moves the robot's virtual sphere as the human one moves
+    /// (HANDS.DVI §4.1): the first synergies alone and one mixed trajectory.
+    Fidelity {
+        /// One or more configs (e.g. the virtual-sphere mapping and its baselines).
+        #[arg(required = true)]
+        configs: Vec<PathBuf>,
+        /// How many synergies to activate one at a time.
+        #[arg(long, default_value_t = 3)]
+        synergies: usize,
+        #[arg(long)]
+        json: bool,
+    },
+    /// S_r = J_r# A_r K_c A_h# J_h S_h (HANDS.DVI Eq. 13), k_sc and both spheres at given postures.
+    SynergyMap {
+        config: PathBuf,
+        /// Source-hand actuator values (rad, comma-separated); default: the source's decode of z = 0.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        qh: Option<Vec<f64>>,
+        /// Target-hand actuator values (rad, comma-separated); default: [pipeline] initial_target.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        qr: Option<Vec<f64>>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Time the hot paths (build with --release).
     Bench {
         /// Fewer iterations (a smoke run).
@@ -312,6 +336,145 @@ fn run(cli: Cli) -> Result<(), Error> {
                 println!("  mapped joint to joint onto `{}`: {} steps ({:.2} s at 1 kHz), {} steps clamped, max limit violation {}", s.target_hand, s.steps, s.duration_s, s.steps_clamped, s.max_limit_violation);
                 println!("  mean step time {:.2} us", s.mean_step_us);
                 println!("  commands written to {}", s.commands);
+            }
+        }
+        Command::Fidelity {
+            configs,
+            synergies,
+            json,
+        } => {
+            let mut reports = Vec::new();
+            for c in &configs {
+                let cfg = Config::load(c)?;
+                let mut p = Pipeline::from_config(&cfg, &reg)?;
+                let opts = synhand_virtual_sphere::fidelity::FidelityOptions {
+                    synergies,
+                    ..Default::default()
+                };
+                let r = synhand_virtual_sphere::fidelity::fidelity(&mut p, opts)?;
+                reports.push(json!({ "config": c, "report": r }));
+                if !json {
+                    println!(
+                        "{}: `{}` -> {} -> `{}`",
+                        c.display(),
+                        r.source_hand,
+                        r.mapping,
+                        r.target_hand
+                    );
+                    println!(
+                        "  spheres at start: human r = {:.4} m, robot r = {:.4} m",
+                        r.human_sphere_start.radius, r.robot_sphere_start.radius
+                    );
+                    println!(
+                        "  {:<24} {:>10} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}",
+                        "trajectory",
+                        "angle deg",
+                        "max deg",
+                        "omega err",
+                        "rdot err",
+                        "residual",
+                        "k_sc",
+                        "clamped"
+                    );
+                    for t in &r.trajectories {
+                        println!(
+                            "  {:<24} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>8.3} {:>8}",
+                            t.trajectory,
+                            t.linear_velocity_angle_deg,
+                            t.linear_velocity_angle_max_deg,
+                            t.omega_relative_error,
+                            t.rdot_relative_error,
+                            t.residual_relative,
+                            t.k_sc_start,
+                            t.steps_clamped
+                        );
+                    }
+                }
+            }
+            if json {
+                print_json(&reports);
+            }
+        }
+        Command::SynergyMap {
+            config,
+            qh,
+            qr,
+            json,
+        } => {
+            let cfg = Config::load(&config)?;
+            let mut p = Pipeline::from_config(&cfg, &reg)?;
+            let sh = p.source_hand().clone();
+            let th = p.target_hand().clone();
+            let q_h = match qh {
+                Some(v) => v,
+                None => {
+                    let nz = p.source().synergy_dim();
+                    let mut z = vec![0.0; nz];
+                    let mut q = vec![0.0; sh.n_actuators()];
+                    let u = vec![0.0; p.source().input_dim()];
+                    p.source_mut().decode(&u, &mut z, &mut q)?;
+                    q
+                }
+            };
+            let q_r = match qr {
+                Some(v) => v,
+                None => cfg
+                    .pipeline
+                    .initial_target
+                    .resolve(th.actuators())
+                    .map_err(|m| cfg.pipeline_error("initial_target", m))?,
+            };
+            let nz = p.source().synergy_dim();
+            let mut s_h = faer::Mat::zeros(sh.n_actuators(), nz);
+            p.source().synergy_matrix(&vec![0.0; nz], s_h.as_mut())?;
+            let params: synhand_virtual_sphere::VirtualSphereParams =
+                if cfg.mapping.name == "virtual-sphere" {
+                    cfg.mapping.params()?
+                } else {
+                    Default::default()
+                };
+            let mut m = synhand_virtual_sphere::SphereMap::new(sh.clone(), th.clone(), params)
+                .map_err(|e| Error::io(&config, e))?;
+            let (s_r, st) = m
+                .synergy_matrix(&q_h, s_h.as_ref(), &q_r)
+                .map_err(|e| Error::io(&config, e))?;
+            let rows: Vec<Vec<f64>> = (0..s_r.nrows())
+                .map(|r| (0..s_r.ncols()).map(|c| s_r[(r, c)]).collect())
+                .collect();
+            if json {
+                print_json(&json!({
+                    "source_hand": sh.name(), "target_hand": th.name(), "q_h": q_h, "q_r": q_r,
+                    "human_sphere": st.human, "robot_sphere": st.robot, "k_sc": st.k_sc,
+                    "target_actuators": th.actuators().iter().map(|a| a.name.clone()).collect::<Vec<_>>(),
+                    "s_r": rows,
+                }));
+            } else {
+                println!(
+                    "human sphere: centre {:?} r = {:.6} m",
+                    st.human.center.coords.as_slice(),
+                    st.human.radius
+                );
+                println!(
+                    "robot sphere: centre {:?} r = {:.6} m",
+                    st.robot.center.coords.as_slice(),
+                    st.robot.radius
+                );
+                println!("k_sc = {:.6}", st.k_sc);
+                println!(
+                    "S_r ({} x {}), rows = target actuators:",
+                    s_r.nrows(),
+                    s_r.ncols()
+                );
+                for (a, r) in th.actuators().iter().zip(&rows) {
+                    println!(
+                        "  {:<20} {}",
+                        a.name,
+                        r.iter()
+                            .map(|v| format!("{v:>9.4}"))
+                            .collect::<Vec<_>>()
+                            .join(" ")
+                    );
+                }
             }
         }
         Command::Bench { quick, json } => {

@@ -1,0 +1,450 @@
+//! The virtual-sphere synergy mapping of HANDS.DVI (Salvietti et al.; Gioioso et al.), §3.
+//!
+//! At every step, for the paradigmatic (source) hand at `q_h` and the robot (target) hand at
+//! `q_r`:
+//! 1. the reference points `p_h`, `p_r`, the Jacobians `J_h`, `J_r` (actuator space, so coupled
+//!    hands are handled) and the exact minimum enclosing spheres `(o_h, r_h)`, `(o_r, r_r)`;
+//! 2. `A_h`, `A_r` (Eq. 5, 10): rows `[I  −S(p_i − o)  (p_i − o)]`, so that
+//!    `ṗ = A [ȯ; ω; ṙ]` (Eq. 3–4, 9);
+//! 3. the sphere motion of the human hand `[ȯ_h; ω_h; ṙ_h] = A_h^# J_h S_h ż` (Eq. 6);
+//! 4. scaled by `K_c = diag(k_sc I₃, I₃, 1)`, `k_sc = r_r / r_h` (Eq. 7–8);
+//! 5. imposed on the robot: `q̇_r = J_r^# A_r K_c A_h^# J_h S_h ż`, i.e.
+//!    `S_r = J_r^# A_r K_c A_h^# J_h S_h` (Eq. 12–13);
+//! 6. joint limits: joints that would leave their range within the step are saturated (moved
+//!    exactly to the limit) and the remaining joints re-solved for the rest of the motion, until
+//!    no new joint saturates;
+//! 7. `q_r ← q_r + q̇_r Δt`.
+//!
+//! Everything is recomputed at every step from the current postures (SynGrasp's own example keeps
+//! the first step's Jacobian; this does not).
+//!
+//! **Pseudo-inverses** use the SVD. Singular values at or below the rank tolerance count as zero;
+//! by default that is Octave's `max(rows, cols) · σ_max · ε` (so results match `pinv`), and it
+//! can be set relative or absolute (`rank_tolerance = { relative = 1e-6 }`). With `damping = λ`
+//! (metres per radian), `J_r^#` becomes the damped least-squares inverse
+//! `V diag(σ/(σ² + λ²)) Uᵀ`, which bounds joint speeds near singular configurations.
+//!
+//! **Frames.** Sphere motions are expressed in each hand's base frame, so the result depends on
+//! how the two frames are aligned. By default each model keeps its own frame (the paradigmatic
+//! hand: fingers along +y, palm facing −z); align a robot with the `base = { xyz, rpy }` field of
+//! its hand section.
+
+use crate::sphere::{min_enclosing_sphere, Sphere};
+use faer::{Mat, MatRef};
+use nalgebra::Point3;
+use std::sync::Arc;
+use synhand_core::error::MappingError;
+use synhand_core::linalg::{PseudoInverseSolver, RankTolerance};
+use synhand_core::{HandKinematics, MappingStrategy, SourceMotion};
+
+/// Parameters of the `virtual-sphere` mapping.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VirtualSphereParams {
+    /// Rank tolerance of every pseudo-inverse.
+    #[serde(default)]
+    pub rank_tolerance: RankTolerance,
+    /// Damping λ of `J_r^#` (0: the plain pseudo-inverse).
+    #[serde(default)]
+    pub damping: f64,
+}
+
+/// The spheres, scale and sphere motions of one step.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SphereState {
+    pub human: Sphere,
+    pub robot: Sphere,
+    /// `k_sc = r_r / r_h`.
+    pub k_sc: f64,
+    /// `[ȯ_h; ω_h; ṙ_h]`.
+    pub human_motion: [f64; 7],
+    /// `K_c [ȯ_h; ω_h; ṙ_h]`, the motion asked of the robot's sphere.
+    pub robot_motion: [f64; 7],
+}
+
+fn merr(m: impl Into<String>) -> MappingError {
+    MappingError::Invalid {
+        mapping: "virtual-sphere".into(),
+        message: m.into(),
+    }
+}
+
+/// `A` of Eq. 5 / 10 for `points` about `center`.
+pub fn fill_a(points: &[Point3<f64>], center: &Point3<f64>, mut a: faer::MatMut<'_, f64>) {
+    a.fill(0.0);
+    for (i, p) in points.iter().enumerate() {
+        let d = p - center;
+        let r = 3 * i;
+        for k in 0..3 {
+            a[(r + k, k)] = 1.0;
+            a[(r + k, 6)] = d[k];
+        }
+        // −S(d): ω ↦ −d × ω = ω × d
+        a[(r, 4)] = d.z;
+        a[(r, 5)] = -d.y;
+        a[(r + 1, 3)] = -d.z;
+        a[(r + 1, 5)] = d.x;
+        a[(r + 2, 3)] = d.y;
+        a[(r + 2, 4)] = -d.x;
+    }
+}
+
+/// The buffers and solvers for one pair of hands: everything a step needs, allocated once.
+pub struct SphereMap {
+    pub source: Arc<dyn HandKinematics>,
+    pub target: Arc<dyn HandKinematics>,
+    pub params: VirtualSphereParams,
+    p_h: Vec<Point3<f64>>,
+    p_r: Vec<Point3<f64>>,
+    j_h: Mat<f64>,
+    j_r: Mat<f64>,
+    j_masked: Mat<f64>,
+    a_h: Mat<f64>,
+    a_r: Mat<f64>,
+    pinv_ah: PseudoInverseSolver,
+    pinv_jr: PseudoInverseSolver,
+    v_h: Vec<f64>,
+    v_r: Vec<f64>,
+    rhs: Vec<f64>,
+    qdot_free: Vec<f64>,
+    saturated: Vec<bool>,
+}
+
+impl SphereMap {
+    /// Buffers for mapping `source` onto `target`; both need reference points.
+    pub fn new(
+        source: Arc<dyn HandKinematics>,
+        target: Arc<dyn HandKinematics>,
+        params: VirtualSphereParams,
+    ) -> Result<Self, String> {
+        let nh = source.reference_points().len();
+        let nr = target.reference_points().len();
+        for (h, n) in [(&source, nh), (&target, nr)] {
+            if n == 0 {
+                return Err(format!("hand `{}` has no reference points; the virtual sphere needs some (fingertips by default)", h.name()));
+            }
+            if n > crate::sphere::MAX_POINTS {
+                return Err(format!(
+                    "hand `{}` has {n} reference points; at most {} are supported",
+                    h.name(),
+                    crate::sphere::MAX_POINTS
+                ));
+            }
+        }
+        if !(params.damping.is_finite() && params.damping >= 0.0) {
+            return Err(format!(
+                "damping must be a finite value >= 0, found {}",
+                params.damping
+            ));
+        }
+        let (na_h, na_r) = (source.n_actuators(), target.n_actuators());
+        Ok(Self {
+            p_h: vec![Point3::origin(); nh],
+            p_r: vec![Point3::origin(); nr],
+            j_h: Mat::zeros(3 * nh, na_h),
+            j_r: Mat::zeros(3 * nr, na_r),
+            j_masked: Mat::zeros(3 * nr, na_r),
+            a_h: Mat::zeros(3 * nh, 7),
+            a_r: Mat::zeros(3 * nr, 7),
+            pinv_ah: PseudoInverseSolver::new(3 * nh, 7),
+            pinv_jr: PseudoInverseSolver::new(3 * nr, na_r),
+            v_h: vec![0.0; 3 * nh],
+            v_r: vec![0.0; 3 * nr],
+            rhs: vec![0.0; 3 * nr],
+            qdot_free: vec![0.0; na_r],
+            saturated: vec![false; na_r],
+            source,
+            target,
+            params,
+        })
+    }
+
+    /// The spheres and `A` matrices at `(q_h, q_r)`, and the human sphere motion for `q̇_h`.
+    /// Fills `v_r` with the robot reference-point velocity `A_r K_c A_h^# J_h q̇_h`.
+    fn prepare(
+        &mut self,
+        q_h: &[f64],
+        qdot_h: &[f64],
+        q_r: &[f64],
+    ) -> Result<SphereState, MappingError> {
+        let herr = |e: synhand_core::HandError| merr(e.to_string());
+        self.source
+            .reference_positions(q_h, &mut self.p_h)
+            .map_err(herr)?;
+        self.source
+            .reference_jacobian(q_h, self.j_h.as_mut())
+            .map_err(herr)?;
+        self.target
+            .reference_positions(q_r, &mut self.p_r)
+            .map_err(herr)?;
+        self.target
+            .reference_jacobian(q_r, self.j_r.as_mut())
+            .map_err(herr)?;
+        let sh = min_enclosing_sphere(&self.p_h).ok_or_else(|| merr("no human sphere"))?;
+        let sr = min_enclosing_sphere(&self.p_r).ok_or_else(|| merr("no robot sphere"))?;
+        if !(sh.radius > 0.0) {
+            return Err(merr(
+                "the source hand's reference points coincide: its virtual sphere has radius 0",
+            ));
+        }
+        let k_sc = sr.radius / sh.radius;
+        fill_a(&self.p_h, &sh.center, self.a_h.as_mut());
+        fill_a(&self.p_r, &sr.center, self.a_r.as_mut());
+        // v_h = J_h q̇_h
+        for r in 0..self.v_h.len() {
+            self.v_h[r] = (0..qdot_h.len())
+                .map(|c| self.j_h[(r, c)] * qdot_h[c])
+                .sum();
+        }
+        let mut xh = [0.0; 7];
+        self.pinv_ah
+            .solve(
+                self.a_h.as_ref(),
+                &self.v_h,
+                &mut xh,
+                self.params.rank_tolerance,
+                0.0,
+            )
+            .ok_or_else(|| merr("the SVD of A_h failed"))?;
+        let mut xr = xh;
+        for v in xr.iter_mut().take(3) {
+            *v *= k_sc;
+        }
+        for r in 0..self.v_r.len() {
+            self.v_r[r] = (0..7).map(|c| self.a_r[(r, c)] * xr[c]).sum();
+        }
+        Ok(SphereState {
+            human: sh,
+            robot: sr,
+            k_sc,
+            human_motion: xh,
+            robot_motion: xr,
+        })
+    }
+
+    /// One velocity-level step: writes `q̇_r` for source velocity `q̇_h` with the hands at
+    /// `(q_h, q_r)`. With `dt = Some(Δt)`, joints that would leave their limits within `Δt`
+    /// saturate and the others are re-solved (see the module docs); `None` ignores limits.
+    pub fn velocity(
+        &mut self,
+        q_h: &[f64],
+        qdot_h: &[f64],
+        q_r: &[f64],
+        dt: Option<f64>,
+        qdot_r: &mut [f64],
+    ) -> Result<SphereState, MappingError> {
+        let state = self.prepare(q_h, qdot_h, q_r)?;
+        let n = qdot_r.len();
+        self.saturated.iter_mut().for_each(|s| *s = false);
+        qdot_r.fill(0.0);
+        let tol = self.params.rank_tolerance;
+        let damping = self.params.damping;
+        let acts = self.target.actuators();
+        for _round in 0..=n {
+            // rhs = v_r − J_r[:, sat] q̇_sat ; J_masked = J_r with saturated columns zeroed
+            for r in 0..self.rhs.len() {
+                let mut v = self.v_r[r];
+                for c in 0..n {
+                    if self.saturated[c] {
+                        v -= self.j_r[(r, c)] * qdot_r[c];
+                        self.j_masked[(r, c)] = 0.0;
+                    } else {
+                        self.j_masked[(r, c)] = self.j_r[(r, c)];
+                    }
+                }
+                self.rhs[r] = v;
+            }
+            self.pinv_jr
+                .solve(
+                    self.j_masked.as_ref(),
+                    &self.rhs,
+                    &mut self.qdot_free,
+                    tol,
+                    damping,
+                )
+                .ok_or_else(|| merr("the SVD of J_r failed"))?;
+            let mut new_sat = false;
+            for c in 0..n {
+                if self.saturated[c] {
+                    continue;
+                }
+                qdot_r[c] = self.qdot_free[c];
+                if let Some(dt) = dt {
+                    let next = q_r[c] + qdot_r[c] * dt;
+                    let [lo, hi] = acts[c].limits;
+                    if next > hi || next < lo {
+                        let lim = if next > hi { hi } else { lo };
+                        qdot_r[c] = (lim - q_r[c]) / dt;
+                        self.saturated[c] = true;
+                        new_sat = true;
+                    }
+                }
+            }
+            if !new_sat {
+                break;
+            }
+        }
+        Ok(state)
+    }
+
+    /// `S_r = J_r^# A_r K_c A_h^# J_h S_h` (Eq. 13) at `(q_h, q_r)`, without joint limits
+    /// (`n_qr × n_z`), with the step's spheres. Allocates the result.
+    pub fn synergy_matrix(
+        &mut self,
+        q_h: &[f64],
+        s_h: MatRef<'_, f64>,
+        q_r: &[f64],
+    ) -> Result<(Mat<f64>, SphereState), MappingError> {
+        let nz = s_h.ncols();
+        let mut out = Mat::zeros(self.target.n_actuators(), nz);
+        let mut col = vec![0.0; self.target.n_actuators()];
+        let mut state = None;
+        for k in 0..nz {
+            let qdot_h: Vec<f64> = (0..s_h.nrows()).map(|r| s_h[(r, k)]).collect();
+            state = Some(self.velocity(q_h, &qdot_h, q_r, None, &mut col)?);
+            for (r, v) in col.iter().enumerate() {
+                out[(r, k)] = *v;
+            }
+        }
+        let state = match state {
+            Some(s) => s,
+            None => self.prepare(q_h, &vec![0.0; s_h.nrows()], q_r)?,
+        };
+        Ok((out, state))
+    }
+
+    /// The robot's reference points at the last step.
+    pub fn robot_points(&self) -> &[Point3<f64>] {
+        &self.p_r
+    }
+    /// The human reference points at the last step.
+    pub fn human_points(&self) -> &[Point3<f64>] {
+        &self.p_h
+    }
+}
+
+/// The `virtual-sphere` mapping strategy.
+pub struct VirtualSphereMapping {
+    map: SphereMap,
+    q_r: Vec<f64>,
+    qdot_h: Vec<f64>,
+    qdot_r: Vec<f64>,
+    last: Option<SphereState>,
+}
+
+impl VirtualSphereMapping {
+    pub fn new(map: SphereMap) -> Self {
+        let (nh, nr) = (map.source.n_actuators(), map.target.n_actuators());
+        Self {
+            map,
+            q_r: vec![0.0; nr],
+            qdot_h: vec![0.0; nh],
+            qdot_r: vec![0.0; nr],
+            last: None,
+        }
+    }
+    /// Spheres and scale of the last step.
+    pub fn last_state(&self) -> Option<&SphereState> {
+        self.last.as_ref()
+    }
+}
+
+impl MappingStrategy for VirtualSphereMapping {
+    fn method(&self) -> &str {
+        "virtual-sphere"
+    }
+    fn needs_synergy_matrix(&self) -> bool {
+        true
+    }
+    fn reset(&mut self, _source: &[f64], target: &[f64]) -> Result<(), MappingError> {
+        if target.len() != self.q_r.len() {
+            return Err(MappingError::Dimension {
+                mapping: "virtual-sphere".into(),
+                what: "initial target posture",
+                got: target.len(),
+                expected: self.q_r.len(),
+            });
+        }
+        self.q_r.copy_from_slice(target);
+        Ok(())
+    }
+    fn map(&mut self, motion: &SourceMotion<'_>, target: &mut [f64]) -> Result<(), MappingError> {
+        // q̇_h = S_h ż (Eq. 1)
+        let s = motion.synergy_matrix;
+        for r in 0..self.qdot_h.len() {
+            self.qdot_h[r] = (0..motion.z_velocity.len())
+                .map(|c| s[(r, c)] * motion.z_velocity[c])
+                .sum();
+        }
+        let st = self.map.velocity(
+            motion.posture,
+            &self.qdot_h,
+            &self.q_r,
+            Some(motion.dt),
+            &mut self.qdot_r,
+        )?;
+        self.last = Some(st);
+        for (q, v) in self.q_r.iter_mut().zip(&self.qdot_r) {
+            *q += v * motion.dt;
+        }
+        target.copy_from_slice(&self.q_r);
+        Ok(())
+    }
+    fn commanded(&mut self, command: &[f64]) {
+        self.q_r.copy_from_slice(command);
+    }
+}
+
+/// Which robot reference point follows which human reference point (fingertip mapping).
+pub fn pair_points(
+    source: &dyn HandKinematics,
+    target: &dyn HandKinematics,
+    pairs: Option<&[[String; 2]]>,
+) -> Result<Vec<(usize, usize)>, String> {
+    let sn: Vec<&str> = source
+        .reference_points()
+        .iter()
+        .map(|r| r.name.as_str())
+        .collect();
+    let tn: Vec<&str> = target
+        .reference_points()
+        .iter()
+        .map(|r| r.name.as_str())
+        .collect();
+    if let Some(p) = pairs {
+        return p
+            .iter()
+            .map(|[a, b]| {
+                let i = sn.iter().position(|x| x == a).ok_or_else(|| {
+                    format!(
+                        "`{a}` is not a reference point of `{}` ({sn:?})",
+                        source.name()
+                    )
+                })?;
+                let j = tn.iter().position(|x| x == b).ok_or_else(|| {
+                    format!(
+                        "`{b}` is not a reference point of `{}` ({tn:?})",
+                        target.name()
+                    )
+                })?;
+                Ok((i, j))
+            })
+            .collect();
+    }
+    let by_name: Vec<(usize, usize)> = tn
+        .iter()
+        .enumerate()
+        .filter_map(|(j, t)| sn.iter().position(|s| s == t).map(|i| (i, j)))
+        .collect();
+    if by_name.len() == tn.len() {
+        return Ok(by_name);
+    }
+    if sn.len() == tn.len() {
+        return Ok((0..sn.len()).map(|i| (i, i)).collect());
+    }
+    Err(format!(
+        "cannot pair the reference points of `{}` {sn:?} with those of `{}` {tn:?} by name or by count; give `pairs = [[\"human\", \"robot\"], ...]`",
+        source.name(),
+        target.name()
+    ))
+}

@@ -113,6 +113,18 @@ pub trait HandKinematics: Send + Sync {
     /// by point: rows `3i..3i+3` are the x, y, z velocity of point `i`.
     fn reference_jacobian(&self, q_a: &[f64], out: faer::MatMut<'_, f64>) -> Result<(), HandError>;
 
+    /// Positions and Jacobian together (one pass over the kinematics where the hand can share
+    /// the work); by default the two calls above.
+    fn reference_kinematics(
+        &self,
+        q_a: &[f64],
+        points: &mut [Point3<f64>],
+        jacobian: faer::MatMut<'_, f64>,
+    ) -> Result<(), HandError> {
+        self.reference_positions(q_a, points)?;
+        self.reference_jacobian(q_a, jacobian)
+    }
+
     /// Number of actuators.
     fn n_actuators(&self) -> usize {
         self.actuators().len()

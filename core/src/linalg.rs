@@ -210,7 +210,18 @@ impl RankTolerance {
 }
 
 /// Solves `x = A^# b` (minimum-norm least squares, or damped least squares) for matrices of one
-/// fixed size, without allocating: the SVD's factors and scratch are allocated once, here.
+/// fixed size, without allocating: every buffer is allocated once, here.
+///
+/// Two paths give the same answer:
+/// - **fast** (well-conditioned `A`): the normal equations of the smaller side,
+///   `x = Aᵀ (A Aᵀ + λ²I)⁻¹ b` for wide `A`, `x = (AᵀA + λ²I)⁻¹ Aᵀ b` for tall `A`, by Cholesky.
+///   It is taken only when the Gram matrix's condition number, bounded above by
+///   `trace(G) / λ_min` (`λ_min` by inverse iteration), is at most 10⁶ (so `κ(A) ≤ 10³` and the squaring costs at most ~10⁻¹⁰ relative
+///   accuracy) and every singular value is clearly above the rank tolerance, so nothing would be
+///   truncated;
+/// - **exact** otherwise: faer's SVD, with the rank tolerance applied to each singular value.
+///
+/// [`solve_svd`](Self::solve_svd) forces the SVD path.
 pub struct PseudoInverseSolver {
     rows: usize,
     cols: usize,
@@ -219,6 +230,12 @@ pub struct PseudoInverseSolver {
     s: faer::Col<f64>,
     tmp: Vec<f64>,
     buf: faer::dyn_stack::MemBuffer,
+    gram: Mat<f64>,
+    abuf: Vec<f64>,
+    w: Vec<f64>,
+    y: Vec<f64>,
+    /// How many solves took the SVD path (for tests and diagnostics).
+    pub svd_solves: usize,
 }
 
 impl PseudoInverseSolver {
@@ -241,7 +258,149 @@ impl PseudoInverseSolver {
             s: faer::Col::zeros(k),
             tmp: vec![0.0; k],
             buf: faer::dyn_stack::MemBuffer::new(req),
+            gram: Mat::zeros(k, k),
+            abuf: vec![0.0; rows * cols],
+            w: vec![0.0; k],
+            y: vec![0.0; k],
+            svd_solves: 0,
         }
+    }
+
+    /// The fast path; `None` when it does not apply (then nothing useful was written).
+    fn solve_normal(
+        &mut self,
+        a: faer::MatRef<'_, f64>,
+        b: &[f64],
+        x: &mut [f64],
+        tol: RankTolerance,
+        damping: f64,
+    ) -> Option<usize> {
+        let (m, n) = (self.rows, self.cols);
+        let wide = m <= n;
+        let k = m.min(n);
+        if k == 0 {
+            return None;
+        }
+        let l2 = damping * damping;
+        // The smaller side's vectors, contiguous: rows of a wide A, columns of a tall one.
+        let len = if wide { n } else { m };
+        for i in 0..k {
+            for t in 0..len {
+                self.abuf[i * len + t] = if wide { a[(i, t)] } else { a[(t, i)] };
+            }
+        }
+        // G = A Aᵀ (wide) or Aᵀ A (tall), plus λ² I
+        let mut trace = 0.0;
+        for i in 0..k {
+            let vi = &self.abuf[i * len..(i + 1) * len];
+            for j in 0..=i {
+                let vj = &self.abuf[j * len..(j + 1) * len];
+                let mut v: f64 = vi.iter().zip(vj).map(|(p, q)| p * q).sum();
+                if i == j {
+                    v += l2;
+                    trace += v;
+                }
+                self.gram[(i, j)] = v;
+                self.gram[(j, i)] = v;
+            }
+        }
+        // trace(G) ≥ λ_max: an upper bound keeps the conditioning test on the safe side.
+        let lmax = trace;
+        if !(lmax > 0.0 && lmax.is_finite()) {
+            return None;
+        }
+        let start = |i: usize| (1.7 * i as f64 + 0.3).sin() + 1.1;
+        // Cholesky in place (lower triangle of `gram` becomes L)
+        for j in 0..k {
+            let mut d = self.gram[(j, j)];
+            for p in 0..j {
+                d -= self.gram[(j, p)] * self.gram[(j, p)];
+            }
+            if !(d > 1e-6 * lmax) {
+                return None;
+            }
+            let d = d.sqrt();
+            self.gram[(j, j)] = d;
+            for i in j + 1..k {
+                let mut v = self.gram[(i, j)];
+                for p in 0..j {
+                    v -= self.gram[(i, p)] * self.gram[(j, p)];
+                }
+                self.gram[(i, j)] = v / d;
+            }
+        }
+        // λ_min by inverse iteration
+        for i in 0..k {
+            self.y[i] = start(i + 7);
+        }
+        let mut lmin = f64::INFINITY;
+        for _ in 0..4 {
+            let norm = self.y.iter().map(|v| v * v).sum::<f64>().sqrt();
+            for i in 0..k {
+                self.w[i] = self.y[i] / norm;
+            }
+            self.chol_solve_w_into_y();
+            let g = self.y.iter().map(|v| v * v).sum::<f64>().sqrt();
+            lmin = 1.0 / g;
+        }
+        if lmin < 1e-6 * lmax {
+            return None;
+        }
+        let smax = (lmax - l2).max(0.0).sqrt();
+        let smin = (lmin - l2).max(0.0).sqrt();
+        if !(smin > 2.0 * tol.threshold(m, n, smax)) {
+            return None;
+        }
+        if wide {
+            self.w[..k].copy_from_slice(&b[..k]);
+            self.chol_solve_w_into_y();
+            for (c, xc) in x.iter_mut().enumerate() {
+                *xc = (0..m).map(|r| a[(r, c)] * self.y[r]).sum();
+            }
+        } else {
+            for c in 0..n {
+                self.w[c] = (0..m).map(|r| a[(r, c)] * b[r]).sum();
+            }
+            self.chol_solve_w_into_y();
+            x[..k].copy_from_slice(&self.y[..k]);
+        }
+        Some(k)
+    }
+
+    /// `y = (L Lᵀ)⁻¹ w` with the factor in `gram`'s lower triangle.
+    fn chol_solve_w_into_y(&mut self) {
+        let k = self.w.len();
+        for i in 0..k {
+            let mut v = self.w[i];
+            for p in 0..i {
+                v -= self.gram[(i, p)] * self.y[p];
+            }
+            self.y[i] = v / self.gram[(i, i)];
+        }
+        for i in (0..k).rev() {
+            let mut v = self.y[i];
+            for p in i + 1..k {
+                v -= self.gram[(p, i)] * self.y[p];
+            }
+            self.y[i] = v / self.gram[(i, i)];
+        }
+    }
+
+    /// Like [`solve`](Self::solve), always through the SVD.
+    pub fn solve_svd(
+        &mut self,
+        a: faer::MatRef<'_, f64>,
+        b: &[f64],
+        x: &mut [f64],
+        tol: RankTolerance,
+        damping: f64,
+    ) -> Option<usize> {
+        self.svd_solves += 1;
+        if self.factor(a).is_none() {
+            x.fill(0.0);
+            return None;
+        }
+        Some(self.apply(b, x, tol, damping))
     }
 
     pub fn shape(&self) -> (usize, usize) {
@@ -259,11 +418,10 @@ impl PseudoInverseSolver {
         tol: RankTolerance,
         damping: f64,
     ) -> Option<usize> {
-        if self.factor(a).is_none() {
-            x.fill(0.0);
-            return None;
+        if let Some(r) = self.solve_normal(a, b, x, tol, damping) {
+            return Some(r);
         }
-        Some(self.apply(b, x, tol, damping))
+        self.solve_svd(a, b, x, tol, damping)
     }
 
     /// Factorises `a` (`rows × cols`). `None` if the SVD failed.
@@ -326,6 +484,70 @@ impl PseudoInverseSolver {
 #[cfg(test)]
 mod solver_tests {
     use super::*;
+
+    #[test]
+    fn fast_and_svd_paths_agree_on_well_conditioned_matrices() {
+        for (m, n) in [(4, 6), (6, 4), (5, 5), (15, 20), (15, 7)] {
+            let a = Mat::from_fn(m, n, |r, c| {
+                (0.37 * (r * n + c) as f64).sin() + if r == c { 2.0 } else { 0.0 }
+            });
+            let b: Vec<f64> = (0..m).map(|i| (i as f64).cos()).collect();
+            for damping in [0.0, 0.05] {
+                let mut s = PseudoInverseSolver::new(m, n);
+                let (mut x1, mut x2) = (vec![0.0; n], vec![0.0; n]);
+                s.solve(a.as_ref(), &b, &mut x1, RankTolerance::Default, damping)
+                    .unwrap();
+                assert_eq!(s.svd_solves, 0, "{m}x{n}: the fast path applies");
+                s.solve_svd(a.as_ref(), &b, &mut x2, RankTolerance::Default, damping)
+                    .unwrap();
+                for (p, q) in x1.iter().zip(&x2) {
+                    assert!(
+                        (p - q).abs() < 1e-10 * (1.0 + q.abs()),
+                        "{m}x{n} λ={damping}: {p} vs {q}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rank_deficient_and_truncating_cases_take_the_svd_path() {
+        let a = Mat::from_fn(3, 4, |r, c| {
+            [
+                [1.0, 2.0, 0.0, 1.0],
+                [2.0, 4.0, 0.0, 2.0],
+                [0.0, 1.0, 1.0, 0.0],
+            ][r][c]
+        });
+        let mut s = PseudoInverseSolver::new(3, 4);
+        let mut x = vec![0.0; 4];
+        assert_eq!(
+            s.solve(
+                a.as_ref(),
+                &[1.0, 2.0, 1.0],
+                &mut x,
+                RankTolerance::Default,
+                0.0
+            ),
+            Some(2)
+        );
+        assert_eq!(s.svd_solves, 1);
+        // a relative tolerance that truncates a well-conditioned matrix's smallest value
+        let d = Mat::from_fn(2, 2, |r, c| if r == c { [1.0, 0.05][r] } else { 0.0 });
+        let mut s = PseudoInverseSolver::new(2, 2);
+        let mut x = vec![0.0; 2];
+        assert_eq!(
+            s.solve(
+                d.as_ref(),
+                &[1.0, 1.0],
+                &mut x,
+                RankTolerance::Relative(0.1),
+                0.0
+            ),
+            Some(1)
+        );
+        assert_eq!(x, vec![1.0, 0.0]);
+    }
 
     #[test]
     fn solver_matches_the_allocating_pseudo_inverse() {

@@ -592,6 +592,70 @@ impl HandKinematics for KinematicTree {
         &self.reference_points
     }
 
+    /// One walk per point: the joint axes and origins on the way are kept on the stack, then the
+    /// columns `k_j · z_j × (p − o_j)` are formed from them.
+    fn reference_kinematics(
+        &self,
+        q_a: &[f64],
+        points: &mut [Point3<f64>],
+        mut jac: faer::MatMut<'_, f64>,
+    ) -> Result<(), HandError> {
+        if self.paths.iter().any(|p| p.segments.len() > MAX_CHAIN) {
+            self.reference_positions(q_a, points)?;
+            return self.reference_jacobian(q_a, jac);
+        }
+        check_len(
+            &self.name,
+            "actuator vector",
+            q_a.len(),
+            self.actuators.len(),
+        )?;
+        check_len(
+            &self.name,
+            "reference point buffer",
+            points.len(),
+            self.paths.len(),
+        )?;
+        check_len(
+            &self.name,
+            "Jacobian rows",
+            jac.nrows(),
+            3 * self.paths.len(),
+        )?;
+        check_len(
+            &self.name,
+            "Jacobian columns",
+            jac.ncols(),
+            self.actuators.len(),
+        )?;
+        jac.fill(0.0);
+        let mut axes = [Vector3::zeros(); MAX_CHAIN];
+        let mut origins = [Vector3::zeros(); MAX_CHAIN];
+        for (i, (path, out)) in self.paths.iter().zip(points.iter_mut()).enumerate() {
+            let mut t = self.base;
+            for (k, s) in path.segments.iter().enumerate() {
+                let c = s.motion.coupling;
+                let before = t * s.pre;
+                axes[k] = before.rotation * s.motion.axis.into_inner();
+                origins[k] = before.translation.vector;
+                t = before * joint_motion(s.motion.kind, &s.motion.axis, c.apply(q_a[c.actuator]));
+            }
+            let p = t * (path.tail * path.offset);
+            *out = p;
+            for (k, s) in path.segments.iter().enumerate() {
+                let c = s.motion.coupling;
+                let col = match s.motion.kind {
+                    JointKind::Prismatic => axes[k],
+                    _ => axes[k].cross(&(p.coords - origins[k])),
+                } * c.multiplier;
+                for r in 0..3 {
+                    jac[(3 * i + r, c.actuator)] += col[r];
+                }
+            }
+        }
+        Ok(())
+    }
+
     fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
         check_len(
             &self.name,
@@ -668,6 +732,10 @@ impl HandKinematics for KinematicTree {
         Ok(())
     }
 }
+
+/// Longest root-to-point chain of movable joints that [`KinematicTree::reference_kinematics`]
+/// handles in one pass on the stack (longer chains take two passes).
+const MAX_CHAIN: usize = 32;
 
 /// A pose from URDF-style `xyz` and `rpy` (fixed-axis roll, pitch, yaw: `R = Rz(y)·Ry(p)·Rx(r)`).
 pub fn pose_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {

@@ -275,3 +275,23 @@ fn reference_points_from_config_use_link_and_offset() {
         p[0]
     );
 }
+
+#[test]
+fn one_pass_kinematics_equals_the_separate_calls() {
+    for (name, hand) in geometric_hands() {
+        let q = sample_configuration(hand.as_ref(), 3);
+        let np = hand.reference_points().len();
+        let (mut p1, mut p2) = (vec![Point3::origin(); np], vec![Point3::origin(); np]);
+        let mut j1 = faer::Mat::zeros(3 * np, hand.n_actuators());
+        let mut j2 = j1.clone();
+        hand.reference_positions(&q, &mut p1).unwrap();
+        hand.reference_jacobian(&q, j1.as_mut()).unwrap();
+        hand.reference_kinematics(&q, &mut p2, j2.as_mut()).unwrap();
+        assert_eq!(p1, p2, "{name}");
+        for r in 0..j1.nrows() {
+            for c in 0..j1.ncols() {
+                assert!((j1[(r, c)] - j2[(r, c)]).abs() < 1e-15, "{name}");
+            }
+        }
+    }
+}

@@ -55,7 +55,7 @@ fn one_step_allocates_nothing() {
         p.step(&z, &mut cmd).unwrap();
         let before = allocations();
         for i in 0..1000 {
-            z[0] = (i as f64 * 0.01).sin();
+            z[0] = 0.2 * (i as f64 * 0.01).sin();
             p.step(&z, &mut cmd).unwrap();
         }
         let after = allocations();

@@ -11,6 +11,9 @@ use synhand_core::{Config, Error, HandKinematics, Pipeline, Registry, Section, S
 
 /// The paradigmatic → Allegro benchmark config.
 pub const SANTELLO_ALLEGRO: &str = include_str!("../configs/santello-allegro.toml");
+/// Virtual-sphere configs timed by the benchmark.
+pub const VS_DLR: &str = include_str!("../configs/mapping/dlr-hit2-virtual-sphere.toml");
+pub const VS_ALLEGRO: &str = include_str!("../configs/mapping/allegro-virtual-sphere.toml");
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Figure {
@@ -75,7 +78,8 @@ fn pipeline_figure(
     p.step(&z, &mut cmd)?;
     Ok(time(name, calls, || {
         k += 1;
-        z[0] = 0.1 * ((k % 1000) as f64 / 1000.0);
+        // a slow oscillation, so velocity-level mappings see motion and stay in range
+        z[0] = 0.1 * ((k % 2000) as f64 / 1000.0 - 1.0).abs();
         let _ = black_box(p.step(black_box(&z), &mut cmd));
     }))
 }
@@ -100,8 +104,7 @@ fn fk_jacobian_figure(
     Ok(time(name, calls, || {
         k += 1;
         q[0] += if k.is_multiple_of(2) { 1e-6 } else { -1e-6 };
-        let _ = black_box(hand.reference_positions(black_box(&q), &mut pts));
-        let _ = black_box(hand.reference_jacobian(black_box(&q), j.as_mut()));
+        let _ = black_box(hand.reference_kinematics(black_box(&q), &mut pts, j.as_mut()));
     }))
 }
 
@@ -126,6 +129,21 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
         registry,
         calls,
     )?);
+    for (name, text, file) in [
+        (
+            "virtual-sphere step (FK, Jacobians, spheres, pseudo-inverses, q_r update): paradigmatic (Santello k=15) -> DLR/HIT II",
+            VS_DLR,
+            "apps/synhand/configs/mapping/dlr-hit2-virtual-sphere.toml",
+        ),
+        (
+            "virtual-sphere step (FK, Jacobians, spheres, pseudo-inverses, q_r update): paradigmatic (Santello k=15) -> Allegro",
+            VS_ALLEGRO,
+            "apps/synhand/configs/mapping/allegro-virtual-sphere.toml",
+        ),
+    ] {
+        let c = Config::parse(text, file)?;
+        figures.push(pipeline_figure(name, &c, registry, calls / 10)?);
+    }
     let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
     figures.push(fk_jacobian_figure(
         "FK + Jacobian, 20-DoF paradigmatic hand (5 points, 15x20)",

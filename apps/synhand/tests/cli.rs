@@ -222,6 +222,6 @@ fn check_prints_the_resolved_config_and_bad_configs_fail_with_their_line() {
 fn bench_quick_prints_its_figures() {
     let out = ok(&["bench", "--quick", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(v["figures"].as_array().unwrap().len(), 4);
+    assert_eq!(v["figures"].as_array().unwrap().len(), 6);
     assert!(v["figures"][0]["median_ns"].as_f64().unwrap() > 0.0);
 }

@@ -1,10 +1,12 @@
 //! The fingertip-position baseline: robot reference points follow the human ones, scaled about
 //! the virtual spheres' centres, solved by damped least-squares inverse kinematics.
 //!
-//! At reset, with spheres `(o_h⁰, r_h⁰)` and `(o_r⁰, r_r⁰)`, `k = r_r⁰ / r_h⁰`. At each step the
-//! target of robot point `j` (paired with human point `i`) is `p*_j = o_r⁰ + k (p_h,i − o_h⁰)`, and
-//! `Δq_r = J^#_λ (p* − p_r)` (one damped Gauss–Newton step per control step, `λ = damping`),
-//! clamped to the limits. Robot points without a pair are left free.
+//! At reset, with spheres of radii `r_h⁰` and `r_r⁰`, `k = r_r⁰ / r_h⁰`, and the reference points
+//! `p_h⁰`, `p_r⁰` are kept. At each step the target of robot point `j` (paired with human point
+//! `i`) is its start plus the human point's displacement, scaled:
+//! `p*_j = p_r,j⁰ + k (p_h,i − p_h,i⁰)` (so the start is consistent whatever the hands' shapes),
+//! and `Δq_r = J^#_λ (p* − p_r)` (one damped Gauss–Newton step per control step,
+//! `λ = damping`), clamped to the limits. Robot points without a pair are left free.
 
 use crate::mapping::pair_points;
 use crate::sphere::min_enclosing_sphere;
@@ -53,8 +55,8 @@ pub struct FingertipMapping {
     dq: Vec<f64>,
     q_r: Vec<f64>,
     solver: PseudoInverseSolver,
-    o_h: Point3<f64>,
-    o_r: Point3<f64>,
+    p_h0: Vec<Point3<f64>>,
+    p_r0: Vec<Point3<f64>>,
     k: f64,
 }
 
@@ -91,8 +93,8 @@ impl FingertipMapping {
             dq: vec![0.0; na],
             q_r: vec![0.0; na],
             solver: PseudoInverseSolver::new(3 * np, na),
-            o_h: Point3::origin(),
-            o_r: Point3::origin(),
+            p_h0: vec![Point3::origin(); nh],
+            p_r0: vec![Point3::origin(); nr],
             k: 1.0,
             source,
             target,
@@ -118,8 +120,8 @@ impl MappingStrategy for FingertipMapping {
         if !(sh.radius > 0.0) {
             return Err(merr("the source hand's reference points coincide"));
         }
-        self.o_h = sh.center;
-        self.o_r = sr.center;
+        self.p_h0.copy_from_slice(&self.p_h);
+        self.p_r0.copy_from_slice(&self.p_r);
         self.k = sr.radius / sh.radius;
         Ok(())
     }
@@ -135,7 +137,7 @@ impl MappingStrategy for FingertipMapping {
             .reference_jacobian(&self.q_r, self.j_r.as_mut())
             .map_err(herr)?;
         for (k, &(i, j)) in self.pairs.iter().enumerate() {
-            let want = self.o_r + (self.p_h[i] - self.o_h) * self.k;
+            let want = self.p_r0[j] + (self.p_h[i] - self.p_h0[i]) * self.k;
             let e = want - self.p_r[j];
             for d in 0..3 {
                 self.err[3 * k + d] = e[d];

@@ -89,6 +89,20 @@ pub fn fill_a(points: &[Point3<f64>], center: &Point3<f64>, mut a: faer::MatMut<
     }
 }
 
+/// `y = M x` over the contiguous columns of `M`.
+#[inline]
+fn mat_vec(m: &Mat<f64>, x: &[f64], y: &mut [f64]) {
+    y.fill(0.0);
+    for (c, xc) in x.iter().enumerate() {
+        if *xc == 0.0 {
+            continue;
+        }
+        for (yr, mv) in y.iter_mut().zip(m.col_as_slice(c)) {
+            *yr += mv * xc;
+        }
+    }
+}
+
 /// The buffers and solvers for one pair of hands: everything a step needs, allocated once.
 pub struct SphereMap {
     pub source: Arc<dyn HandKinematics>,
@@ -169,16 +183,10 @@ impl SphereMap {
     ) -> Result<SphereState, MappingError> {
         let herr = |e: synhand_core::HandError| merr(e.to_string());
         self.source
-            .reference_positions(q_h, &mut self.p_h)
-            .map_err(herr)?;
-        self.source
-            .reference_jacobian(q_h, self.j_h.as_mut())
+            .reference_kinematics(q_h, &mut self.p_h, self.j_h.as_mut())
             .map_err(herr)?;
         self.target
-            .reference_positions(q_r, &mut self.p_r)
-            .map_err(herr)?;
-        self.target
-            .reference_jacobian(q_r, self.j_r.as_mut())
+            .reference_kinematics(q_r, &mut self.p_r, self.j_r.as_mut())
             .map_err(herr)?;
         let sh = min_enclosing_sphere(&self.p_h).ok_or_else(|| merr("no human sphere"))?;
         let sr = min_enclosing_sphere(&self.p_r).ok_or_else(|| merr("no robot sphere"))?;
@@ -191,11 +199,7 @@ impl SphereMap {
         fill_a(&self.p_h, &sh.center, self.a_h.as_mut());
         fill_a(&self.p_r, &sr.center, self.a_r.as_mut());
         // v_h = J_h q̇_h
-        for r in 0..self.v_h.len() {
-            self.v_h[r] = (0..qdot_h.len())
-                .map(|c| self.j_h[(r, c)] * qdot_h[c])
-                .sum();
-        }
+        mat_vec(&self.j_h, qdot_h, &mut self.v_h);
         let mut xh = [0.0; 7];
         self.pinv_ah
             .solve(
@@ -210,9 +214,7 @@ impl SphereMap {
         for v in xr.iter_mut().take(3) {
             *v *= k_sc;
         }
-        for r in 0..self.v_r.len() {
-            self.v_r[r] = (0..7).map(|c| self.a_r[(r, c)] * xr[c]).sum();
-        }
+        mat_vec(&self.a_r, &xr, &mut self.v_r);
         Ok(SphereState {
             human: sh,
             robot: sr,
@@ -240,29 +242,43 @@ impl SphereMap {
         let tol = self.params.rank_tolerance;
         let damping = self.params.damping;
         let acts = self.target.actuators();
-        for _round in 0..=n {
-            // rhs = v_r − J_r[:, sat] q̇_sat ; J_masked = J_r with saturated columns zeroed
-            for r in 0..self.rhs.len() {
-                let mut v = self.v_r[r];
+        for round in 0..=n {
+            if round == 0 {
+                // nothing saturated yet: solve with J_r itself
+                self.pinv_jr
+                    .solve(
+                        self.j_r.as_ref(),
+                        &self.v_r,
+                        &mut self.qdot_free,
+                        tol,
+                        damping,
+                    )
+                    .ok_or_else(|| merr("the SVD of J_r failed"))?;
+            } else {
+                // rhs = v_r − J_r[:, sat] q̇_sat ; J_masked = J_r with saturated columns zeroed
+                self.rhs.copy_from_slice(&self.v_r);
                 for c in 0..n {
+                    let src = self.j_r.col_as_slice(c);
+                    let dst = self.j_masked.col_as_slice_mut(c);
                     if self.saturated[c] {
-                        v -= self.j_r[(r, c)] * qdot_r[c];
-                        self.j_masked[(r, c)] = 0.0;
+                        for (r, v) in self.rhs.iter_mut().zip(src) {
+                            *r -= v * qdot_r[c];
+                        }
+                        dst.fill(0.0);
                     } else {
-                        self.j_masked[(r, c)] = self.j_r[(r, c)];
+                        dst.copy_from_slice(src);
                     }
                 }
-                self.rhs[r] = v;
+                self.pinv_jr
+                    .solve(
+                        self.j_masked.as_ref(),
+                        &self.rhs,
+                        &mut self.qdot_free,
+                        tol,
+                        damping,
+                    )
+                    .ok_or_else(|| merr("the SVD of J_r failed"))?;
             }
-            self.pinv_jr
-                .solve(
-                    self.j_masked.as_ref(),
-                    &self.rhs,
-                    &mut self.qdot_free,
-                    tol,
-                    damping,
-                )
-                .ok_or_else(|| merr("the SVD of J_r failed"))?;
             let mut new_sat = false;
             for c in 0..n {
                 if self.saturated[c] {
@@ -311,6 +327,11 @@ impl SphereMap {
             None => self.prepare(q_h, &vec![0.0; s_h.nrows()], q_r)?,
         };
         Ok((out, state))
+    }
+
+    /// How many pseudo-inverse solves fell back to the SVD (`A_h^#`, `J_r^#`).
+    pub fn svd_solves(&self) -> (usize, usize) {
+        (self.pinv_ah.svd_solves, self.pinv_jr.svd_solves)
     }
 
     /// The robot's reference points at the last step.
@@ -371,10 +392,14 @@ impl MappingStrategy for VirtualSphereMapping {
     fn map(&mut self, motion: &SourceMotion<'_>, target: &mut [f64]) -> Result<(), MappingError> {
         // q̇_h = S_h ż (Eq. 1)
         let s = motion.synergy_matrix;
-        for r in 0..self.qdot_h.len() {
-            self.qdot_h[r] = (0..motion.z_velocity.len())
-                .map(|c| s[(r, c)] * motion.z_velocity[c])
-                .sum();
+        self.qdot_h.fill(0.0);
+        for (c, zc) in motion.z_velocity.iter().enumerate() {
+            if *zc == 0.0 {
+                continue;
+            }
+            for (r, q) in self.qdot_h.iter_mut().enumerate() {
+                *q += s[(r, c)] * zc;
+            }
         }
         let st = self.map.velocity(
             motion.posture,

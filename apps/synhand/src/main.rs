@@ -123,6 +123,13 @@ enum HandCommand {
 }
 
 fn main() -> ExitCode {
+    // Die quietly when the reader of stdout goes away (`synhand ... | head`), as Unix tools do,
+    // instead of panicking on a failed print.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,

@@ -185,6 +185,25 @@ mod tests {
     }
 }
 
+/// `Σ aᵢ bᵢ` with four independent accumulators (so the compiler can vectorise it).
+#[inline]
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
+    let chunks = n / 4;
+    for i in 0..chunks {
+        let k = 4 * i;
+        s0 += a[k] * b[k];
+        s1 += a[k + 1] * b[k + 1];
+        s2 += a[k + 2] * b[k + 2];
+        s3 += a[k + 3] * b[k + 3];
+    }
+    for k in 4 * chunks..n {
+        s0 += a[k] * b[k];
+    }
+    (s0 + s1) + (s2 + s3)
+}
+
 /// How small a singular value may be before a pseudo-inverse treats it as zero.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -295,7 +314,7 @@ impl PseudoInverseSolver {
             let vi = &self.abuf[i * len..(i + 1) * len];
             for j in 0..=i {
                 let vj = &self.abuf[j * len..(j + 1) * len];
-                let mut v: f64 = vi.iter().zip(vj).map(|(p, q)| p * q).sum();
+                let mut v = dot(vi, vj);
                 if i == j {
                     v += l2;
                     trace += v;

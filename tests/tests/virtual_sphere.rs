@@ -286,3 +286,94 @@ fn virtual_sphere_steps_stay_within_limits() {
         }
     }
 }
+
+#[test]
+fn saturated_joints_stop_at_their_limit_and_the_others_take_over() {
+    let reg = synhand::registry();
+    let para = reg
+        .build_hand(&Section::named(SectionKind::Source, "paradigmatic"))
+        .unwrap();
+    let dlr = reg
+        .build_hand(&Section::named(SectionKind::Target, "dlr-hit2"))
+        .unwrap();
+    let mut map =
+        SphereMap::new(para.clone(), dlr.clone(), VirtualSphereParams::default()).unwrap();
+    let (qm, s_h) = santello();
+    let qdot_h: Vec<f64> = (0..20).map(|r| 50.0 * s_h[(r, 0)]).collect();
+    let mid: Vec<f64> = dlr
+        .actuators()
+        .iter()
+        .map(|a| 0.5 * (a.limits[0] + a.limits[1]))
+        .collect();
+    let dt = 1e-3;
+    // unconstrained velocity, then put the fastest joint right at the limit it moves toward
+    let mut free = vec![0.0; 20];
+    map.velocity(qm.as_slice(), &qdot_h, &mid, None, &mut free)
+        .unwrap();
+    // the fastest flexion joint: its finger's other flexion joints can make up for it
+    // (an abduction joint is alone in its direction, so nothing could)
+    let (jmax, _) = free
+        .iter()
+        .enumerate()
+        .filter(|(c, _)| dlr.actuators()[*c].name.contains("flex"))
+        .max_by(|a, b| a.1.abs().partial_cmp(&b.1.abs()).unwrap())
+        .unwrap();
+    let lim = dlr.actuators()[jmax].limits;
+    let mut q_r = mid.clone();
+    q_r[jmax] = if free[jmax] > 0.0 {
+        lim[1] - 1e-6
+    } else {
+        lim[0] + 1e-6
+    };
+    let mut sat = vec![0.0; 20];
+    map.velocity(qm.as_slice(), &qdot_h, &q_r, Some(dt), &mut sat)
+        .unwrap();
+    let next = q_r[jmax] + sat[jmax] * dt;
+    assert!(
+        (next - if free[jmax] > 0.0 { lim[1] } else { lim[0] }).abs() < 1e-12,
+        "the saturated joint lands on its limit"
+    );
+    for (c, a) in dlr.actuators().iter().enumerate() {
+        let n = q_r[c] + sat[c] * dt;
+        assert!(
+            n >= a.limits[0] - 1e-12 && n <= a.limits[1] + 1e-12,
+            "{}",
+            a.name
+        );
+    }
+    // re-solving must track the asked robot point velocity better than clamping the free solution
+    let mut clamped = vec![0.0; 20];
+    map.velocity(qm.as_slice(), &qdot_h, &q_r, None, &mut clamped)
+        .unwrap();
+    for (c, a) in dlr.actuators().iter().enumerate() {
+        clamped[c] = ((q_r[c] + clamped[c] * dt).clamp(a.limits[0], a.limits[1]) - q_r[c]) / dt;
+    }
+    let asked = {
+        let mut v = vec![0.0; 20];
+        map.velocity(qm.as_slice(), &qdot_h, &q_r, None, &mut v)
+            .unwrap();
+        v
+    };
+    let j = {
+        let mut j = faer::Mat::zeros(15, 20);
+        dlr.reference_jacobian(&q_r, j.as_mut()).unwrap();
+        j
+    };
+    let tip_err = |qd: &[f64]| -> f64 {
+        (0..15)
+            .map(|r| {
+                (0..20)
+                    .map(|c| j[(r, c)] * (qd[c] - asked[c]))
+                    .sum::<f64>()
+                    .powi(2)
+            })
+            .sum::<f64>()
+            .sqrt()
+    };
+    assert!(
+        tip_err(&sat) < tip_err(&clamped),
+        "re-solve {} vs clamp {}",
+        tip_err(&sat),
+        tip_err(&clamped)
+    );
+}

@@ -125,6 +125,13 @@ pub trait HandKinematics: Send + Sync {
         self.reference_jacobian(q_a, jacobian)
     }
 
+    /// The hand's skeleton at `q_a` for drawing: segments between link origins (parent →
+    /// child), in the base frame, metres. Empty for hands known only through their reference
+    /// points or joints. Allocates; not for control loops.
+    fn skeleton(&self, _q_a: &[f64]) -> Result<Vec<[Point3<f64>; 2]>, HandError> {
+        Ok(Vec::new())
+    }
+
     /// Number of actuators.
     fn n_actuators(&self) -> usize {
         self.actuators().len()

@@ -656,6 +656,22 @@ impl HandKinematics for KinematicTree {
         Ok(())
     }
 
+    fn skeleton(&self, q_a: &[f64]) -> Result<Vec<[Point3<f64>; 2]>, HandError> {
+        let poses = self.link_poses(q_a)?;
+        let mut segs = Vec::new();
+        for (li, l) in self.links.iter().enumerate() {
+            if let Some(tj) = l.parent_joint {
+                let parent = self.link_index(&self.tree_joints[tj].parent).unwrap();
+                let a = Point3::from(poses[parent].translation.vector);
+                let b = Point3::from(poses[li].translation.vector);
+                if (b - a).norm() > 1e-9 {
+                    segs.push([a, b]);
+                }
+            }
+        }
+        Ok(segs)
+    }
+
     fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
         check_len(
             &self.name,

@@ -113,12 +113,37 @@ enum Command {
 
 #[derive(Subcommand)]
 enum HandCommand {
+    /// Draw several hands side by side, at one scale, to an SVG contact sheet.
+    Sheet {
+        /// Registered hand names, .urdf paths or configs.
+        #[arg(required = true)]
+        hands: Vec<String>,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// `azimuth,elevation` in degrees.
+        #[arg(long, default_value = "30,25", allow_hyphen_values = true)]
+        view: String,
+        /// `zero` (clamped into the limits) or `midpoint`.
+        #[arg(long, default_value = "midpoint")]
+        posture: String,
+        #[arg(long, default_value_t = 4)]
+        columns: usize,
+    },
     /// Joints, limits, couplings, and the reference points at q = 0.
     Show {
         /// A registered hand name, a .urdf path, or a config (.toml; its target hand).
         hand: String,
         #[arg(long)]
         json: bool,
+        /// Also draw the hand to this SVG file.
+        #[arg(long)]
+        render: Option<PathBuf>,
+        /// Viewpoint for --render: `azimuth,elevation` in degrees.
+        #[arg(long, default_value = "30,25", allow_hyphen_values = true)]
+        view: String,
+        /// Posture for --render: `zero` (clamped into the limits), `midpoint`, or actuator values in rad, comma-separated.
+        #[arg(long, default_value = "zero", allow_hyphen_values = true)]
+        posture: String,
     },
 }
 
@@ -166,15 +191,93 @@ fn run(cli: Cli) -> Result<(), Error> {
             }
         }
         Command::Hand {
-            what: HandCommand::Show { hand, json },
+            what:
+                HandCommand::Show {
+                    hand,
+                    json,
+                    render,
+                    view,
+                    posture,
+                },
         } => {
             let h = show::resolve_hand(&hand, &reg)?;
             let s = show::summarize(h.as_ref())?;
+            if let Some(out) = &render {
+                let view =
+                    synhand_render::View::parse(&view).map_err(|e| Error::io("--view", e))?;
+                let init = match posture.as_str() {
+                    "zero" => synhand_core::InitialPosture::Named(synhand_core::NamedPosture::Zero),
+                    "midpoint" => synhand_core::InitialPosture::Named(synhand_core::NamedPosture::Midpoint),
+                    list => synhand_core::InitialPosture::Values(
+                        list.split(',')
+                            .map(|x| x.trim().parse::<f64>())
+                            .collect::<Result<_, _>>()
+                            .map_err(|_| Error::io("--posture", format!("`{list}`: expected zero, midpoint or comma-separated numbers")))?,
+                    ),
+                };
+                let q = init
+                    .resolve(h.actuators())
+                    .map_err(|e| Error::io("--posture", e))?;
+                let fig = synhand_render::figure(h.as_ref(), &q, format!("{hand} ({posture})"))?;
+                if fig.segments.is_empty() && fig.points.is_empty() {
+                    return Err(Error::io(
+                        out,
+                        format!(
+                            "hand `{}` has no geometry to draw (a joint-space hand)",
+                            h.name()
+                        ),
+                    ));
+                }
+                std::fs::write(out, synhand_render::svg(&fig, &view))
+                    .map_err(|e| Error::io(out, e))?;
+                eprintln!("drawing written to {}", out.display());
+            }
             if json {
                 print_json(&s);
             } else {
                 print!("{}", show::render(&s));
             }
+        }
+        Command::Hand {
+            what:
+                HandCommand::Sheet {
+                    hands,
+                    output,
+                    view,
+                    posture,
+                    columns,
+                },
+        } => {
+            let view = synhand_render::View::parse(&view).map_err(|e| Error::io("--view", e))?;
+            let init = match posture.as_str() {
+                "zero" => synhand_core::InitialPosture::Named(synhand_core::NamedPosture::Zero),
+                "midpoint" => {
+                    synhand_core::InitialPosture::Named(synhand_core::NamedPosture::Midpoint)
+                }
+                other => {
+                    return Err(Error::io(
+                        "--posture",
+                        format!("`{other}`: expected zero or midpoint"),
+                    ))
+                }
+            };
+            let mut frames = Vec::new();
+            for name in &hands {
+                let h = show::resolve_hand(name, &reg)?;
+                let q = init
+                    .resolve(h.actuators())
+                    .map_err(|e| Error::io("--posture", e))?;
+                frames.push(synhand_render::figure(h.as_ref(), &q, name.clone())?);
+            }
+            if let Some(d) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
+            }
+            std::fs::write(
+                &output,
+                synhand_render::contact_sheet(&frames, &view, columns),
+            )
+            .map_err(|e| Error::io(&output, e))?;
+            println!("{} hands drawn to {}", frames.len(), output.display());
         }
         Command::Check { config } => {
             let c = Config::load(&config)?;

@@ -225,3 +225,49 @@ fn bench_quick_prints_its_figures() {
     assert_eq!(v["figures"].as_array().unwrap().len(), 6);
     assert!(v["figures"][0]["median_ns"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn hands_render_to_svg() {
+    let d = tmp("render");
+    let f = d.join("allegro.svg");
+    ok(&[
+        "hand",
+        "show",
+        "allegro",
+        "--render",
+        f.to_str().unwrap(),
+        "--posture",
+        "midpoint",
+        "--view",
+        "-40,10",
+    ]);
+    let svg = std::fs::read_to_string(&f).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.matches("stroke-linecap").count() >= 16,
+        "{}",
+        &svg[..200.min(svg.len())]
+    );
+    assert_eq!(svg.matches("<circle").count(), 4, "one dot per fingertip");
+    let sheet = d.join("sheet.svg");
+    ok(&[
+        "hand",
+        "sheet",
+        "paradigmatic",
+        "leap",
+        "dclaw",
+        "-o",
+        sheet.to_str().unwrap(),
+    ]);
+    let svg = std::fs::read_to_string(&sheet).unwrap();
+    assert!(svg.contains(">paradigmatic</text>") && svg.contains(">dclaw</text>"));
+    let o = synhand(&[
+        "hand",
+        "show",
+        "xu-prosthetic",
+        "--render",
+        f.to_str().unwrap(),
+    ]);
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no geometry to draw")
+    );
+}

@@ -1,0 +1,304 @@
+//! # synhand-render
+//!
+//! Any hand's posture as a 3-D capsule figure, projected orthographically from a chosen viewpoint
+//! and written as SVG; several postures side by side as a contact sheet (one common scale, so
+//! frames compare). Hands with a kinematic tree (URDF, SynGrasp models) draw their skeleton, the
+//! segments between link origins; hands known only by their reference points draw those.
+//!
+//! No dependency beyond nalgebra: SVG is text.
+
+use nalgebra::{Point3, Vector3};
+use std::fmt::Write;
+use synhand_core::{HandError, HandKinematics};
+
+/// Where the figure is seen from: azimuth about the base frame's z axis and elevation above its
+/// x–y plane, degrees (the only angles in degrees here: they are a user's viewpoint).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    pub azimuth_deg: f64,
+    pub elevation_deg: f64,
+}
+
+impl Default for View {
+    fn default() -> Self {
+        Self {
+            azimuth_deg: 30.0,
+            elevation_deg: 25.0,
+        }
+    }
+}
+
+impl View {
+    /// Parses `"az,el"` (degrees).
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let v: Vec<f64> = s
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("view `{s}`: expected `azimuth,elevation` in degrees"))?;
+        match v[..] {
+            [a, e] if a.is_finite() && (-90.0..=90.0).contains(&e) => Ok(Self {
+                azimuth_deg: a,
+                elevation_deg: e,
+            }),
+            _ => Err(format!(
+                "view `{s}`: expected `azimuth,elevation` with elevation in [-90, 90]"
+            )),
+        }
+    }
+
+    /// Screen axes (right, up) and the direction toward the viewer.
+    fn basis(&self) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let (a, e) = (
+            self.azimuth_deg.to_radians(),
+            self.elevation_deg.to_radians(),
+        );
+        let toward = Vector3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin());
+        let mut right = Vector3::z().cross(&toward);
+        if right.norm() < 1e-9 {
+            right = Vector3::x();
+        }
+        let right = right.normalize();
+        let up = toward.cross(&right);
+        (right, up, toward)
+    }
+}
+
+/// What is drawn of one posture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    pub title: String,
+    pub segments: Vec<[Point3<f64>; 2]>,
+    pub points: Vec<(String, Point3<f64>)>,
+}
+
+/// The figure of `hand` at actuator values `q_a`.
+pub fn figure(
+    hand: &dyn HandKinematics,
+    q_a: &[f64],
+    title: impl Into<String>,
+) -> Result<Figure, HandError> {
+    let segments = hand.skeleton(q_a)?;
+    let mut pts = vec![Point3::origin(); hand.reference_points().len()];
+    hand.reference_positions(q_a, &mut pts)?;
+    Ok(Figure {
+        title: title.into(),
+        segments,
+        points: hand
+            .reference_points()
+            .iter()
+            .map(|r| r.name.clone())
+            .zip(pts)
+            .collect(),
+    })
+}
+
+const CELL: f64 = 320.0;
+const TITLE_H: f64 = 26.0;
+
+fn bounds(frames: &[Figure], view: &View) -> (f64, f64, f64, f64) {
+    let (r, u, _) = view.basis();
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    let mut add = |p: &Point3<f64>| {
+        let (x, y) = (p.coords.dot(&r), p.coords.dot(&u));
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    };
+    for f in frames {
+        for s in &f.segments {
+            add(&s[0]);
+            add(&s[1]);
+        }
+        for (_, p) in &f.points {
+            add(p);
+        }
+    }
+    if !x0.is_finite() {
+        return (-0.1, 0.1, -0.1, 0.1);
+    }
+    (x0, x1, y0, y1)
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// Draws `frames` in a grid of `columns`, all at one scale. Returns the SVG text.
+pub fn contact_sheet(frames: &[Figure], view: &View, columns: usize) -> String {
+    let cols = columns.max(1).min(frames.len().max(1));
+    let rows = frames.len().div_ceil(cols).max(1);
+    let (w, h) = (cols as f64 * CELL, rows as f64 * (CELL + TITLE_H));
+    let (x0, x1, y0, y1) = bounds(frames, view);
+    let span = (x1 - x0).max(y1 - y0).max(1e-6);
+    let scale = 0.84 * CELL / span; // px per metre
+    let (r, u, toward) = view.basis();
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif">"#
+    );
+    let _ = writeln!(o, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
+    let capsule = (0.009 * scale).clamp(2.0, 14.0);
+    for (k, f) in frames.iter().enumerate() {
+        let (cx, cy) = (
+            (k % cols) as f64 * CELL,
+            (k / cols) as f64 * (CELL + TITLE_H),
+        );
+        let to_px = |p: &Point3<f64>| {
+            let x = cx
+                + 0.08 * CELL
+                + (p.coords.dot(&r) - x0) * scale
+                + 0.5 * (0.84 * CELL - (x1 - x0) * scale);
+            let y = cy
+                + TITLE_H
+                + 0.08 * CELL
+                + (y1 - p.coords.dot(&u)) * scale
+                + 0.5 * (0.84 * CELL - (y1 - y0) * scale);
+            (x, y)
+        };
+        let _ = writeln!(
+            o,
+            r##"<text x="{:.1}" y="{:.1}" font-size="14" fill="#222">{}</text>"##,
+            cx + 8.0,
+            cy + 18.0,
+            esc(&f.title)
+        );
+        // far segments first; shade by depth
+        let mut segs: Vec<(f64, &[Point3<f64>; 2])> = f
+            .segments
+            .iter()
+            .map(|s| (0.5 * (s[0].coords + s[1].coords).dot(&toward), s))
+            .collect();
+        segs.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+        let (dmin, dmax) = segs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| {
+                (a.min(s.0), b.max(s.0))
+            });
+        for (d, s) in &segs {
+            let t = if dmax > dmin {
+                (d - dmin) / (dmax - dmin)
+            } else {
+                1.0
+            };
+            let shade = (150.0 - 90.0 * t) as u8;
+            let (ax, ay) = to_px(&s[0]);
+            let (bx, by) = to_px(&s[1]);
+            let _ = writeln!(
+                o,
+                r#"<line x1="{ax:.1}" y1="{ay:.1}" x2="{bx:.1}" y2="{by:.1}" stroke="rgb({shade},{},{})" stroke-width="{capsule:.1}" stroke-linecap="round"/>"#,
+                shade as u16 + 30,
+                shade as u16 + 60
+            );
+        }
+        for (name, p) in &f.points {
+            let (x, y) = to_px(p);
+            let _ = writeln!(
+                o,
+                r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#d33"><title>{}</title></circle>"##,
+                (0.45 * capsule).max(2.5),
+                esc(name)
+            );
+        }
+        // axis triad of the base frame
+        let (ox, oy) = (cx + 24.0, cy + CELL + TITLE_H - 20.0);
+        for (axis, color, label) in [
+            (Vector3::x(), "#c22", "x"),
+            (Vector3::y(), "#2a2", "y"),
+            (Vector3::z(), "#22c", "z"),
+        ] {
+            let (dx, dy) = (axis.dot(&r) * 16.0, -axis.dot(&u) * 16.0);
+            let _ = writeln!(
+                o,
+                r#"<line x1="{ox:.1}" y1="{oy:.1}" x2="{:.1}" y2="{:.1}" stroke="{color}" stroke-width="2"/>"#,
+                ox + dx,
+                oy + dy
+            );
+            let _ = writeln!(
+                o,
+                r#"<text x="{:.1}" y="{:.1}" font-size="10" fill="{color}">{label}</text>"#,
+                ox + dx * 1.3,
+                oy + dy * 1.3 + 3.0
+            );
+        }
+    }
+    let bar_m = nice_length(span / 4.0);
+    let _ = writeln!(
+        o,
+        r##"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#555" stroke-width="2"/><text x="{:.1}" y="{:.1}" font-size="10" fill="#555">{} mm</text>"##,
+        w - 20.0 - bar_m * scale,
+        h - 12.0,
+        w - 20.0,
+        h - 12.0,
+        w - 20.0 - bar_m * scale,
+        h - 16.0,
+        (bar_m * 1000.0).round()
+    );
+    o.push_str("</svg>\n");
+    o
+}
+
+/// 1, 2 or 5 times a power of ten, not above `x`.
+fn nice_length(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    [5.0, 2.0, 1.0]
+        .iter()
+        .map(|m| m * p)
+        .find(|v| *v <= x)
+        .unwrap_or(p)
+}
+
+/// One figure as SVG.
+pub fn svg(fig: &Figure, view: &View) -> String {
+    contact_sheet(std::slice::from_ref(fig), view, 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn views_parse_and_reject() {
+        assert_eq!(
+            View::parse("10, -20").unwrap(),
+            View {
+                azimuth_deg: 10.0,
+                elevation_deg: -20.0
+            }
+        );
+        assert!(View::parse("10").is_err());
+        assert!(View::parse("0,120").is_err());
+    }
+
+    #[test]
+    fn a_sheet_has_one_title_per_frame_and_every_segment() {
+        let f = Figure {
+            title: "a<b".into(),
+            segments: vec![
+                [Point3::origin(), Point3::new(0.0, 0.0, 0.1)],
+                [Point3::new(0.0, 0.0, 0.1), Point3::new(0.0, 0.05, 0.15)],
+            ],
+            points: vec![("tip".into(), Point3::new(0.0, 0.05, 0.15))],
+        };
+        let s = contact_sheet(&[f.clone(), f], &View::default(), 2);
+        assert_eq!(
+            s.matches("<text x").count()
+                - s.matches(">x</text>").count()
+                - s.matches(">y</text>").count()
+                - s.matches(">z</text>").count(),
+            3
+        ); // 2 titles + scale bar
+        assert!(s.contains("a&lt;b"));
+        assert_eq!(s.matches("stroke-linecap").count(), 4);
+        assert_eq!(s.matches("<circle").count(), 2);
+    }
+}

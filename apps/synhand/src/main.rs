@@ -101,6 +101,23 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Play a grasp program offline: target commands as CSV and one picture per step.
+    Play {
+        program: PathBuf,
+        #[arg(long)]
+        config: PathBuf,
+        /// Output directory (commands.csv, steps.svg).
+        #[arg(short, long, default_value = "out/play")]
+        output: PathBuf,
+        /// `azimuth,elevation` in degrees for the pictures.
+        #[arg(long, default_value = "30,25", allow_hyphen_values = true)]
+        view: String,
+    },
+    /// Regenerate the README's example pictures: the reach-to-grasp program on every example hand.
+    Examples {
+        #[arg(short, long, default_value = "apps/synhand/docs")]
+        output: PathBuf,
+    },
     /// Time the hot paths (build with --release).
     Bench {
         /// Fewer iterations (a smoke run).
@@ -585,6 +602,107 @@ fn run(cli: Cli) -> Result<(), Error> {
                             .join(" ")
                     );
                 }
+            }
+        }
+        Command::Examples { output } => {
+            let program = PathBuf::from("apps/synhand/programs/reach-to-grasp.toml");
+            for (name, view) in [
+                ("paradigmatic", "200,40"),
+                ("allegro", "30,25"),
+                ("shadow", "30,25"),
+                ("leap", "30,25"),
+                ("dlr-hit2", "30,25"),
+            ] {
+                let config = PathBuf::from(match name {
+                    "allegro" => "apps/synhand/configs/demo.toml".to_string(),
+                    n => format!("apps/synhand/configs/xu-{n}.toml"),
+                });
+                let out = std::env::temp_dir()
+                    .join(format!("synhand-examples-{}-{name}", std::process::id()));
+                run(Cli {
+                    command: Command::Play {
+                        program: program.clone(),
+                        config,
+                        output: out.clone(),
+                        view: view.into(),
+                    },
+                })?;
+                std::fs::create_dir_all(&output).map_err(|e| Error::io(&output, e))?;
+                let dest = output.join(format!("reach-to-grasp-{name}.svg"));
+                std::fs::copy(out.join("steps.svg"), &dest).map_err(|e| Error::io(&dest, e))?;
+                let _ = std::fs::remove_dir_all(&out);
+                println!("  -> {}", dest.display());
+            }
+        }
+        Command::Play {
+            program,
+            config,
+            output,
+            view,
+        } => {
+            let view = synhand_render::View::parse(&view).map_err(|e| Error::io("--view", e))?;
+            let (prog, text) = synhand_program::Program::load(&program).map_err(|e| {
+                Error::io(
+                    &program,
+                    e.to_string()
+                        .trim_start_matches(&format!("{}: ", program.display()))
+                        .to_string(),
+                )
+            })?;
+            let cfg = Config::load(&config)?;
+            let mut p = Pipeline::from_config(&cfg, &reg)?;
+            let lib = synhand_program::GraspLibrary::for_pipeline(&p, &reg);
+            let start = vec![0.0; p.source().input_dim()];
+            let segs = synhand_program::compile(&prog, &text, &program, &p, &lib, &reg, &start)
+                .map_err(|e| {
+                    Error::io(
+                        &program,
+                        e.to_string()
+                            .trim_start_matches(&format!("{}: ", program.display()))
+                            .to_string(),
+                    )
+                })?;
+            let pb = synhand_program::play(&mut p, &segs)?;
+            let acts: Vec<String> = p
+                .target_hand()
+                .actuators()
+                .iter()
+                .map(|a| a.name.clone())
+                .collect();
+            io::write_commands(&output.join("commands.csv"), &acts, p.dt(), &pb.commands)?;
+            // pictures: the target hand if it has geometry, else the source hand
+            let (hand, postures) = if !p.target_hand().reference_points().is_empty() {
+                (p.target_hand().clone(), &pb.commands)
+            } else {
+                (p.source_hand().clone(), &pb.source_postures)
+            };
+            let mut frames = Vec::new();
+            for (seg, &end) in segs.iter().zip(&pb.step_ends) {
+                frames.push(synhand_render::figure(
+                    hand.as_ref(),
+                    &postures[end],
+                    format!("{}. {}", seg.step, seg.label),
+                )?);
+            }
+            let sheet = output.join("steps.svg");
+            let drawn = frames
+                .iter()
+                .any(|f| !f.segments.is_empty() || !f.points.is_empty());
+            if drawn {
+                std::fs::write(
+                    &sheet,
+                    synhand_render::contact_sheet(&frames, &view, frames.len().min(5)),
+                )
+                .map_err(|e| Error::io(&sheet, e))?;
+            }
+            println!("`{}` on `{}` via {} -> `{}`: {} steps, {} samples ({:.2} s), {} samples clamped, largest end-of-step distance to target {:.2e}",
+                prog.name, p.source_hand().name(), p.source().method(), p.target_hand().name(), segs.len(), pb.commands.len(), pb.commands.len() as f64 * p.dt(), pb.clamped_steps,
+                pb.target_errors.iter().copied().fold(0.0, f64::max));
+            println!("  commands: {}", output.join("commands.csv").display());
+            if drawn {
+                println!("  pictures: {}", sheet.display());
+            } else {
+                println!("  no pictures: neither hand has geometry");
             }
         }
         Command::Bench { quick, json } => {

@@ -271,3 +271,49 @@ fn hands_render_to_svg() {
         !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no geometry to draw")
     );
 }
+
+#[test]
+fn play_writes_commands_and_one_picture_per_step() {
+    let d = tmp("play");
+    let out = ok(&[
+        "play",
+        "apps/synhand/programs/reach-to-grasp.toml",
+        "--config",
+        "apps/synhand/configs/xu-leap.toml",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert!(out.contains("5 steps, 3800 samples"), "{out}");
+    let csv = std::fs::read_to_string(d.join("commands.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3801);
+    let svg = std::fs::read_to_string(d.join("steps.svg")).unwrap();
+    for t in [
+        "1. open",
+        "2. grasp cup",
+        "3. wait",
+        "4. grasp tennis_ball",
+        "5. open",
+    ] {
+        assert!(svg.contains(t), "{t}");
+    }
+    let bad = d.join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[[step]]\nkind = \"grasp\"\ngrasp = \"frisbee\"\nduration = 1.0\n",
+    )
+    .unwrap();
+    let o = synhand(&[
+        "play",
+        bad.to_str().unwrap(),
+        "--config",
+        "apps/synhand/configs/demo.toml",
+        "-o",
+        d.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("bad.toml:1: step 1: field `grasp`: unknown grasp `frisbee`"),
+        "{e}"
+    );
+}

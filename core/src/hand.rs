@@ -183,6 +183,48 @@ pub fn check_len(
     }
 }
 
+/// Checks the arguments of [`HandKinematics::reference_positions`] against the hand's sizes.
+pub fn check_positions_args<H: HandKinematics + ?Sized>(
+    hand: &H,
+    q_a: &[f64],
+    points: usize,
+) -> Result<(), HandError> {
+    check_len(
+        hand.name(),
+        "actuator vector",
+        q_a.len(),
+        hand.n_actuators(),
+    )?;
+    check_len(
+        hand.name(),
+        "reference point buffer",
+        points,
+        hand.reference_points().len(),
+    )
+}
+
+/// Checks the arguments of [`HandKinematics::reference_jacobian`] against the hand's sizes.
+pub fn check_jacobian_args<H: HandKinematics + ?Sized>(
+    hand: &H,
+    q_a: &[f64],
+    rows: usize,
+    cols: usize,
+) -> Result<(), HandError> {
+    check_len(
+        hand.name(),
+        "actuator vector",
+        q_a.len(),
+        hand.n_actuators(),
+    )?;
+    check_len(
+        hand.name(),
+        "Jacobian rows",
+        rows,
+        3 * hand.reference_points().len(),
+    )?;
+    check_len(hand.name(), "Jacobian columns", cols, hand.n_actuators())
+}
+
 /// Actuator limits from joint limits and couplings: the largest actuator range in which every joint
 /// that the actuator drives stays inside its own limits.
 ///
@@ -307,21 +349,9 @@ impl HandKinematics for JointSpaceHand {
         &[]
     }
     fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
-        check_len(
-            &self.name,
-            "actuator vector",
-            q_a.len(),
-            self.actuators.len(),
-        )?;
-        check_len(&self.name, "reference point buffer", out.len(), 0)
+        check_positions_args(self, q_a, out.len())
     }
     fn reference_jacobian(&self, q_a: &[f64], out: faer::MatMut<'_, f64>) -> Result<(), HandError> {
-        check_len(
-            &self.name,
-            "actuator vector",
-            q_a.len(),
-            self.actuators.len(),
-        )?;
-        check_len(&self.name, "Jacobian rows", out.nrows(), 0)
+        check_jacobian_args(self, q_a, out.nrows(), out.ncols())
     }
 }

@@ -7,8 +7,8 @@
 
 use crate::error::HandError;
 use crate::hand::{
-    actuator_limits, check_len, ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind,
-    ReferencePoint,
+    actuator_limits, check_jacobian_args, check_len, check_positions_args, ActuatorInfo, Coupling,
+    HandKinematics, JointInfo, JointKind, ReferencePoint,
 };
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::{BTreeMap, BTreeSet};
@@ -604,30 +604,8 @@ impl HandKinematics for KinematicTree {
             self.reference_positions(q_a, points)?;
             return self.reference_jacobian(q_a, jac);
         }
-        check_len(
-            &self.name,
-            "actuator vector",
-            q_a.len(),
-            self.actuators.len(),
-        )?;
-        check_len(
-            &self.name,
-            "reference point buffer",
-            points.len(),
-            self.paths.len(),
-        )?;
-        check_len(
-            &self.name,
-            "Jacobian rows",
-            jac.nrows(),
-            3 * self.paths.len(),
-        )?;
-        check_len(
-            &self.name,
-            "Jacobian columns",
-            jac.ncols(),
-            self.actuators.len(),
-        )?;
+        check_positions_args(self, q_a, points.len())?;
+        check_jacobian_args(self, q_a, jac.nrows(), jac.ncols())?;
         jac.fill(0.0);
         let mut axes = [Vector3::zeros(); MAX_CHAIN];
         let mut origins = [Vector3::zeros(); MAX_CHAIN];
@@ -673,18 +651,7 @@ impl HandKinematics for KinematicTree {
     }
 
     fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
-        check_len(
-            &self.name,
-            "actuator vector",
-            q_a.len(),
-            self.actuators.len(),
-        )?;
-        check_len(
-            &self.name,
-            "reference point buffer",
-            out.len(),
-            self.paths.len(),
-        )?;
+        check_positions_args(self, q_a, out.len())?;
         for (path, o) in self.paths.iter().zip(out.iter_mut()) {
             let mut t = self.base;
             for s in &path.segments {
@@ -703,24 +670,7 @@ impl HandKinematics for KinematicTree {
         q_a: &[f64],
         mut out: faer::MatMut<'_, f64>,
     ) -> Result<(), HandError> {
-        check_len(
-            &self.name,
-            "actuator vector",
-            q_a.len(),
-            self.actuators.len(),
-        )?;
-        check_len(
-            &self.name,
-            "Jacobian rows",
-            out.nrows(),
-            3 * self.paths.len(),
-        )?;
-        check_len(
-            &self.name,
-            "Jacobian columns",
-            out.ncols(),
-            self.actuators.len(),
-        )?;
+        check_jacobian_args(self, q_a, out.nrows(), out.ncols())?;
         out.fill(0.0);
         for (i, path) in self.paths.iter().enumerate() {
             // point position

@@ -27,7 +27,7 @@ use std::ffi::{c_char, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use synhand_core::error::HandError;
-use synhand_core::hand::{actuator_limits, check_len};
+use synhand_core::hand::{actuator_limits, check_jacobian_args, check_positions_args};
 use synhand_core::registry::{HandContext, Plugin, Registry};
 use synhand_core::{ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind, ReferencePoint};
 use synhand_hand_abi as abi;
@@ -320,18 +320,7 @@ impl HandKinematics for DynamicHand {
         &self.reference_points
     }
     fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
-        check_len(
-            &self.name,
-            "actuator vector",
-            q_a.len(),
-            self.actuators.len(),
-        )?;
-        check_len(
-            &self.name,
-            "reference point buffer",
-            out.len(),
-            self.reference_points.len(),
-        )?;
+        check_positions_args(self, q_a, out.len())?;
         // SAFETY: Point3<f64> is #[repr(C)] over [f64; 3], so `out` is 3·len contiguous doubles.
         let code = unsafe {
             (self.vtable.reference_positions)(
@@ -354,24 +343,7 @@ impl HandKinematics for DynamicHand {
         Ok(())
     }
     fn reference_jacobian(&self, q_a: &[f64], out: faer::MatMut<'_, f64>) -> Result<(), HandError> {
-        check_len(
-            &self.name,
-            "actuator vector",
-            q_a.len(),
-            self.actuators.len(),
-        )?;
-        check_len(
-            &self.name,
-            "Jacobian rows",
-            out.nrows(),
-            3 * self.reference_points.len(),
-        )?;
-        check_len(
-            &self.name,
-            "Jacobian columns",
-            out.ncols(),
-            self.actuators.len(),
-        )?;
+        check_jacobian_args(self, q_a, out.nrows(), out.ncols())?;
         let (rows, cols, rs, cs) = (out.nrows(), out.ncols(), out.row_stride(), out.col_stride());
         // SAFETY: the strides and sizes are those of `out`, which we hold mutably.
         let code = unsafe {

@@ -266,6 +266,9 @@ impl SynergySource for LinearSynergies {
         s.copy_from(&self.basis);
         Ok(())
     }
+    fn synergy_matrix_is_constant(&self) -> bool {
+        true
+    }
     fn model_json(&self) -> Option<serde_json::Value> {
         serde_json::to_value(self.to_model()).ok()
     }

@@ -230,7 +230,9 @@ impl Pipeline {
                 self.q_h_dot[i] = (self.q_h[i] - self.q_h_prev[i]) * inv;
             }
         }
-        if self.mapping.needs_synergy_matrix() {
+        if self.mapping.needs_synergy_matrix()
+            && !(self.started && self.source.synergy_matrix_is_constant())
+        {
             self.source.synergy_matrix(&self.z, self.s_h.as_mut())?;
         }
         let motion = SourceMotion {

@@ -82,6 +82,11 @@ pub trait SynergySource: Send {
     /// The local synergy matrix `S = ∂q_h/∂z` at `z` (`posture_dim × synergy_dim`).
     fn synergy_matrix(&self, z: &[f64], s: MatMut<'_, f64>) -> Result<(), SynergyError>;
 
+    /// `true` when `S` does not depend on `z` (linear sources), so a pipeline computes it once.
+    fn synergy_matrix_is_constant(&self) -> bool {
+        false
+    }
+
     /// Back to the initial state (stateful sources).
     fn reset(&mut self) {}
 

@@ -289,6 +289,9 @@ impl SynergySource for PcaSource {
     fn synergy_matrix(&self, z: &[f64], s: faer::MatMut<'_, f64>) -> Result<(), SynergyError> {
         self.linear.synergy_matrix(z, s)
     }
+    fn synergy_matrix_is_constant(&self) -> bool {
+        true
+    }
     fn model_json(&self) -> Option<serde_json::Value> {
         serde_json::to_value(&self.model).ok()
     }

@@ -397,8 +397,17 @@ impl MappingStrategy for VirtualSphereMapping {
             if *zc == 0.0 {
                 continue;
             }
-            for (r, q) in self.qdot_h.iter_mut().enumerate() {
-                *q += s[(r, c)] * zc;
+            match s.col(c).try_as_col_major() {
+                Some(col) => {
+                    for (q, v) in self.qdot_h.iter_mut().zip(col.as_slice()) {
+                        *q += v * zc;
+                    }
+                }
+                None => {
+                    for (r, q) in self.qdot_h.iter_mut().enumerate() {
+                        *q += s[(r, c)] * zc;
+                    }
+                }
             }
         }
         let st = self.map.velocity(

@@ -251,6 +251,8 @@ pub struct PseudoInverseSolver {
     buf: faer::dyn_stack::MemBuffer,
     gram: Mat<f64>,
     abuf: Vec<f64>,
+    span: Vec<(usize, usize)>,
+    env: Vec<usize>,
     w: Vec<f64>,
     y: Vec<f64>,
     /// How many solves took the SVD path (for tests and diagnostics).
@@ -279,6 +281,8 @@ impl PseudoInverseSolver {
             buf: faer::dyn_stack::MemBuffer::new(req),
             gram: Mat::zeros(k, k),
             abuf: vec![0.0; rows * cols],
+            span: vec![(0, 0); k],
+            env: vec![0; k],
             w: vec![0.0; k],
             y: vec![0.0; k],
             svd_solves: 0,
@@ -301,20 +305,52 @@ impl PseudoInverseSolver {
             return None;
         }
         let l2 = damping * damping;
-        // The smaller side's vectors, contiguous: rows of a wide A, columns of a tall one.
+        // The smaller side's vectors, contiguous: rows of a wide A, columns of a tall one, with
+        // the span of each one's nonzeros (hand Jacobians are block-sparse: a fingertip's rows
+        // are zero outside its finger's joints).
         let len = if wide { n } else { m };
-        for i in 0..k {
-            for t in 0..len {
-                self.abuf[i * len + t] = if wide { a[(i, t)] } else { a[(t, i)] };
+        // copy column by column (contiguous in faer's column-major storage)
+        for c in 0..n {
+            match a.col(c).try_as_col_major() {
+                Some(col) => {
+                    for (r, v) in col.as_slice().iter().enumerate() {
+                        let at = if wide { r * len + c } else { c * len + r };
+                        self.abuf[at] = *v;
+                    }
+                }
+                None => {
+                    for r in 0..m {
+                        let at = if wide { r * len + c } else { c * len + r };
+                        self.abuf[at] = a[(r, c)];
+                    }
+                }
             }
         }
-        // G = A Aᵀ (wide) or Aᵀ A (tall), plus λ² I
+        for i in 0..k {
+            let v = &self.abuf[i * len..(i + 1) * len];
+            let first = v.iter().position(|x| *x != 0.0).unwrap_or(len);
+            let last = v
+                .iter()
+                .rposition(|x| *x != 0.0)
+                .map(|t| t + 1)
+                .unwrap_or(first);
+            self.span[i] = (first, last);
+        }
+        // G = A Aᵀ (wide) or Aᵀ A (tall), plus λ² I, over overlapping spans only
         let mut trace = 0.0;
         for i in 0..k {
-            let vi = &self.abuf[i * len..(i + 1) * len];
+            let (fi, li) = self.span[i];
             for j in 0..=i {
-                let vj = &self.abuf[j * len..(j + 1) * len];
-                let mut v = dot(vi, vj);
+                let (fj, lj) = self.span[j];
+                let (lo, hi) = (fi.max(fj), li.min(lj));
+                let mut v = if lo < hi {
+                    dot(
+                        &self.abuf[i * len + lo..i * len + hi],
+                        &self.abuf[j * len + lo..j * len + hi],
+                    )
+                } else {
+                    0.0
+                };
                 if i == j {
                     v += l2;
                     trace += v;
@@ -329,10 +365,16 @@ impl PseudoInverseSolver {
             return None;
         }
         let start = |i: usize| (1.7 * i as f64 + 0.3).sin() + 1.1;
+        // The envelope of G: row i is zero left of `env[i]`; Cholesky keeps it, so every loop
+        // below starts there.
+        for i in 0..k {
+            self.env[i] = (0..=i).find(|&j| self.gram[(i, j)] != 0.0).unwrap_or(i);
+        }
         // Cholesky in place (lower triangle of `gram` becomes L)
         for j in 0..k {
+            let ej = self.env[j];
             let mut d = self.gram[(j, j)];
-            for p in 0..j {
+            for p in ej..j {
                 d -= self.gram[(j, p)] * self.gram[(j, p)];
             }
             if !(d > 1e-6 * lmax) {
@@ -341,8 +383,13 @@ impl PseudoInverseSolver {
             let d = d.sqrt();
             self.gram[(j, j)] = d;
             for i in j + 1..k {
+                let ei = self.env[i];
+                if ei > j {
+                    self.gram[(i, j)] = 0.0;
+                    continue;
+                }
                 let mut v = self.gram[(i, j)];
-                for p in 0..j {
+                for p in ei.max(ej)..j {
                     v -= self.gram[(i, p)] * self.gram[(j, p)];
                 }
                 self.gram[(i, j)] = v / d;
@@ -391,7 +438,7 @@ impl PseudoInverseSolver {
         let k = self.w.len();
         for i in 0..k {
             let mut v = self.w[i];
-            for p in 0..i {
+            for p in self.env[i]..i {
                 v -= self.gram[(i, p)] * self.y[p];
             }
             self.y[i] = v / self.gram[(i, i)];
@@ -399,7 +446,9 @@ impl PseudoInverseSolver {
         for i in (0..k).rev() {
             let mut v = self.y[i];
             for p in i + 1..k {
-                v -= self.gram[(p, i)] * self.y[p];
+                if self.env[p] <= i {
+                    v -= self.gram[(p, i)] * self.y[p];
+                }
             }
             self.y[i] = v / self.gram[(i, i)];
         }
@@ -526,6 +575,30 @@ mod solver_tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn block_sparse_matrices_take_the_fast_path_and_agree() {
+        // three "fingers" of 3 rows × 4 joints each, plus a shared "wrist" column
+        let a = Mat::from_fn(9, 13, |r, c| {
+            let f = r / 3;
+            if c == 0 || (c >= 1 + 4 * f && c < 5 + 4 * f) {
+                (0.7 * (r * 13 + c) as f64).sin() + if c == 1 + 4 * f + r % 3 { 1.5 } else { 0.0 }
+            } else {
+                0.0
+            }
+        });
+        let b: Vec<f64> = (0..9).map(|i| 0.3 * i as f64 - 1.0).collect();
+        let mut s = PseudoInverseSolver::new(9, 13);
+        let (mut x1, mut x2) = (vec![0.0; 13], vec![0.0; 13]);
+        s.solve(a.as_ref(), &b, &mut x1, RankTolerance::Default, 0.0)
+            .unwrap();
+        assert_eq!(s.svd_solves, 0);
+        s.solve_svd(a.as_ref(), &b, &mut x2, RankTolerance::Default, 0.0)
+            .unwrap();
+        for (p, q) in x1.iter().zip(&x2) {
+            assert!((p - q).abs() < 1e-10 * (1.0 + q.abs()), "{p} vs {q}");
         }
     }
 

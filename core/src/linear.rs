@@ -126,12 +126,11 @@ impl LinearSynergies {
     /// `q = q̄ + E z`, written into `posture`.
     #[inline]
     pub fn reconstruct(&self, z: &[f64], posture: &mut [f64]) {
-        for (r, p) in posture.iter_mut().enumerate() {
-            let mut v = self.mean[r];
-            for (c, zc) in z.iter().enumerate() {
-                v += self.basis[(r, c)] * zc;
+        posture.copy_from_slice(&self.mean);
+        for (c, zc) in z.iter().enumerate() {
+            for (p, e) in posture.iter_mut().zip(self.basis.col_as_slice(c)) {
+                *p += e * zc;
             }
-            *p = v;
         }
     }
 

@@ -142,3 +142,19 @@ fn unmapped_target_actuators_start_inside_their_limits() {
         .unwrap();
     assert!(cmd[i12] >= 0.263);
 }
+
+#[test]
+fn gplvm_decode_and_synergy_matrix_allocate_nothing() {
+    let cfg = "[source]\nhand = \"xu-prosthetic\"\n[synergy]\nmethod = \"gplvm\"\ndataset = \"xu2015\"\nsets = [1]\niterations = 50\n";
+    let mut p = pipeline(cfg, "gplvm.toml");
+    let mut cmd = vec![0.0; 13];
+    let mut s = faer::Mat::zeros(13, 2);
+    p.step(&[0.1, 0.1], &mut cmd).unwrap();
+    let before = allocations();
+    for i in 0..200 {
+        let z = [0.1 + 0.001 * i as f64, -0.2];
+        p.step(&z, &mut cmd).unwrap();
+        p.source().synergy_matrix(&z, s.as_mut()).unwrap();
+    }
+    assert_eq!(allocations() - before, 0);
+}

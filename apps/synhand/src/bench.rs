@@ -108,6 +108,59 @@ fn fk_jacobian_figure(
     }))
 }
 
+/// GPLVM figures: decode per call, and the fit time per iteration at ≥ 1000 rows (18 postures
+/// with 7 interpolants per pair: 1089 rows). The full 500-iteration fit on 477 rows is timed by
+/// `synhand bench --gplvm-fit` (it takes tens of seconds).
+fn gplvm_figures(quick: bool) -> Result<Vec<Figure>, Error> {
+    use synhand_core::{AngleUnit, PostureSet, SynergySource};
+    let hand = synhand_hand_xu_prosthetic::xu_prosthetic_hand()?;
+    let set = PostureSet::parse(
+        synhand_hand_xu_prosthetic::XU2015_TABLE1,
+        std::path::Path::new("xu2015"),
+        AngleUnit::Deg,
+        &hand,
+    )?;
+    let opts = synhand_gplvm::FitOptions {
+        iterations: 100,
+        ..Default::default()
+    };
+    let model = synhand_gplvm::fit(&set, &hand, opts, None)?;
+    let mut src = synhand_gplvm::GplvmSource::new(model, &hand)?;
+    let mut q = vec![0.0; 13];
+    let mut z = [0.0; 2];
+    let mut k = 0u64;
+    let mut out = vec![time(
+        "GPLVM decode (18 postures, latent dim 2)",
+        if quick { 200 } else { 100_000 },
+        || {
+            k += 1;
+            let x = [0.01 * (k % 100) as f64, -0.3];
+            let _ = black_box(src.decode(black_box(&x), &mut z, &mut q));
+        },
+    )];
+    if !quick {
+        let iters = 3;
+        let opts = synhand_gplvm::FitOptions {
+            iterations: iters,
+            interpolants: 7,
+            ..Default::default()
+        };
+        let t = Instant::now();
+        let m = synhand_gplvm::fit(&set, &hand, opts, None)?;
+        let per = t.elapsed().as_secs_f64() * 1e9 / m.iterations_run.max(1) as f64;
+        out.push(Figure {
+            name: format!(
+                "GPLVM fit, time per L-BFGS iteration at {} rows (incl. setup)",
+                m.postures.len()
+            ),
+            median_ns: per,
+            min_ns: per,
+            calls_per_batch: m.iterations_run as usize,
+        });
+    }
+    Ok(out)
+}
+
 /// Runs every benchmark.
 pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     let calls = if quick { 200 } else { 100_000 };
@@ -144,6 +197,7 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
         let c = Config::parse(text, file)?;
         figures.push(pipeline_figure(name, &c, registry, calls / 10)?);
     }
+    figures.extend(gplvm_figures(quick)?);
     let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
     figures.push(fk_jacobian_figure(
         "FK + Jacobian, 20-DoF paradigmatic hand (5 points, 15x20)",

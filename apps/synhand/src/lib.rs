@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod demo;
+pub mod figures;
 pub mod io;
 pub mod show;
 

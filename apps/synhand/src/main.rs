@@ -61,6 +61,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Reconstruct one posture table through several configs' synergy sources, side by side
+    /// (e.g. PCA and GPLVM): per-posture errors and xi, degrees.
+    Compare {
+        #[arg(required = true)]
+        configs: Vec<PathBuf>,
+        /// A shipped dataset name or a CSV path.
+        #[arg(long)]
+        data: String,
+        #[arg(long, value_parser = ["rad", "deg"])]
+        units: Option<String>,
+        #[arg(long, value_delimiter = ',')]
+        sets: Option<Vec<i64>>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Run a config's pipeline over an inputs CSV and write the target commands.
     Map {
         config: PathBuf,
@@ -115,6 +130,11 @@ enum Command {
     },
     /// Regenerate the README's example pictures: the reach-to-grasp program on every example hand.
     Examples {
+        #[arg(short, long, default_value = "apps/synhand/docs")]
+        output: PathBuf,
+    },
+    /// The PCA and GPLVM pictures (Xu et al. Fig. 3-4) on the shipped table's three sets, as SVG.
+    SynergyFigures {
         #[arg(short, long, default_value = "apps/synhand/docs")]
         output: PathBuf,
     },
@@ -413,6 +433,150 @@ fn run(cli: Cli) -> Result<(), Error> {
                 }
                 println!("xi = {:.3} deg ({:.5} rad)", r.xi_deg, r.xi_rad);
             }
+        }
+        Command::Compare {
+            configs,
+            data,
+            units,
+            sets,
+            json,
+        } => {
+            let mut columns = Vec::new();
+            let mut labels = Vec::new();
+            for c in &configs {
+                let cfg = Config::load(c)?;
+                let hand = reg.build_hand(&cfg.source)?;
+                let mut src = reg.build_synergy(&cfg.synergy, &hand)?;
+                let set = match reg.dataset(&data) {
+                    Some(ds) => {
+                        PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand.as_ref())?
+                    }
+                    None => PostureSet::read(
+                        Path::new(&data),
+                        if units.as_deref() == Some("deg") {
+                            AngleUnit::Deg
+                        } else {
+                            AngleUnit::Rad
+                        },
+                        hand.as_ref(),
+                    )?,
+                };
+                let set = match &sets {
+                    Some(s) => set.select_sets(s)?,
+                    None => set,
+                };
+                let r = reconstruct(src.as_mut(), &set, None)?;
+                labels = set
+                    .labels
+                    .iter()
+                    .zip(
+                        set.metadata("label")
+                            .map(|l| l.to_vec())
+                            .unwrap_or_else(|| vec![String::new(); set.len()]),
+                    )
+                    .map(|(a, b)| format!("{a} {b}"))
+                    .collect();
+                columns.push((c.display().to_string(), src.method().to_string(), r));
+            }
+            if json {
+                print_json(
+                    &columns
+                        .iter()
+                        .map(|(c, m, r)| json!({"config": c, "method": m, "xi_deg": r.xi_deg, "errors_deg": r.errors_rad.iter().map(|e| e.1.to_degrees()).collect::<Vec<_>>()}))
+                        .collect::<Vec<_>>(),
+                );
+            } else {
+                print!("{:<22}", "posture (error, deg)");
+                for (_, m, _) in &columns {
+                    print!(" {m:>10}");
+                }
+                println!();
+                for (i, l) in labels.iter().enumerate() {
+                    print!("{l:<22}");
+                    for (_, _, r) in &columns {
+                        print!(" {:>10.2}", r.errors_rad[i].1.to_degrees());
+                    }
+                    println!();
+                }
+                print!("{:<22}", "xi (Eq. 18)");
+                for (_, _, r) in &columns {
+                    print!(" {:>10.2}", r.xi_deg);
+                }
+                println!();
+                for (c, m, _) in &columns {
+                    println!("  {m}: {c}");
+                }
+            }
+        }
+        Command::SynergyFigures { output } => {
+            std::fs::create_dir_all(&output).map_err(|e| Error::io(&output, e))?;
+            let mut svs = Vec::new();
+            for (tag, sets) in [
+                ("sets1", vec![1]),
+                ("sets12", vec![1, 2]),
+                ("sets123", vec![1, 2, 3]),
+            ] {
+                let mut parts = Vec::new();
+                for m in ["pca", "gplvm"] {
+                    let path =
+                        PathBuf::from(format!("apps/synhand/configs/synergies/xu-{m}-{tag}.toml"));
+                    let cfg = Config::load(&path)?;
+                    let hand = reg.build_hand(&cfg.source)?;
+                    let src = reg.build_synergy(&cfg.synergy, &hand)?;
+                    let ds = reg
+                        .dataset("xu2015")
+                        .ok_or_else(|| Error::io("xu2015", "not registered"))?;
+                    let set =
+                        PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand.as_ref())?
+                            .select_sets(&sets)?;
+                    parts.push((m, hand, src, set));
+                }
+                let label = format!(
+                    "sets {}",
+                    sets.iter()
+                        .map(|s| s.to_string())
+                        .collect::<Vec<_>>()
+                        .join("+")
+                );
+                for (m, hand, mut src, set) in parts {
+                    let file = output.join(format!("{m}-{tag}.svg"));
+                    let svg = if m == "gplvm" {
+                        let cfgp = Config::load(format!(
+                            "apps/synhand/configs/synergies/xu-gplvm-{tag}.toml"
+                        ))?;
+                        let h = reg.build_hand(&cfgp.source)?;
+                        let model: synhand_gplvm::GplvmModel =
+                            serde_json::from_value(src.model_json().unwrap_or_default())
+                                .map_err(|e| Error::io(&file, e))?;
+                        let g = synhand_gplvm::GplvmSource::new(model, h.as_ref())?;
+                        synhand::figures::latent_space(
+                            &g,
+                            &set.labels,
+                            &format!("GPLVM latent space, {label} ({} postures)", set.len()),
+                        )
+                    } else {
+                        if let Some(r) = src.fit_report() {
+                            let sv: Vec<f64> = r["singular_values_deg"]
+                                .as_array()
+                                .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
+                                .unwrap_or_default();
+                            svs.push((label.clone(), sv));
+                        }
+                        synhand::figures::actuation_zone(
+                            src.as_mut(),
+                            hand.as_ref(),
+                            &set,
+                            &format!("PCA actuation zone, {label} (midpoint centring)"),
+                        )
+                    };
+                    std::fs::write(&file, svg).map_err(|e| Error::io(&file, e))?;
+                    println!("  -> {}", file.display());
+                }
+            }
+            let file = output.join("pca-singular-values.svg");
+            std::fs::write(&file, synhand::figures::singular_values(&svs))
+                .map_err(|e| Error::io(&file, e))?;
+            println!("  -> {}", file.display());
         }
         Command::Map {
             config,

@@ -222,7 +222,7 @@ fn check_prints_the_resolved_config_and_bad_configs_fail_with_their_line() {
 fn bench_quick_prints_its_figures() {
     let out = ok(&["bench", "--quick", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(v["figures"].as_array().unwrap().len(), 6);
+    assert_eq!(v["figures"].as_array().unwrap().len(), 7);
     assert!(v["figures"][0]["median_ns"].as_f64().unwrap() > 0.0);
 }
 
@@ -316,4 +316,27 @@ fn play_writes_commands_and_one_picture_per_step() {
         e.contains("bad.toml:1: step 1: field `grasp`: unknown grasp `frisbee`"),
         "{e}"
     );
+}
+
+#[test]
+fn compare_prints_pca_and_gplvm_side_by_side() {
+    let out = ok(&[
+        "compare",
+        "apps/synhand/configs/synergies/xu-pca-sets1.toml",
+        "apps/synhand/configs/synergies/xu-gplvm-sets1.toml",
+        "--data",
+        "xu2015",
+        "--sets",
+        "1",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let (p, g) = (
+        v[0]["xi_deg"].as_f64().unwrap(),
+        v[1]["xi_deg"].as_f64().unwrap(),
+    );
+    assert_eq!(v[0]["method"], "pca");
+    assert_eq!(v[1]["method"], "gplvm");
+    assert!(g <= 0.5 * p, "{g} vs {p}");
+    assert_eq!(v[1]["errors_deg"].as_array().unwrap().len(), 9);
 }

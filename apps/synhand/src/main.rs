@@ -193,6 +193,25 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let cli = Cli::parse();
+    // Long GPLVM fits show a progress bar on a terminal.
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        synhand_gplvm::set_progress_factory(Box::new(|n| {
+            let bar = indicatif::ProgressBar::new(n);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "GPLVM fit {bar:40} {pos}/{len} iterations, -log L per datum = {msg}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            Box::new(move |i, nll| {
+                bar.set_position(i);
+                bar.set_message(format!("{nll:.4}"));
+                if i >= n {
+                    bar.finish_and_clear();
+                }
+            })
+        }));
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -456,8 +456,19 @@ fn initial_params(obj: &Objective) -> Result<Vec<f64>, SynergyError> {
     Ok(p)
 }
 
-/// A progress callback: `(iteration, best negative log-likelihood so far)`.
+/// A progress callback: `(iteration, negative log-likelihood per datum, NLL / (N·D))`.
 pub type Progress = Box<dyn FnMut(u64, f64) + Send>;
+
+/// Makes the progress callback for fits started from config (through the registry), given the
+/// iteration count; applications set it once (the CLI draws a progress bar).
+pub type ProgressFactory = Box<dyn Fn(u64) -> Progress + Send + Sync>;
+
+static PROGRESS: std::sync::OnceLock<ProgressFactory> = std::sync::OnceLock::new();
+
+/// Sets the progress factory for fits started from config; the first call wins.
+pub fn set_progress_factory(f: ProgressFactory) {
+    let _ = PROGRESS.set(f);
+}
 
 /// Fits the model on `set` (postures of `hand`), reporting each iteration to `progress`.
 pub fn fit(
@@ -728,7 +739,8 @@ impl Plugin for GplvmPlugin {
                             gamma_bc: p.gamma_bc,
                             interpolants: if p.augment { p.interpolants } else { 0 },
                         };
-                        let model = fit(&set, ctx.hand.as_ref(), opts, None).map_err(|e| ctx.section.error("latent_dim", e.to_string()))?;
+                        let progress = PROGRESS.get().map(|f| f(opts.iterations));
+                        let model = fit(&set, ctx.hand.as_ref(), opts, progress).map_err(|e| ctx.section.error("latent_dim", e.to_string()))?;
                         GplvmSource::new(model, ctx.hand.as_ref())?
                     }
                 };

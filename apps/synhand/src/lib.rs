@@ -18,6 +18,7 @@ pub fn registry() -> Registry {
         .add_plugin(&synhand_hand_syngrasp::SynGraspHandsPlugin)
         .add_plugin(&synhand_hand_xu_prosthetic::XuProstheticPlugin)
         .add_plugin(&synhand_hand_dynamic::DynamicHandsPlugin)
+        .add_plugin(&synhand_hand_table::TableHandPlugin)
         .add_plugin(&synhand_pca::PcaPlugin)
         .add_plugin(&synhand_santello::SantelloPlugin)
         .add_plugin(&synhand_joint_map::JointMapPlugin)

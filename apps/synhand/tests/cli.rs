@@ -340,3 +340,44 @@ fn compare_prints_pca_and_gplvm_side_by_side() {
     assert!(g <= 0.5 * p, "{g} vs {p}");
     assert_eq!(v[1]["errors_deg"].as_array().unwrap().len(), 9);
 }
+
+#[test]
+fn a_table_hand_fits_synergies_to_a_recording_without_a_hand_model() {
+    let d = tmp("table");
+    let csv = d.join("glove.csv");
+    let mut s = String::from("t,A,B,C,D\n");
+    for i in 0..200 {
+        let t = i as f64 * 0.05;
+        s.push_str(&format!(
+            "{t},{},{},{},{}\n",
+            t.sin(),
+            0.5 * t.sin() + 0.1 * (3.0 * t).cos(),
+            (0.5 * t).cos(),
+            0.2 * t.sin() * t.cos()
+        ));
+    }
+    std::fs::write(&csv, s).unwrap();
+    for m in ["pca", "gplvm"] {
+        std::fs::write(d.join(format!("{m}.toml")), format!("[source]\nhand = \"table\"\ntable = \"glove.csv\"\n[synergy]\nmethod = \"{m}\"\ndataset = \"glove.csv\"\nevery = 5\n")).unwrap();
+    }
+    let out = ok(&[
+        "compare",
+        d.join("pca.toml").to_str().unwrap(),
+        d.join("gplvm.toml").to_str().unwrap(),
+        "--data",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        v[0]["errors_deg"].as_array().unwrap().len(),
+        200,
+        "evaluated on every row"
+    );
+    assert!(v[1]["xi_deg"].as_f64().unwrap() < v[0]["xi_deg"].as_f64().unwrap());
+    let shown = ok(&["hand", "show", d.join("pca.toml").to_str().unwrap()]);
+    assert!(
+        shown.contains("hand `table:glove.csv`: 4 actuators"),
+        "{shown}"
+    );
+}

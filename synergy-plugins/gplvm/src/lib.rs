@@ -58,6 +58,9 @@ pub struct GplvmParams {
     pub sets: Option<Vec<i64>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rows: Option<Vec<String>>,
+    /// Keep every n-th posture only (long recordings: the fit costs O(N³) per iteration).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub every: Option<usize>,
     #[serde(default = "two")]
     pub latent_dim: usize,
     #[serde(default = "iters")]
@@ -732,7 +735,7 @@ impl Plugin for GplvmPlugin {
                     (None, None) => return Err(ctx.section.error("dataset", "missing field `dataset` (a posture table to fit) or `model` (a fitted model)").into()),
                     (None, Some(m)) => GplvmSource::load(&ctx.section.resolve_path(m), ctx.hand.as_ref())?,
                     (Some(ds), None) => {
-                        let set = synhand_pca::read_dataset(ctx.section, ctx.registry, ctx.hand.as_ref(), ds, p.units, p.sets.as_deref(), p.rows.as_deref())?;
+                        let set = synhand_pca::read_dataset(ctx.section, ctx.registry, ctx.hand.as_ref(), ds, p.units, p.sets.as_deref(), p.rows.as_deref(), p.every)?;
                         let opts = FitOptions {
                             latent_dim: p.latent_dim,
                             iterations: p.iterations,

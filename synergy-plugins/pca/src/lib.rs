@@ -65,6 +65,9 @@ pub struct PcaParams {
     pub sets: Option<Vec<i64>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rows: Option<Vec<String>>,
+    /// Keep every n-th posture only (long recordings).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub every: Option<usize>,
 }
 
 fn two() -> usize {
@@ -323,6 +326,7 @@ pub fn read_dataset(
     units: Option<AngleUnit>,
     sets: Option<&[i64]>,
     rows: Option<&[String]>,
+    every: Option<usize>,
 ) -> Result<PostureSet, Error> {
     let set = if let Some(ds) = registry.dataset(dataset) {
         if units.is_some() {
@@ -356,8 +360,13 @@ pub fn read_dataset(
         Some(s) => set.select_sets(s)?,
         None => set,
     };
-    Ok(match rows {
+    let set = match rows {
         Some(r) => set.select_labels(r)?,
+        None => set,
+    };
+    Ok(match every {
+        Some(0) => return Err(section.error("every", "expected a positive integer").into()),
+        Some(n) => set.retain(|i| i % n == 0),
         None => set,
     })
 }
@@ -377,7 +386,7 @@ impl Plugin for PcaPlugin {
                     (None, None) => return Err(ctx.section.error("dataset", "missing field `dataset` (a posture table to fit) or `model` (a fitted model)").into()),
                     (None, Some(m)) => PcaSource::load(&ctx.section.resolve_path(m), ctx.hand.as_ref())?,
                     (Some(ds), None) => {
-                        let set = read_dataset(ctx.section, ctx.registry, ctx.hand.as_ref(), ds, p.units, p.sets.as_deref(), p.rows.as_deref())?;
+                        let set = read_dataset(ctx.section, ctx.registry, ctx.hand.as_ref(), ds, p.units, p.sets.as_deref(), p.rows.as_deref(), p.every)?;
                         let model = fit(&set, ctx.hand.as_ref(), p.centre, p.components).map_err(|e| ctx.section.error("components", e.to_string()))?;
                         PcaSource::new(model)?
                     }

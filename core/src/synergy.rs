@@ -164,6 +164,46 @@ pub fn reconstruct(
     })
 }
 
+/// Reads a fitted model saved as JSON (`what` names the kind, for the error).
+pub fn load_model<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+    what: &str,
+) -> Result<T, SynergyError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SynergyError::Model {
+        file: path.to_path_buf(),
+        message: format!("cannot read: {e}"),
+    })?;
+    serde_json::from_str(&text).map_err(|e| SynergyError::Model {
+        file: path.to_path_buf(),
+        message: format!("not a {what} model: {e}"),
+    })
+}
+
+/// Checks that a model fitted on hand `model_hand` with `model_actuators` fits `hand`.
+pub fn check_model_hand(
+    path: &std::path::Path,
+    model_hand: &str,
+    model_actuators: &[String],
+    hand: &dyn crate::hand::HandKinematics,
+) -> Result<(), SynergyError> {
+    let names: Vec<&str> = hand.actuators().iter().map(|a| a.name.as_str()).collect();
+    if model_actuators
+        .iter()
+        .map(|s| s.as_str())
+        .collect::<Vec<_>>()
+        != names
+    {
+        return Err(SynergyError::Model {
+            file: path.to_path_buf(),
+            message: format!(
+                "the model is for hand `{model_hand}` with actuators {model_actuators:?}, but the configured hand `{}` has {names:?}",
+                hand.name()
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Checks a slice length for a source.
 pub fn check_dim(
     source: &str,

@@ -226,31 +226,17 @@ impl PcaSource {
 
     /// Loads a model saved by `synhand fit`, checking it belongs to `hand`.
     pub fn load(path: &Path, hand: &dyn HandKinematics) -> Result<Self, SynergyError> {
-        let merr = |m: String| SynergyError::Model {
+        let model: PcaModel = synhand_core::synergy::load_model(path, "PCA")?;
+        synhand_core::synergy::check_model_hand(
+            path,
+            &model.hand,
+            &model.synergies.actuators,
+            hand,
+        )?;
+        Self::new(model).map_err(|e| SynergyError::Model {
             file: path.to_path_buf(),
-            message: m,
-        };
-        let text = std::fs::read_to_string(path).map_err(|e| merr(format!("cannot read: {e}")))?;
-        let model: PcaModel =
-            serde_json::from_str(&text).map_err(|e| merr(format!("not a PCA model: {e}")))?;
-        let names: Vec<&str> = hand.actuators().iter().map(|a| a.name.as_str()).collect();
-        if model
-            .synergies
-            .actuators
-            .iter()
-            .map(|s| s.as_str())
-            .collect::<Vec<_>>()
-            != names
-        {
-            return Err(merr(format!(
-                "the model is for hand `{}` with actuators {:?}, but the configured hand `{}` has {:?}",
-                model.hand,
-                model.synergies.actuators,
-                hand.name(),
-                names
-            )));
-        }
-        Self::new(model).map_err(|e| merr(e.to_string()))
+            message: e.to_string(),
+        })
     }
 }
 

@@ -430,6 +430,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                     "fit": report,
                     "xi_rad": r.xi_rad,
                     "xi_deg": r.xi_deg,
+                    "cup_error_deg": set.metadata("label").and_then(|l| l.iter().position(|x| x == "cup")).map(|i| r.errors_rad[i].1.to_degrees()),
                     "errors": r.errors_rad.iter().map(|(l, e)| json!({"posture": l, "error_rad": e, "error_deg": e.to_degrees()})).collect::<Vec<_>>(),
                 }));
             } else {
@@ -795,6 +796,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 ("shadow", "30,25"),
                 ("leap", "30,25"),
                 ("dlr-hit2", "30,25"),
+                ("gplvm-allegro", "30,25"),
             ] {
                 let config = PathBuf::from(match name {
                     "allegro" => "apps/synhand/configs/demo.toml".to_string(),

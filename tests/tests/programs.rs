@@ -23,6 +23,7 @@ fn one_program_runs_on_several_hands_within_limits_and_reaches_every_target() {
         "apps/synhand/configs/xu-leap.toml",
         "apps/synhand/configs/xu-shadow.toml",
         "apps/synhand/configs/xu-identity.toml",
+        "apps/synhand/configs/xu-gplvm-allegro.toml",
     ] {
         let mut p = pipeline(cfg);
         let lib = GraspLibrary::for_pipeline(&p, &reg);

@@ -86,7 +86,8 @@ fn synergy_matrix_is_the_derivative_of_decode() {
 
 #[test]
 fn swapping_pca_for_gplvm_is_one_line_and_the_model_round_trips() {
-    let base = "[source]\nhand = \"xu-prosthetic\"\n[synergy]\nmethod = \"pca\"\ndataset = \"xu2015\"\nsets = [1]\n[target]\nhand = \"allegro\"\n";
+    // the demo's own [synergy] section (components = 2, centre = "midpoint"), restricted to Set 1
+    let base = "[source]\nhand = \"xu-prosthetic\"\n[synergy]\nmethod = \"pca\"\ndataset = \"xu2015\"\ncomponents = 2\ncentre = \"midpoint\"\nsets = [1]\n[target]\nhand = \"allegro\"\n";
     let demo = synhand::demo::DEMO_CONFIG;
     let mapping = &demo[demo.find("[mapping]").unwrap()..];
     for method in ["pca", "gplvm"] {

@@ -25,7 +25,8 @@
 //! [synergy]
 //! method = "gplvm"
 //! dataset = "xu2015"
-//! latent_dim = 2
+//! latent_dim = 2        # `components` is accepted too
+//! centre = "mean"        # the default (Eq. 6); "midpoint" carries over from a PCA config
 //! iterations = 500
 //! gamma_bc = 0.001       # deg^-2, as in the paper
 //! augment = false        # Eq. 20 interpolants
@@ -61,8 +62,13 @@ pub struct GplvmParams {
     /// Keep every n-th posture only (long recordings: the fit costs O(N³) per iteration).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub every: Option<usize>,
-    #[serde(default = "two")]
+    /// Latent dimension; `components` is accepted too, so a PCA config swaps by `method` alone.
+    #[serde(default = "two", alias = "components")]
     pub latent_dim: usize,
+    /// Where the GP's zero mean sits: the data mean (Eq. 6, the default) or, as an option, the
+    /// joint-range midpoints (what a midpoint-centred PCA config carries over).
+    #[serde(default)]
+    pub centre: synhand_pca::Centring,
     #[serde(default = "iters")]
     pub iterations: u64,
     #[serde(default = "gbc")]
@@ -95,6 +101,9 @@ pub struct FitOptions {
     pub gamma_bc: f64,
     /// Eq. 20 interpolants between every pair (0: none).
     pub interpolants: usize,
+    /// Data mean (Eq. 6) or joint-range midpoints.
+    #[serde(default)]
+    pub centre: synhand_pca::Centring,
 }
 
 impl Default for FitOptions {
@@ -104,6 +113,7 @@ impl Default for FitOptions {
             iterations: 500,
             gamma_bc: 0.001,
             interpolants: 0,
+            centre: synhand_pca::Centring::Mean,
         }
     }
 }
@@ -729,6 +739,7 @@ impl Plugin for GplvmPlugin {
                             iterations: p.iterations,
                             gamma_bc: p.gamma_bc,
                             interpolants: if p.augment { p.interpolants } else { 0 },
+                            centre: p.centre,
                         };
                         let progress = PROGRESS.get().map(|f| f(opts.iterations));
                         let model = fit(&set, ctx.hand.as_ref(), opts, progress).map_err(|e| ctx.section.error("latent_dim", e.to_string()))?;

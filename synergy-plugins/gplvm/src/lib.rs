@@ -156,7 +156,15 @@ pub struct GplvmModel {
 
 fn rbf(a: &[f64], b: &[f64], gamma: f64) -> f64 {
     let d2: f64 = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum();
-    (-0.5 * gamma * d2).exp()
+    let e = -0.5 * gamma * d2;
+    // Below e^-300 (5e-131) the kernel is 0 for every purpose (postures are in degrees);
+    // stopping there keeps libm off its slow path for large arguments (|x| > 512) and away from
+    // subnormal results.
+    if e < -300.0 {
+        0.0
+    } else {
+        e.exp()
+    }
 }
 
 /// The objective: negative log marginal likelihood (Eq. 9) and its gradient, over
@@ -532,8 +540,8 @@ pub fn fit(
 pub struct GplvmSource {
     model: GplvmModel,
     input_names: Vec<String>,
-    /// `α = K⁻¹ Y`, N × D (degrees)
-    alpha: Mat<f64>,
+    /// `α = K⁻¹ Y`, N × D (degrees), row-major: row `n` is contiguous.
+    alpha: Vec<f64>,
     /// `K⁻¹`, for the predictive variance.
     kinv: Mat<f64>,
     /// degrees → SI per actuator (π/180 for angles)
@@ -562,7 +570,11 @@ impl GplvmSource {
             .map_err(|_| fit_err("the model's covariance is not positive definite"))?
             .inverse();
         let y = Mat::from_fn(n, d, |i, c| model.postures[i][c] - model.mean[c]);
-        let alpha = &kinv * &y;
+        let a = &kinv * &y;
+        let alpha: Vec<f64> = (0..n)
+            .flat_map(|i| (0..d).map(move |c| (i, c)))
+            .map(|(i, c)| a[(i, c)])
+            .collect();
         Ok(Self {
             input_names: (1..=model.options.latent_dim)
                 .map(|i| format!("x{i}"))
@@ -645,10 +657,11 @@ impl SynergySource for GplvmSource {
         check_dim("gplvm", "posture", posture.len(), self.posture_dim())?;
         z.copy_from_slice(input);
         posture.copy_from_slice(&self.model.mean);
+        let d = self.posture_dim();
         for n in 0..self.model.postures.len() {
             let kn = self.k_star(input, n);
-            for (c, p) in posture.iter_mut().enumerate() {
-                *p += self.alpha[(n, c)] * kn;
+            for (p, a) in posture.iter_mut().zip(&self.alpha[n * d..(n + 1) * d]) {
+                *p += a * kn;
             }
         }
         for (p, s) in posture.iter_mut().zip(&self.to_si) {
@@ -694,8 +707,9 @@ impl SynergySource for GplvmSource {
             let r = rbf(z, xn, k.gamma_r);
             for c in 0..q {
                 let dk = -k.gamma_r * k.theta_r * r * (z[c] - xn[c]);
-                for d in 0..self.posture_dim() {
-                    s[(d, c)] += self.alpha[(n, d)] * dk * self.to_si[d];
+                let dd = self.posture_dim();
+                for d in 0..dd {
+                    s[(d, c)] += self.alpha[n * dd + d] * dk * self.to_si[d];
                 }
             }
         }

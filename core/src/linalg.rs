@@ -249,7 +249,10 @@ pub struct PseudoInverseSolver {
     s: faer::Col<f64>,
     tmp: Vec<f64>,
     buf: faer::dyn_stack::MemBuffer,
-    gram: Mat<f64>,
+    /// `k × k`, row-major.
+    gram: Vec<f64>,
+    /// For column `i` of the factor, one past the last row whose envelope reaches `i`.
+    col_end: Vec<usize>,
     abuf: Vec<f64>,
     span: Vec<(usize, usize)>,
     env: Vec<usize>,
@@ -279,7 +282,8 @@ impl PseudoInverseSolver {
             s: faer::Col::zeros(k),
             tmp: vec![0.0; k],
             buf: faer::dyn_stack::MemBuffer::new(req),
-            gram: Mat::zeros(k, k),
+            gram: vec![0.0; k * k],
+            col_end: vec![0; k],
             abuf: vec![0.0; rows * cols],
             span: vec![(0, 0); k],
             env: vec![0; k],
@@ -355,8 +359,8 @@ impl PseudoInverseSolver {
                     v += l2;
                     trace += v;
                 }
-                self.gram[(i, j)] = v;
-                self.gram[(j, i)] = v;
+                self.gram[i * k + j] = v;
+                self.gram[j * k + i] = v;
             }
         }
         // trace(G) ≥ λ_max: an upper bound keeps the conditioning test on the safe side.
@@ -368,31 +372,41 @@ impl PseudoInverseSolver {
         // The envelope of G: row i is zero left of `env[i]`; Cholesky keeps it, so every loop
         // below starts there.
         for i in 0..k {
-            self.env[i] = (0..=i).find(|&j| self.gram[(i, j)] != 0.0).unwrap_or(i);
+            self.env[i] = (0..=i).find(|&j| self.gram[i * k + j] != 0.0).unwrap_or(i);
+        }
+        for i in 0..k {
+            self.col_end[i] = (i + 1..k)
+                .rev()
+                .find(|&p| self.env[p] <= i)
+                .map(|p| p + 1)
+                .unwrap_or(i + 1);
         }
         // Cholesky in place (lower triangle of `gram` becomes L)
         for j in 0..k {
             let ej = self.env[j];
-            let mut d = self.gram[(j, j)];
+            let mut d = self.gram[j * k + j];
             for p in ej..j {
-                d -= self.gram[(j, p)] * self.gram[(j, p)];
+                d -= self.gram[j * k + p] * self.gram[j * k + p];
             }
             if !(d > 1e-6 * lmax) {
                 return None;
             }
             let d = d.sqrt();
-            self.gram[(j, j)] = d;
+            self.gram[j * k + j] = d;
             for i in j + 1..k {
                 let ei = self.env[i];
                 if ei > j {
-                    self.gram[(i, j)] = 0.0;
+                    self.gram[i * k + j] = 0.0;
                     continue;
                 }
-                let mut v = self.gram[(i, j)];
-                for p in ei.max(ej)..j {
-                    v -= self.gram[(i, p)] * self.gram[(j, p)];
+                if i >= self.col_end[j] {
+                    continue;
                 }
-                self.gram[(i, j)] = v / d;
+                let mut v = self.gram[i * k + j];
+                for p in ei.max(ej)..j {
+                    v -= self.gram[i * k + p] * self.gram[j * k + p];
+                }
+                self.gram[i * k + j] = v / d;
             }
         }
         // λ_min by inverse iteration
@@ -439,18 +453,18 @@ impl PseudoInverseSolver {
         for i in 0..k {
             let mut v = self.w[i];
             for p in self.env[i]..i {
-                v -= self.gram[(i, p)] * self.y[p];
+                v -= self.gram[i * k + p] * self.y[p];
             }
-            self.y[i] = v / self.gram[(i, i)];
+            self.y[i] = v / self.gram[i * k + i];
         }
         for i in (0..k).rev() {
             let mut v = self.y[i];
-            for p in i + 1..k {
+            for p in i + 1..self.col_end[i] {
                 if self.env[p] <= i {
-                    v -= self.gram[(p, i)] * self.y[p];
+                    v -= self.gram[p * k + i] * self.y[p];
                 }
             }
-            self.y[i] = v / self.gram[(i, i)];
+            self.y[i] = v / self.gram[i * k + i];
         }
     }
 

@@ -742,12 +742,19 @@ impl Plugin for GplvmPlugin {
             "nonlinear postural synergies: back-constrained GPLVM (Xu et al. 2016, sec. 3.2)",
             Box::new(|ctx: &SynergyContext<'_>| {
                 let p: GplvmParams = ctx.section.params()?;
-                let src = match (&p.dataset, &p.model) {
-                    (Some(_), Some(_)) => return Err(ctx.section.error("model", "give either `dataset` (fit) or `model` (load), not both").into()),
-                    (None, None) => return Err(ctx.section.error("dataset", "missing field `dataset` (a posture table to fit) or `model` (a fitted model)").into()),
-                    (None, Some(m)) => GplvmSource::load(&ctx.section.resolve_path(m), ctx.hand.as_ref())?,
-                    (Some(ds), None) => {
-                        let set = synhand_pca::read_dataset(ctx.section, ctx.registry, ctx.hand.as_ref(), ds, p.units, p.sets.as_deref(), p.rows.as_deref(), p.every)?;
+                let sel = synhand_pca::TableSelection {
+                    dataset: p.dataset.as_deref(),
+                    model: p.model.as_deref(),
+                    units: p.units,
+                    sets: p.sets.as_deref(),
+                    rows: p.rows.as_deref(),
+                    every: p.every,
+                };
+                let src = match synhand_pca::fit_or_load(ctx, sel)? {
+                    synhand_pca::FitOrLoad::Load(path) => {
+                        GplvmSource::load(&path, ctx.hand.as_ref())?
+                    }
+                    synhand_pca::FitOrLoad::Fit(set) => {
                         let opts = FitOptions {
                             latent_dim: p.latent_dim,
                             iterations: p.iterations,
@@ -756,7 +763,8 @@ impl Plugin for GplvmPlugin {
                             centre: p.centre,
                         };
                         let progress = PROGRESS.get().map(|f| f(opts.iterations));
-                        let model = fit(&set, ctx.hand.as_ref(), opts, progress).map_err(|e| ctx.section.error("latent_dim", e.to_string()))?;
+                        let model = fit(&set, ctx.hand.as_ref(), opts, progress)
+                            .map_err(|e| ctx.section.error("latent_dim", e.to_string()))?;
                         GplvmSource::new(model, ctx.hand.as_ref())?
                     }
                 };

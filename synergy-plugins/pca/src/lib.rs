@@ -357,6 +357,67 @@ pub fn read_dataset(
     })
 }
 
+/// What a fitted source's section asks for: a posture table to fit, or a saved model to load.
+pub enum FitOrLoad {
+    Fit(PostureSet),
+    Load(PathBuf),
+}
+
+/// The table selection fields shared by fitted sources (`dataset` or `model`, `units`, `sets`,
+/// `rows`, `every`).
+pub struct TableSelection<'a> {
+    pub dataset: Option<&'a str>,
+    pub model: Option<&'a str>,
+    pub units: Option<AngleUnit>,
+    pub sets: Option<&'a [i64]>,
+    pub rows: Option<&'a [String]>,
+    pub every: Option<usize>,
+}
+
+/// Reads the posture table or resolves the model path a fitted source's section names.
+pub fn fit_or_load(ctx: &SynergyContext<'_>, t: TableSelection<'_>) -> Result<FitOrLoad, Error> {
+    match (t.dataset, t.model) {
+        (Some(_), Some(_)) => Err(ctx
+            .section
+            .error(
+                "model",
+                "give either `dataset` (fit) or `model` (load), not both",
+            )
+            .into()),
+        (None, None) => Err(ctx
+            .section
+            .error(
+                "dataset",
+                "missing field `dataset` (a posture table to fit) or `model` (a fitted model)",
+            )
+            .into()),
+        (None, Some(m)) => Ok(FitOrLoad::Load(ctx.section.resolve_path(m))),
+        (Some(ds), None) => Ok(FitOrLoad::Fit(read_dataset(
+            ctx.section,
+            ctx.registry,
+            ctx.hand.as_ref(),
+            ds,
+            t.units,
+            t.sets,
+            t.rows,
+            t.every,
+        )?)),
+    }
+}
+
+impl PcaParams {
+    fn selection(&self) -> TableSelection<'_> {
+        TableSelection {
+            dataset: self.dataset.as_deref(),
+            model: self.model.as_deref(),
+            units: self.units,
+            sets: self.sets.as_deref(),
+            rows: self.rows.as_deref(),
+            every: self.every,
+        }
+    }
+}
+
 /// Registers `pca`.
 pub struct PcaPlugin;
 
@@ -367,13 +428,11 @@ impl Plugin for PcaPlugin {
             "linear postural synergies by PCA of a posture table (Xu et al. 2016)",
             Box::new(|ctx: &SynergyContext<'_>| {
                 let p: PcaParams = ctx.section.params()?;
-                let src = match (&p.dataset, &p.model) {
-                    (Some(_), Some(_)) => return Err(ctx.section.error("model", "give either `dataset` (fit) or `model` (load), not both").into()),
-                    (None, None) => return Err(ctx.section.error("dataset", "missing field `dataset` (a posture table to fit) or `model` (a fitted model)").into()),
-                    (None, Some(m)) => PcaSource::load(&ctx.section.resolve_path(m), ctx.hand.as_ref())?,
-                    (Some(ds), None) => {
-                        let set = read_dataset(ctx.section, ctx.registry, ctx.hand.as_ref(), ds, p.units, p.sets.as_deref(), p.rows.as_deref(), p.every)?;
-                        let model = fit(&set, ctx.hand.as_ref(), p.centre, p.components).map_err(|e| ctx.section.error("components", e.to_string()))?;
+                let src = match fit_or_load(ctx, p.selection())? {
+                    FitOrLoad::Load(path) => PcaSource::load(&path, ctx.hand.as_ref())?,
+                    FitOrLoad::Fit(set) => {
+                        let model = fit(&set, ctx.hand.as_ref(), p.centre, p.components)
+                            .map_err(|e| ctx.section.error("components", e.to_string()))?;
                         PcaSource::new(model)?
                     }
                 };

@@ -221,6 +221,56 @@ fn main() -> ExitCode {
     }
 }
 
+/// `--posture`: `zero`, `midpoint`, or (with `allow_values`) comma-separated actuator values.
+fn parse_posture(arg: &str, allow_values: bool) -> Result<synhand_core::InitialPosture, Error> {
+    use synhand_core::{InitialPosture, NamedPosture};
+    match arg {
+        "zero" => Ok(InitialPosture::Named(NamedPosture::Zero)),
+        "midpoint" => Ok(InitialPosture::Named(NamedPosture::Midpoint)),
+        list if allow_values => list
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map(InitialPosture::Values)
+            .map_err(|_| {
+                Error::io(
+                    "--posture",
+                    format!("`{list}`: expected zero, midpoint or comma-separated numbers"),
+                )
+            }),
+        other => Err(Error::io(
+            "--posture",
+            format!("`{other}`: expected zero or midpoint"),
+        )),
+    }
+}
+
+/// `--data` (a shipped dataset name or a CSV path, in `--units`), restricted to `--sets`.
+fn read_table(
+    reg: &synhand_core::Registry,
+    data: &str,
+    units: Option<&str>,
+    sets: Option<&[i64]>,
+    hand: &dyn synhand_core::HandKinematics,
+) -> Result<PostureSet, Error> {
+    let set = match reg.dataset(data) {
+        Some(ds) => PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand)?,
+        None => PostureSet::read(
+            Path::new(data),
+            if units == Some("deg") {
+                AngleUnit::Deg
+            } else {
+                AngleUnit::Rad
+            },
+            hand,
+        )?,
+    };
+    Ok(match sets {
+        Some(s) => set.select_sets(s)?,
+        None => set,
+    })
+}
+
 fn print_json(v: &impl serde::Serialize) {
     println!("{}", serde_json::to_string_pretty(v).unwrap_or_default());
 }
@@ -261,16 +311,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             if let Some(out) = &render {
                 let view =
                     synhand_render::View::parse(&view).map_err(|e| Error::io("--view", e))?;
-                let init = match posture.as_str() {
-                    "zero" => synhand_core::InitialPosture::Named(synhand_core::NamedPosture::Zero),
-                    "midpoint" => synhand_core::InitialPosture::Named(synhand_core::NamedPosture::Midpoint),
-                    list => synhand_core::InitialPosture::Values(
-                        list.split(',')
-                            .map(|x| x.trim().parse::<f64>())
-                            .collect::<Result<_, _>>()
-                            .map_err(|_| Error::io("--posture", format!("`{list}`: expected zero, midpoint or comma-separated numbers")))?,
-                    ),
-                };
+                let init = parse_posture(&posture, true)?;
                 let q = init
                     .resolve(h.actuators())
                     .map_err(|e| Error::io("--posture", e))?;
@@ -305,18 +346,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 },
         } => {
             let view = synhand_render::View::parse(&view).map_err(|e| Error::io("--view", e))?;
-            let init = match posture.as_str() {
-                "zero" => synhand_core::InitialPosture::Named(synhand_core::NamedPosture::Zero),
-                "midpoint" => {
-                    synhand_core::InitialPosture::Named(synhand_core::NamedPosture::Midpoint)
-                }
-                other => {
-                    return Err(Error::io(
-                        "--posture",
-                        format!("`{other}`: expected zero or midpoint"),
-                    ))
-                }
-            };
+            let init = parse_posture(&posture, false)?;
             let mut frames = Vec::new();
             for name in &hands {
                 let h = show::resolve_hand(name, &reg)?;
@@ -401,22 +431,13 @@ fn run(cli: Cli) -> Result<(), Error> {
                     let src = reg.build_synergy(&c.synergy, &hand)?;
                     (hand, src)
                 };
-            let set = match reg.dataset(&data) {
-                Some(ds) => {
-                    PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand.as_ref())?
-                }
-                None => {
-                    let u = match units.as_deref() {
-                        Some("deg") => AngleUnit::Deg,
-                        _ => AngleUnit::Rad,
-                    };
-                    PostureSet::read(Path::new(&data), u, hand.as_ref())?
-                }
-            };
-            let set = match &sets {
-                Some(s) => set.select_sets(s)?,
-                None => set,
-            };
+            let set = read_table(
+                &reg,
+                &data,
+                units.as_deref(),
+                sets.as_deref(),
+                hand.as_ref(),
+            )?;
             let limits: Vec<[f64; 2]> = hand.actuators().iter().map(|a| a.limits).collect();
             let r = reconstruct(src.as_mut(), &set, within_limits.then_some(&limits[..]))?;
             let report = src.fit_report().unwrap_or(json!({}));
@@ -467,24 +488,13 @@ fn run(cli: Cli) -> Result<(), Error> {
                 let cfg = Config::load(c)?;
                 let hand = reg.build_hand(&cfg.source)?;
                 let mut src = reg.build_synergy(&cfg.synergy, &hand)?;
-                let set = match reg.dataset(&data) {
-                    Some(ds) => {
-                        PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand.as_ref())?
-                    }
-                    None => PostureSet::read(
-                        Path::new(&data),
-                        if units.as_deref() == Some("deg") {
-                            AngleUnit::Deg
-                        } else {
-                            AngleUnit::Rad
-                        },
-                        hand.as_ref(),
-                    )?,
-                };
-                let set = match &sets {
-                    Some(s) => set.select_sets(s)?,
-                    None => set,
-                };
+                let set = read_table(
+                    &reg,
+                    &data,
+                    units.as_deref(),
+                    sets.as_deref(),
+                    hand.as_ref(),
+                )?;
                 let r = reconstruct(src.as_mut(), &set, None)?;
                 labels = set
                     .labels

@@ -497,6 +497,10 @@ struct RawConfig {
     target: Option<toml::Spanned<BTreeMap<String, toml::Spanned<toml::Value>>>>,
     #[serde(default)]
     pipeline: PipelineSettings,
+    #[serde(default)]
+    runtime: crate::runtime::RuntimeSettings,
+    #[serde(default)]
+    sim: crate::runtime::SimSettings,
 }
 
 /// A parsed config: four sections and the pipeline settings.
@@ -507,6 +511,10 @@ pub struct Config {
     pub mapping: Section,
     pub target: Section,
     pub pipeline: PipelineSettings,
+    /// How `synhand run` behaves on the bus (`[runtime]`).
+    pub runtime: crate::runtime::RuntimeSettings,
+    /// The simulated hand of `synhand sim-hand` (`[sim]`).
+    pub sim: crate::runtime::SimSettings,
     doc: Arc<ConfigText>,
     resolved: Arc<Mutex<BTreeMap<SectionKind, toml::Value>>>,
 }
@@ -539,7 +547,7 @@ impl Config {
                 .map(|s| s.to_string())
                 .or_else(|| msg.strip_prefix("missing field `").and_then(|s| s.split('`').next()).map(|s| s.to_string()));
             let hint = if msg.starts_with("unknown field") {
-                " (a config has the sections [source], [synergy], [mapping], [target] and [pipeline])"
+                " (a config has the sections [source], [synergy], [mapping], [target], [pipeline], [runtime] and [sim])"
             } else {
                 ""
             };
@@ -554,6 +562,15 @@ impl Config {
                     raw.pipeline.rate_hz
                 ),
             ));
+        }
+        for (section, check) in [("runtime", raw.runtime.check()), ("sim", raw.sim.check())] {
+            if let Err((field, message)) = check {
+                return Err(doc.error_at(
+                    find_field_span(text, section, field),
+                    Some(format!("{section}.{field}")),
+                    message,
+                ));
+            }
         }
         let resolved = Arc::new(Mutex::new(BTreeMap::new()));
         let section =
@@ -613,6 +630,8 @@ impl Config {
             mapping,
             target,
             pipeline: raw.pipeline,
+            runtime: raw.runtime,
+            sim: raw.sim,
             doc,
             resolved,
         })
@@ -632,6 +651,20 @@ impl Config {
         )
     }
 
+    /// A config error at a field of `[runtime]`, `[sim]` or another top-level section.
+    pub fn field_error(
+        &self,
+        section: &str,
+        field: &str,
+        message: impl Into<String>,
+    ) -> ConfigError {
+        self.doc.error_at(
+            find_field_span(&self.doc.text, section, field),
+            Some(format!("{section}.{field}")),
+            message,
+        )
+    }
+
     /// The config with every default filled in, as TOML, once the pipeline has been built.
     pub fn resolved(&self) -> String {
         let mut t = toml::Table::new();
@@ -644,6 +677,12 @@ impl Config {
         }
         if let Ok(toml::Value::Table(p)) = toml::Value::try_from(&self.pipeline) {
             t.insert("pipeline".into(), toml::Value::Table(p));
+        }
+        if let Ok(toml::Value::Table(p)) = toml::Value::try_from(&self.runtime) {
+            t.insert("runtime".into(), toml::Value::Table(p));
+        }
+        if let Ok(toml::Value::Table(p)) = toml::Value::try_from(&self.sim) {
+            t.insert("sim".into(), toml::Value::Table(p));
         }
         toml::to_string(&t).unwrap_or_default()
     }

@@ -24,9 +24,12 @@ pub mod linear;
 pub mod mapping;
 pub mod pipeline;
 pub mod registry;
+pub mod runtime;
 pub mod synergy;
 pub mod table;
 pub mod tree;
+#[cfg(feature = "ipc")]
+pub mod wire;
 
 pub use config::{Config, InitialPosture, NamedPosture, Section, SectionKind};
 pub use error::{ConfigError, Error, HandError, MappingError, StepError, SynergyError};
@@ -37,6 +40,7 @@ pub use linear::{LinearSynergies, LinearSynergiesModel};
 pub use mapping::{MappingStrategy, SourceMotion};
 pub use pipeline::{Pipeline, StepReport};
 pub use registry::{Dataset, Plugin, Registry};
+pub use runtime::{RuntimeSettings, SimSettings, StaleBehaviour, WaitMode};
 pub use synergy::{reconstruct, InputKind, Reconstruction, SynergySource};
 pub use table::{AngleUnit, PostureSet};
 pub use tree::{BasePose, KinematicTree, KinematicTreeBuilder, ReferencePointSpec};

@@ -146,6 +146,10 @@ impl Pipeline {
     pub fn synergy_coordinates(&self) -> &[f64] {
         &self.z
     }
+    /// The posture the target hand starts from (clamped to its limits).
+    pub fn initial_target(&self) -> &[f64] {
+        &self.initial_target
+    }
     /// Step length, seconds.
     pub fn dt(&self) -> f64 {
         self.dt

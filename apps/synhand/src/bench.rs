@@ -52,6 +52,11 @@ fn time(name: &str, calls: usize, mut f: impl FnMut()) -> Figure {
     }
 }
 
+/// The CPU model, from /proc/cpuinfo.
+pub fn cpu_model() -> String {
+    machine()
+}
+
 fn machine() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()

@@ -138,6 +138,102 @@ enum Command {
         #[arg(short, long, default_value = "apps/synhand/docs")]
         output: PathBuf,
     },
+    /// Run the node: compose the config's pipeline, take inputs over iceoryx2, publish commands.
+    Run {
+        config: PathBuf,
+        /// Override `[runtime] wait`: busy-poll or blocking.
+        #[arg(long, value_parser = synhand::runtime::parse_wait)]
+        wait: Option<synhand_core::WaitMode>,
+        /// Override `[pipeline] rate_hz`.
+        #[arg(long)]
+        rate: Option<f64>,
+        /// Override `[runtime] hand_id`.
+        #[arg(long)]
+        hand_id: Option<String>,
+        /// Override `[runtime] prefix`.
+        #[arg(long)]
+        prefix: Option<String>,
+        /// No messages from the supervisor on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// A simulated hand: follows the commands of the config's target hand, publishes joint states.
+    SimHand {
+        config: PathBuf,
+        #[arg(long)]
+        hand_id: Option<String>,
+        #[arg(long)]
+        prefix: Option<String>,
+    },
+    /// Publish inputs to a running node: from a CSV file, stdin, or a sine or ramp generator.
+    Send {
+        config: PathBuf,
+        /// One input per row, in the node's input order (optional header row of names).
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// One input per line of stdin, comma-separated.
+        #[arg(long)]
+        stdin: bool,
+        /// `AMPLITUDE,FREQUENCY_HZ`
+        #[arg(long, allow_hyphen_values = true)]
+        sine: Option<String>,
+        /// `FROM,TO,SECONDS`
+        #[arg(long, allow_hyphen_values = true)]
+        ramp: Option<String>,
+        /// Drive only this input component (0-based) with --sine or --ramp; the others stay 0.
+        #[arg(long)]
+        component: Option<usize>,
+        #[arg(long, default_value_t = 1000.0)]
+        rate: f64,
+        /// Seconds a generator runs.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Seconds to wait for the node.
+        #[arg(long, default_value_t = 10.0)]
+        wait: f64,
+        /// Send rows of the wrong length or with non-finite values (to test a node's defences).
+        #[arg(long)]
+        unchecked: bool,
+        #[arg(long)]
+        hand_id: Option<String>,
+        #[arg(long)]
+        prefix: Option<String>,
+    },
+    /// The running node's mode and counters, and the hand's last state.
+    Status {
+        config: PathBuf,
+        #[arg(long)]
+        hand_id: Option<String>,
+        #[arg(long)]
+        prefix: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Measure the runtime across processes: end-to-end latency and the highest sustained step rate.
+    BenchRuntime {
+        /// The node's config.
+        #[arg(default_value = "apps/synhand/configs/demo.toml")]
+        config: PathBuf,
+        /// Seconds of the latency run.
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        #[arg(long, default_value_t = 1000.0)]
+        rate: f64,
+        /// Rates of the sweep, Hz.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "1000,2000,5000,10000,20000,50000"
+        )]
+        sweep: Vec<f64>,
+        #[arg(long, default_value_t = 1.0)]
+        sweep_seconds: f64,
+        /// Only this wait mode.
+        #[arg(long, value_parser = synhand::runtime::parse_wait)]
+        wait: Option<synhand_core::WaitMode>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Time the hot paths (build with --release).
     Bench {
         /// Fewer iterations (a smoke run).
@@ -899,6 +995,91 @@ fn run(cli: Cli) -> Result<(), Error> {
             } else {
                 println!("  no pictures: neither hand has geometry");
             }
+        }
+        Command::Run {
+            config,
+            wait,
+            rate,
+            hand_id,
+            prefix,
+            quiet,
+        } => {
+            let o = synhand_runtime::node::NodeOverrides {
+                wait,
+                rate_hz: rate,
+                hand_id,
+                prefix,
+                quiet,
+            };
+            synhand::runtime::run_node(&config, &o)?;
+        }
+        Command::SimHand {
+            config,
+            hand_id,
+            prefix,
+        } => synhand::runtime::sim_hand(&config, hand_id, prefix)?,
+        Command::Send {
+            config,
+            csv,
+            stdin,
+            sine,
+            ramp,
+            component,
+            rate,
+            duration,
+            wait,
+            unchecked,
+            hand_id,
+            prefix,
+        } => {
+            let a = synhand::runtime::SendArgs {
+                csv,
+                stdin,
+                sine,
+                ramp,
+                component,
+                rate_hz: rate,
+                duration_s: duration,
+                wait_s: wait,
+                unchecked,
+                hand_id,
+                prefix,
+            };
+            synhand::runtime::send(&config, &a)?;
+        }
+        Command::Status {
+            config,
+            hand_id,
+            prefix,
+            json,
+        } => synhand::runtime::status(&config, hand_id, prefix, json)?,
+        Command::BenchRuntime {
+            config,
+            seconds,
+            rate,
+            sweep,
+            sweep_seconds,
+            wait,
+            json,
+        } => {
+            let exe = std::env::current_exe().map_err(|e| Error::io("synhand", e))?;
+            let modes = match wait {
+                Some(w) => vec![w],
+                None => vec![
+                    synhand_core::WaitMode::BusyPoll,
+                    synhand_core::WaitMode::Blocking,
+                ],
+            };
+            let o = synhand_runtime::bench::BenchOptions {
+                config,
+                exe,
+                modes,
+                rate_hz: rate,
+                seconds,
+                sweep,
+                sweep_seconds,
+            };
+            synhand::runtime::bench_runtime(&o, json)?;
         }
         Command::Bench { quick, json } => {
             let r = bench::run(&reg, quick)?;

@@ -1,0 +1,272 @@
+//! `synhand bench-runtime`: end-to-end latency and the highest sustained step rate, for each
+//! wait mode, across processes.
+//!
+//! The node runs as its own process (`synhand run`, started by the benchmark with a fresh hand
+//! id). The benchmark process is the sender and the command subscriber: at each period it stamps
+//! an input (`CLOCK_MONOTONIC`), publishes it, and spins on the command service until the
+//! command that answers that input arrives. The latency is receipt time minus the input's stamp:
+//! publish, the node's wake-up, one pipeline step, publish, receipt.
+//!
+//! The rate sweep restarts the node at each rate (`--rate`, so its timer runs at that rate too)
+//! and sends for `sweep_seconds`; a rate is *sustained* when at least 99.9 % of the inputs are
+//! answered before the next one is due.
+
+use crate::{ipc, RuntimeError};
+use std::path::PathBuf;
+use std::process::{Child, Command as Process, Stdio};
+use std::time::Duration;
+use synhand_core::wire::{self, Command, Services};
+use synhand_core::{Config, WaitMode};
+
+/// What to measure.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    /// The config the node runs.
+    pub config: PathBuf,
+    /// The `synhand` executable that runs the node.
+    pub exe: PathBuf,
+    pub modes: Vec<WaitMode>,
+    /// Latency run: rate and length.
+    pub rate_hz: f64,
+    pub seconds: f64,
+    /// Rate sweep: rates and the length of each.
+    pub sweep: Vec<f64>,
+    pub sweep_seconds: f64,
+}
+
+/// Latency figures of one wait mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Latency {
+    pub mode: WaitMode,
+    pub rate_hz: f64,
+    pub sent: u64,
+    pub answered: u64,
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub max_us: f64,
+}
+
+/// One rate of the sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rate {
+    pub mode: WaitMode,
+    pub rate_hz: f64,
+    pub sent: u64,
+    /// Answered before the next input was due.
+    pub on_time: u64,
+    pub p99_us: f64,
+    pub sustained: bool,
+}
+
+/// Everything measured.
+#[derive(Debug, Clone, Default)]
+pub struct BenchReport {
+    pub latency: Vec<Latency>,
+    pub rates: Vec<Rate>,
+}
+
+impl BenchReport {
+    /// The highest sustained rate of a mode (0 if none).
+    pub fn max_rate(&self, mode: WaitMode) -> f64 {
+        self.rates
+            .iter()
+            .filter(|r| r.mode == mode && r.sustained)
+            .map(|r| r.rate_hz)
+            .fold(0.0, f64::max)
+    }
+
+    pub fn to_json(&self) -> serde_json::Value {
+        let m = |w: WaitMode| match w {
+            WaitMode::BusyPoll => "busy-poll",
+            WaitMode::Blocking => "blocking",
+        };
+        serde_json::json!({
+            "latency": self.latency.iter().map(|l| serde_json::json!({
+                "mode": m(l.mode), "rate_hz": l.rate_hz, "sent": l.sent, "answered": l.answered,
+                "p50_us": l.p50_us, "p99_us": l.p99_us, "max_us": l.max_us,
+            })).collect::<Vec<_>>(),
+            "rates": self.rates.iter().map(|r| serde_json::json!({
+                "mode": m(r.mode), "rate_hz": r.rate_hz, "sent": r.sent, "on_time": r.on_time,
+                "p99_us": r.p99_us, "sustained": r.sustained,
+            })).collect::<Vec<_>>(),
+            "max_sustained_hz": {
+                "busy-poll": self.max_rate(WaitMode::BusyPoll),
+                "blocking": self.max_rate(WaitMode::Blocking),
+            }
+        })
+    }
+}
+
+struct NodeProcess(Child);
+
+impl Drop for NodeProcess {
+    fn drop(&mut self) {
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
+        let _ = self.0.wait();
+    }
+}
+
+fn spawn_node(
+    opts: &BenchOptions,
+    mode: WaitMode,
+    rate: f64,
+    hand_id: &str,
+) -> Result<NodeProcess, RuntimeError> {
+    let wait = match mode {
+        WaitMode::BusyPoll => "busy-poll",
+        WaitMode::Blocking => "blocking",
+    };
+    let child = Process::new(&opts.exe)
+        .arg("run")
+        .arg(&opts.config)
+        .args(["--wait", wait, "--hand-id", hand_id, "--quiet"])
+        .arg("--rate")
+        .arg(rate.to_string())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .map_err(|e| RuntimeError::Other(format!("cannot start {}: {e}", opts.exe.display())))?;
+    Ok(NodeProcess(child))
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((p / 100.0) * (sorted.len() - 1) as f64).round() as usize;
+    sorted[i.min(sorted.len() - 1)]
+}
+
+/// Ping-pong at `rate` for `seconds`; latencies (µs) of the inputs answered within `timeout_ns`,
+/// and how many were answered before the next one was due.
+fn ping_pong(
+    config: &Config,
+    rate: f64,
+    seconds: f64,
+    warmup_s: f64,
+) -> Result<(u64, Vec<f64>, u64), RuntimeError> {
+    let hand_id = crate::hand_id(config);
+    let services = Services::new(&config.runtime, &hand_id);
+    let mut sender = crate::send::Sender::connect(config, Duration::from_secs(60))?;
+    let iox = crate::iox_node("synhand-bench", &hand_id)?;
+    let sub = loop {
+        if let Some((f, _)) =
+            wire::open_existing::<Command>(&iox, &services.command, wire::COMMAND_QOS)?
+        {
+            break f
+                .subscriber_builder()
+                .buffer_size(wire::COMMAND_QOS.buffer)
+                .create()
+                .map_err(ipc("command subscriber"))?;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let n = sender.len();
+    let period_ns = (1e9 / rate) as u64;
+    let timeout_ns = 50_000_000u64.max(period_ns);
+    let warm = (warmup_s * rate) as u64;
+    let total = warm + (seconds * rate).round() as u64;
+    let mut lat = Vec::with_capacity(total as usize);
+    let mut v = vec![0.0; n];
+    let mut on_time = 0u64;
+    let mut next = wire::monotonic_ns() + period_ns;
+    for k in 0..total {
+        if crate::signals::stop_requested() {
+            break;
+        }
+        while wire::monotonic_ns() < next {
+            std::hint::spin_loop();
+        }
+        // A small sine on every input, inside any source's range.
+        let x = 0.05 * (k as f64 * 0.01).sin();
+        v.fill(x);
+        let (seq, stamp) = sender.send(&v)?;
+        let answered = loop {
+            let mut got = None;
+            while let Ok(Some(c)) = sub.receive() {
+                if c.input_seq == seq {
+                    got = Some(wire::monotonic_ns());
+                }
+            }
+            if let Some(t) = got {
+                break Some(t);
+            }
+            if wire::monotonic_ns() - stamp > timeout_ns {
+                break None;
+            }
+            std::hint::spin_loop();
+        };
+        next += period_ns;
+        if k < warm {
+            continue;
+        }
+        if let Some(t) = answered {
+            lat.push((t - stamp) as f64 * 1e-3);
+            if t < stamp + period_ns {
+                on_time += 1;
+            }
+        }
+        // Do not try to catch up a schedule that slipped by more than a period.
+        let now = wire::monotonic_ns();
+        if now > next + period_ns {
+            next = now;
+        }
+    }
+    Ok((total - warm, lat, on_time))
+}
+
+/// Runs the benchmark; `progress` is told what is being measured.
+pub fn run(
+    opts: &BenchOptions,
+    mut progress: impl FnMut(&str),
+) -> Result<BenchReport, RuntimeError> {
+    let base = Config::load(&opts.config)?;
+    let mut report = BenchReport::default();
+    for (mi, &mode) in opts.modes.iter().enumerate() {
+        let name = match mode {
+            WaitMode::BusyPoll => "busy-poll",
+            WaitMode::Blocking => "blocking",
+        };
+        let hand_id = format!("bench-{}-{mi}", std::process::id());
+        let mut config = base.clone();
+        config.runtime.hand_id = Some(hand_id.clone());
+        progress(&format!(
+            "{name}: latency, {} s at {} Hz",
+            opts.seconds, opts.rate_hz
+        ));
+        {
+            let _node = spawn_node(opts, mode, opts.rate_hz, &hand_id)?;
+            let (sent, mut lat, _) = ping_pong(&config, opts.rate_hz, opts.seconds, 0.5)?;
+            lat.sort_by(|a, b| a.total_cmp(b));
+            report.latency.push(Latency {
+                mode,
+                rate_hz: opts.rate_hz,
+                sent,
+                answered: lat.len() as u64,
+                p50_us: percentile(&lat, 50.0),
+                p99_us: percentile(&lat, 99.0),
+                max_us: lat.last().copied().unwrap_or(f64::NAN),
+            });
+        }
+        for (ri, &rate) in opts.sweep.iter().enumerate() {
+            progress(&format!("{name}: {rate} Hz for {} s", opts.sweep_seconds));
+            let hand_id = format!("bench-{}-{mi}-{ri}", std::process::id());
+            let mut config = base.clone();
+            config.runtime.hand_id = Some(hand_id.clone());
+            let _node = spawn_node(opts, mode, rate, &hand_id)?;
+            let (sent, mut lat, on_time) = ping_pong(&config, rate, opts.sweep_seconds, 0.2)?;
+            lat.sort_by(|a, b| a.total_cmp(b));
+            report.rates.push(Rate {
+                mode,
+                rate_hz: rate,
+                sent,
+                on_time,
+                p99_us: percentile(&lat, 99.0),
+                sustained: sent > 0 && on_time as f64 >= 0.999 * sent as f64,
+            });
+        }
+    }
+    Ok(report)
+}

@@ -1,0 +1,83 @@
+//! # synhand-runtime
+//!
+//! synhand as a set of processes over iceoryx2 shared memory:
+//!
+//! ```text
+//!  synhand send ──input──▶ synhand run ──command──▶ synhand sim-hand (or a real driver)
+//!                 (event)   (pipeline)  ──posture, status, schema──▶ monitors
+//!                                          ◀──state── hand
+//! ```
+//!
+//! - [`node`]: the node, with its lifecycle (configure → activate → run → shutdown); the loop
+//!   allocates and locks nothing.
+//! - [`sim`]: the simulated hand: a first-order servo per actuator with speed and position limits.
+//! - [`send`]: publishes inputs from a CSV file, stdin, or a sine or ramp generator.
+//! - [`bench`]: end-to-end latency and the highest sustained step rate.
+//! - [`client`]: subscribe to a hand's services from any program (tests, monitors).
+//!
+//! Messages, service names and QoS are in [`synhand_core::wire`].
+
+pub mod bench;
+pub mod client;
+pub mod node;
+pub mod send;
+pub mod signals;
+pub mod sim;
+
+mod monitor;
+
+use synhand_core::wire::WireError;
+
+/// Errors of the runtime processes.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    #[error(transparent)]
+    Synhand(#[from] synhand_core::Error),
+    #[error(transparent)]
+    Config(#[from] synhand_core::ConfigError),
+    #[error(transparent)]
+    Wire(#[from] WireError),
+    #[error("iceoryx2: {0}")]
+    Ipc(String),
+    #[error("{0}")]
+    Other(String),
+}
+
+pub(crate) fn ipc<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> RuntimeError + '_ {
+    move |e| RuntimeError::Ipc(format!("{what}: {e:?}"))
+}
+
+/// The iceoryx2 node of one synhand process: named `<role>/<hand_id>`, with iceoryx2's own
+/// signal handling off (the process installs its own, see [`signals`]), dead nodes of earlier
+/// runs cleaned up first.
+pub fn iox_node(
+    role: &str,
+    hand_id: &str,
+) -> Result<iceoryx2::node::Node<iceoryx2::service::ipc::Service>, RuntimeError> {
+    use iceoryx2::prelude::*;
+    init_logging();
+    let name = format!("{role}/{hand_id}");
+    let name = NodeName::new(&name).map_err(ipc("node name"))?;
+    let node = NodeBuilder::new()
+        .name(&name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(ipc("cannot create the node"))?;
+    Ok(node)
+}
+
+/// iceoryx2 logs errors only, unless `IOX2_LOG_LEVEL` says otherwise.
+pub fn init_logging() {
+    use iceoryx2::prelude::*;
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| set_log_level_from_env_or(LogLevel::Error));
+}
+
+/// The hand id a config runs under: `[runtime] hand_id`, else the target hand's plugin name.
+pub fn hand_id(config: &synhand_core::Config) -> String {
+    config
+        .runtime
+        .hand_id
+        .clone()
+        .unwrap_or_else(|| config.target.name.clone())
+}

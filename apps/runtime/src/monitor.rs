@@ -1,0 +1,123 @@
+//! The supervisor thread beside a control loop: finds crashed peers (dead iceoryx2 nodes),
+//! removes what they left in shared memory, and reports what the loop counted. The loop only
+//! stores to atomics, so it never waits for this thread.
+
+use iceoryx2::node::{NodeState, NodeView};
+use iceoryx2::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::Duration;
+use synhand_core::wire::{Counters, Mode};
+
+/// Counters shared between a loop (writer) and the supervisor (reader).
+#[derive(Default)]
+pub(crate) struct Shared {
+    pub dead_peers: AtomicU64,
+    pub mode: AtomicU64,
+    pub steps: AtomicU64,
+    pub accepted: AtomicU64,
+    pub not_finite: AtomicU64,
+    pub length: AtomicU64,
+    pub range: AtomicU64,
+    pub foreign: AtomicU64,
+    pub step_errors: AtomicU64,
+    pub stale: AtomicU64,
+    pub stop: AtomicBool,
+}
+
+impl Shared {
+    pub fn store(&self, mode: u32, c: &Counters) {
+        let r = Ordering::Relaxed;
+        self.mode.store(mode as u64, r);
+        self.steps.store(c.steps, r);
+        self.accepted.store(c.inputs_accepted, r);
+        self.not_finite.store(c.rejected_not_finite, r);
+        self.length.store(c.rejected_length, r);
+        self.range.store(c.rejected_range, r);
+        self.foreign.store(c.rejected_foreign, r);
+        self.step_errors.store(c.step_errors, r);
+        self.stale.store(c.stale_events, r);
+    }
+}
+
+/// Removes the resources of every dead node; returns the names of those it removed.
+pub(crate) fn clean_dead_nodes() -> Vec<String> {
+    crate::init_logging();
+    let mut dead = Vec::new();
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            let name = view
+                .details()
+                .as_ref()
+                .map(|d| d.name().as_str().to_string())
+                .unwrap_or_else(|| "(unnamed)".into());
+            if view.try_remove_stale_resources().is_ok() {
+                dead.push(name);
+            }
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}
+
+/// Starts the supervisor of `who` (for messages); it stops when `shared.stop` is set.
+pub(crate) fn spawn(
+    who: String,
+    shared: Arc<Shared>,
+    quiet: bool,
+) -> std::io::Result<JoinHandle<()>> {
+    std::thread::Builder::new()
+        .name("synhand-supervisor".into())
+        .spawn(move || {
+            let r = Ordering::Relaxed;
+            let mut seen = [0u64; 7];
+            let mut mode = 0u64;
+            let mut tick = 0u32;
+            while !shared.stop.load(r) {
+                std::thread::sleep(Duration::from_millis(50));
+                tick += 1;
+                if tick % 4 == 0 {
+                    for name in clean_dead_nodes() {
+                        shared.dead_peers.fetch_add(1, r);
+                        if !quiet {
+                            eprintln!("{who}: peer '{name}' died; its shared memory was removed, running on");
+                        }
+                    }
+                }
+                if quiet {
+                    continue;
+                }
+                let now = [
+                    shared.not_finite.load(r),
+                    shared.length.load(r),
+                    shared.range.load(r),
+                    shared.foreign.load(r),
+                    shared.step_errors.load(r),
+                    shared.stale.load(r),
+                    shared.accepted.load(r),
+                ];
+                let what = [
+                    "inputs rejected: not finite",
+                    "inputs rejected: wrong length",
+                    "inputs rejected: out of range",
+                    "inputs rejected: another hand, layout or input kind",
+                    "steps failed (last command held)",
+                    "times the input went stale",
+                ];
+                for i in 0..6 {
+                    if now[i] != seen[i] {
+                        eprintln!("{who}: {} {} (total {})", now[i] - seen[i], what[i], now[i]);
+                    }
+                }
+                seen = now;
+                let m = shared.mode.load(r);
+                if m != mode {
+                    if let Some(md) = Mode::from_code(m as u32) {
+                        eprintln!("{who}: mode {}", md.name());
+                    }
+                    mode = m;
+                }
+            }
+        })
+}

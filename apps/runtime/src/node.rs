@@ -1,0 +1,581 @@
+//! `synhand run`: the node. It composes the pipeline from a config, takes inputs from its input
+//! service, steps, and publishes target actuator commands and the source-hand posture.
+//!
+//! ## Lifecycle (as ros2_control's)
+//!
+//! 1. [`RuntimeNode::configure`]: builds the pipeline, opens every service and port, allocates
+//!    every buffer. Dead nodes of earlier runs are cleaned up first, so a killed run never blocks
+//!    the next start.
+//! 2. [`RuntimeNode::activate`]: publishes the schema and the initial command (mode `waiting`).
+//! 3. [`RuntimeNode::cycle`], in a loop ([`RuntimeNode::run`]): allocates nothing and takes no
+//!    lock (tested with a counting allocator).
+//! 4. [`RuntimeNode::shutdown`]: publishes a last command (mode `stopped`) and releases the
+//!    shared memory (dropping the ports and the iceoryx2 node).
+//!
+//! ## When the node steps
+//!
+//! A node steps as soon as an input arrives, and at the latest one period (`1 / rate_hz`) after
+//! its previous step: inputs are answered at once (the end-to-end latency is one step, not one
+//! period), and without inputs the node still publishes at `rate_hz`, which is when stale input
+//! is noticed. Between steps it spins on the subscriber (`wait = "busy-poll"`) or sleeps on the
+//! input's event (`wait = "blocking"`). The blocking mode waits on the event's listener with a
+//! timeout rather than through a `WaitSet`: iceoryx2 0.10's `WaitSet` fills a `Vec` on every wake
+//! (waitset.rs, `wait_and_process_once_with_timeout`), which the loop must not do, and one
+//! listener is all the node waits on.
+//!
+//! ## Faults
+//!
+//! - An input that is not finite, has the wrong length, lies outside the source's input range,
+//!   or carries another hand, layout or input kind is rejected and counted; the last valid
+//!   command is held.
+//! - No valid input for `input_timeout_s`: `on_stale = "hold"` keeps the last command,
+//!   `"safe"` moves to `safe_posture` at no more than `safe_speed`. When inputs come back, the
+//!   pipeline restarts from the posture the hand was sent last (a velocity-level mapping such as
+//!   the virtual sphere integrates from there).
+//! - A crashed peer is found by the supervisor thread (a dead iceoryx2 node), which removes its
+//!   shared memory and counts it; the node runs on.
+//! - SIGINT or SIGTERM end the loop; the node shuts down and exits 0.
+
+use crate::monitor::{self, Shared};
+use crate::{ipc, RuntimeError};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::Duration;
+use synhand_core::wire::{
+    self, Command, Counters, Header, Input, Layout, Mode, Posture, Schema, Services, Status, Values,
+};
+use synhand_core::{Config, Pipeline, Registry, RuntimeSettings, StaleBehaviour, WaitMode};
+
+/// Overrides of the config, from the command line.
+#[derive(Debug, Clone, Default)]
+pub struct NodeOverrides {
+    pub wait: Option<WaitMode>,
+    pub rate_hz: Option<f64>,
+    pub hand_id: Option<String>,
+    pub prefix: Option<String>,
+    /// No supervisor messages on stderr.
+    pub quiet: bool,
+}
+
+impl NodeOverrides {
+    /// The config with these overrides applied.
+    pub fn apply(&self, config: &mut Config) {
+        if let Some(w) = self.wait {
+            config.runtime.wait = w;
+        }
+        if let Some(r) = self.rate_hz {
+            config.pipeline.rate_hz = r;
+        }
+        if let Some(h) = &self.hand_id {
+            config.runtime.hand_id = Some(h.clone());
+        }
+        if let Some(p) = &self.prefix {
+            config.runtime.prefix = p.clone();
+        }
+    }
+}
+
+/// Why a cycle stepped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CycleKind {
+    /// A valid input arrived.
+    Input,
+    /// Inputs arrived, none valid: the last command was held.
+    Rejected,
+    /// The period ended without input.
+    Timer,
+}
+
+/// A configured node.
+pub struct RuntimeNode {
+    pipeline: Pipeline,
+    settings: RuntimeSettings,
+    hand_id: String,
+    services: Services,
+    // Ports. Field order is drop order: ports before the iceoryx2 node.
+    input_sub: Subscriber<ipc::Service, Input, ()>,
+    listener: Option<Listener<ipc::Service>>,
+    command_pub: Publisher<ipc::Service, Command, ()>,
+    posture_pub: Publisher<ipc::Service, Posture, ()>,
+    status_pub: Publisher<ipc::Service, Status, ()>,
+    schema_pub: Publisher<ipc::Service, Schema, ()>,
+    schema: Box<Schema>,
+    _iox: Node<ipc::Service>,
+    // What inputs must carry.
+    input_header: Header,
+    input_kind: u32,
+    input_ranges: Vec<(f64, f64)>,
+    command_header: Header,
+    posture_header: Header,
+    // Buffers.
+    input: Vec<f64>,
+    command: Vec<f64>,
+    safe: Vec<f64>,
+    command_msg: Command,
+    posture_msg: Posture,
+    // State.
+    mode: Mode,
+    counters: Counters,
+    seq: u64,
+    input_seq: u64,
+    input_stamp_ns: u64,
+    last_step_ns: u64,
+    last_valid_ns: u64,
+    next_status_ns: u64,
+    period_ns: u64,
+    timeout_ns: u64,
+    status_period_ns: u64,
+    restart_pipeline: bool,
+    shared: Arc<Shared>,
+    supervisor: Option<std::thread::JoinHandle<()>>,
+    quiet: bool,
+}
+
+impl RuntimeNode {
+    /// Configure: everything that allocates happens here.
+    pub fn configure(
+        config: &Config,
+        registry: &Registry,
+        quiet: bool,
+    ) -> Result<Self, RuntimeError> {
+        let hand_id = crate::hand_id(config);
+        let settings = config.runtime.clone();
+        let services = Services::new(&settings, &hand_id);
+        let pipeline = Pipeline::from_config(config, registry)?;
+        let safe = settings
+            .safe_posture
+            .resolve(pipeline.command_layout())
+            .map_err(|m| config.field_error("runtime", "safe_posture", m))?;
+        let source = pipeline.source();
+        let n_in = source.input_dim();
+        let input_names: Vec<String> = source.input_names().to_vec();
+        let actuators: Vec<String> = pipeline
+            .command_layout()
+            .iter()
+            .map(|a| a.name.clone())
+            .collect();
+        let source_names: Vec<String> = pipeline
+            .source_hand()
+            .actuators()
+            .iter()
+            .map(|a| a.name.clone())
+            .collect();
+        for (what, n) in [
+            ("inputs", n_in),
+            ("target actuators", actuators.len()),
+            ("source actuators", source_names.len()),
+        ] {
+            if n > wire::CAPACITY {
+                return Err(RuntimeError::Other(format!(
+                    "{}: the pipeline has {n} {what}; a message holds at most {}",
+                    config.file().display(),
+                    wire::CAPACITY
+                )));
+            }
+        }
+        let input_layout = Layout::new(&hand_id, &input_names).with_kind(source.input_kind());
+        let command_layout = Layout::new(&hand_id, &actuators);
+        let posture_layout = Layout::new(&hand_id, &source_names);
+        let input_kind = wire::input_kind_code(source.input_kind());
+        let input_ranges = (0..n_in).map(|i| source.input_range(i)).collect();
+
+        monitor::clean_dead_nodes();
+        let iox = crate::iox_node("synhand-run", &hand_id)?;
+        let input_service =
+            wire::open_service::<Input>(&iox, &services.input, &input_layout, wire::INPUT_QOS)?;
+        let input_sub = input_service
+            .subscriber_builder()
+            .buffer_size(wire::INPUT_QOS.buffer)
+            .create()
+            .map_err(ipc("input subscriber"))?;
+        let listener = match settings.wait {
+            WaitMode::Blocking => Some(
+                wire::open_event(&iox, &services.input_event)?
+                    .listener_builder()
+                    .create()
+                    .map_err(ipc("input listener"))?,
+            ),
+            WaitMode::BusyPoll => None,
+        };
+        let command_pub = wire::open_service::<Command>(
+            &iox,
+            &services.command,
+            &command_layout,
+            wire::COMMAND_QOS,
+        )?
+        .publisher_builder()
+        .create()
+        .map_err(ipc("command publisher"))?;
+        let posture_pub = wire::open_service::<Posture>(
+            &iox,
+            &services.posture,
+            &posture_layout,
+            wire::MONITOR_QOS,
+        )?
+        .publisher_builder()
+        .create()
+        .map_err(ipc("posture publisher"))?;
+        let status_pub = wire::open_service::<Status>(
+            &iox,
+            &services.status,
+            &wire::status_layout(&hand_id),
+            wire::MONITOR_QOS,
+        )?
+        .publisher_builder()
+        .create()
+        .map_err(ipc("status publisher"))?;
+        let schema_pub = wire::open_service::<Schema>(
+            &iox,
+            &services.schema,
+            &wire::schema_layout(&hand_id),
+            wire::SCHEMA_QOS,
+        )?
+        .publisher_builder()
+        .create()
+        .map_err(ipc("schema publisher"))?;
+
+        let mut schema = Box::new(Schema {
+            header: command_layout.header(),
+            hand_id: wire::name(&hand_id),
+            target_hand: wire::name(pipeline.target_hand().name()),
+            input_kind,
+            n_inputs: n_in as u32,
+            n_actuators: actuators.len() as u32,
+            reserved: 0,
+            input_layout: input_layout.hash,
+            inputs: [[0; wire::NAME_LEN]; wire::CAPACITY],
+            actuators: [[0; wire::NAME_LEN]; wire::CAPACITY],
+            limits: [[0.0; 2]; wire::CAPACITY],
+        });
+        for (i, n) in input_names.iter().enumerate() {
+            schema.inputs[i] = wire::name(n);
+        }
+        for (i, a) in pipeline.command_layout().iter().enumerate() {
+            schema.actuators[i] = wire::name(&a.name);
+            schema.limits[i] = a.limits;
+        }
+
+        let nt = actuators.len();
+        let rate = config.pipeline.rate_hz;
+        let shared = Arc::new(Shared::default());
+        Ok(Self {
+            pipeline,
+            hand_id,
+            services,
+            input_sub,
+            listener,
+            command_pub,
+            posture_pub,
+            status_pub,
+            schema_pub,
+            schema,
+            _iox: iox,
+            input_header: input_layout.header(),
+            input_kind,
+            input_ranges,
+            command_header: command_layout.header(),
+            posture_header: posture_layout.header(),
+            input: vec![0.0; n_in],
+            command: vec![0.0; nt],
+            safe,
+            command_msg: Command::default(),
+            posture_msg: Posture::default(),
+            mode: Mode::Waiting,
+            counters: Counters::default(),
+            seq: 0,
+            input_seq: 0,
+            input_stamp_ns: 0,
+            last_step_ns: 0,
+            last_valid_ns: 0,
+            next_status_ns: 0,
+            period_ns: (1e9 / rate).round().max(1.0) as u64,
+            timeout_ns: (settings.input_timeout_s * 1e9) as u64,
+            status_period_ns: (1e9 / settings.status_rate_hz) as u64,
+            restart_pipeline: false,
+            settings,
+            shared,
+            supervisor: None,
+            quiet,
+        })
+    }
+
+    /// The hand id this node runs under.
+    pub fn hand_id(&self) -> &str {
+        &self.hand_id
+    }
+    /// Its service names.
+    pub fn services(&self) -> &Services {
+        &self.services
+    }
+    /// The counters so far.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+    /// The command last published.
+    pub fn command(&self) -> &[f64] {
+        &self.command
+    }
+    pub fn pipeline(&self) -> &Pipeline {
+        &self.pipeline
+    }
+
+    /// Activate: publishes the schema and the initial command; starts the supervisor.
+    pub fn activate(&mut self) -> Result<(), RuntimeError> {
+        let now = wire::monotonic_ns();
+        self.schema.header.seq = 1;
+        self.schema.header.stamp_ns = now;
+        self.schema_pub
+            .send_copy(*self.schema)
+            .map_err(ipc("publishing the schema"))?;
+        let initial = self.pipeline.initial_target().to_vec();
+        self.command.copy_from_slice(&initial);
+        self.mode = Mode::Waiting;
+        self.last_step_ns = now;
+        self.last_valid_ns = now;
+        self.next_status_ns = now;
+        self.publish_command(now)?;
+        self.supervisor = Some(
+            monitor::spawn(
+                format!("synhand run [{}]", self.hand_id),
+                self.shared.clone(),
+                self.quiet,
+            )
+            .map_err(|e| RuntimeError::Other(format!("cannot start the supervisor thread: {e}")))?,
+        );
+        Ok(())
+    }
+
+    /// Runs cycles until `stop()` says so (SIGINT/SIGTERM for the CLI) or `max_steps` have run.
+    pub fn run(
+        &mut self,
+        stop: impl Fn() -> bool,
+        max_steps: Option<u64>,
+    ) -> Result<(), RuntimeError> {
+        while !stop() {
+            if let Some(m) = max_steps {
+                if self.counters.steps >= m {
+                    break;
+                }
+            }
+            self.cycle(&stop)?;
+        }
+        Ok(())
+    }
+
+    /// One cycle: wait for an input or the end of the period, step, publish. Allocates nothing.
+    pub fn cycle(&mut self, stop: &impl Fn() -> bool) -> Result<CycleKind, RuntimeError> {
+        let deadline = self.last_step_ns + self.period_ns;
+        match self.settings.wait {
+            WaitMode::BusyPoll => loop {
+                if self.input_sub.has_samples().unwrap_or(true) {
+                    break;
+                }
+                if wire::monotonic_ns() >= deadline || stop() {
+                    break;
+                }
+                std::hint::spin_loop();
+            },
+            WaitMode::Blocking => {
+                let now = wire::monotonic_ns();
+                if let Some(l) = &self.listener {
+                    if now < deadline && !self.input_sub.has_samples().unwrap_or(true) {
+                        // An interrupted wait (a signal) simply ends the wait early.
+                        let _ = l.timed_wait(|_| {}, Duration::from_nanos(deadline - now));
+                    } else {
+                        let _ = l.try_wait(|_| {});
+                    }
+                }
+            }
+        }
+        let t0 = wire::monotonic_ns();
+        let mut valid = false;
+        let mut arrived = false;
+        loop {
+            let sample = match self.input_sub.receive() {
+                Ok(Some(s)) => s,
+                Ok(None) => break,
+                Err(_) => break,
+            };
+            arrived = true;
+            if self.accept(&sample) {
+                valid = true;
+            }
+        }
+        let kind = if valid {
+            self.step_on_input(t0);
+            CycleKind::Input
+        } else {
+            self.on_no_input(t0);
+            if arrived {
+                CycleKind::Rejected
+            } else {
+                CycleKind::Timer
+            }
+        };
+        self.publish_command(t0)?;
+        if valid {
+            self.posture_msg.header = self.posture_header;
+            self.posture_msg.header.seq = self.seq;
+            self.posture_msg.header.stamp_ns = t0;
+            self.posture_msg.input_seq = self.input_seq;
+            let _ = self.posture_msg.values.set(self.pipeline.source_posture());
+            let _ = self.posture_pub.send_copy(self.posture_msg);
+        }
+        self.counters.dead_peers = self.shared.dead_peers.load(Ordering::Relaxed);
+        self.counters.steps += 1;
+        let took = wire::monotonic_ns().saturating_sub(t0);
+        self.counters.max_step_ns = self.counters.max_step_ns.max(took);
+        if t0 >= self.next_status_ns {
+            self.publish_status(t0);
+            // Again at the status rate, for subscribers that joined since (a fixed-size copy).
+            self.schema.header.seq += 1;
+            self.schema.header.stamp_ns = t0;
+            let _ = self.schema_pub.send_copy(*self.schema);
+            self.next_status_ns = t0 + self.status_period_ns;
+        }
+        self.shared.store(self.mode as u32, &self.counters);
+        self.last_step_ns = t0;
+        Ok(kind)
+    }
+
+    /// Checks one input; copies it into `self.input` when valid. No allocation.
+    fn accept(&mut self, msg: &Input) -> bool {
+        let h = &msg.header;
+        if h.hand != self.input_header.hand
+            || h.layout != self.input_header.layout
+            || msg.kind != self.input_kind
+        {
+            self.counters.rejected_foreign += 1;
+            return false;
+        }
+        let Some(v) = msg.values.get() else {
+            self.counters.rejected_length += 1;
+            return false;
+        };
+        if v.len() != self.input.len() {
+            self.counters.rejected_length += 1;
+            return false;
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            self.counters.rejected_not_finite += 1;
+            return false;
+        }
+        if v.iter()
+            .zip(&self.input_ranges)
+            .any(|(&x, &(lo, hi))| x < lo || x > hi)
+        {
+            self.counters.rejected_range += 1;
+            return false;
+        }
+        self.input.copy_from_slice(v);
+        if h.seq > self.input_seq + 1 && self.input_seq > 0 {
+            self.counters.inputs_missed += h.seq - self.input_seq - 1;
+        }
+        self.input_seq = h.seq;
+        self.input_stamp_ns = h.stamp_ns;
+        self.counters.inputs_accepted += 1;
+        self.counters.last_input_seq = h.seq;
+        true
+    }
+
+    fn step_on_input(&mut self, now: u64) {
+        if self.restart_pipeline {
+            // Back from stale: restart the pipeline from what the hand was sent last.
+            let _ = self.pipeline.set_initial_target(&self.command);
+            self.pipeline.reset();
+            self.restart_pipeline = false;
+        }
+        // `step` leaves `command` untouched on error: the last valid command is held.
+        match self.pipeline.step(&self.input, &mut self.command) {
+            Ok(_) => {
+                self.mode = Mode::Running;
+                self.last_valid_ns = now;
+            }
+            Err(_) => self.counters.step_errors += 1,
+        }
+    }
+
+    fn on_no_input(&mut self, now: u64) {
+        let stale = matches!(self.mode, Mode::Running | Mode::StaleHold | Mode::StaleSafe)
+            && now.saturating_sub(self.last_valid_ns) > self.timeout_ns;
+        if !stale {
+            return;
+        }
+        if self.mode == Mode::Running {
+            self.counters.stale_events += 1;
+            self.restart_pipeline = true;
+            self.mode = match self.settings.on_stale {
+                StaleBehaviour::Hold => Mode::StaleHold,
+                StaleBehaviour::Safe => Mode::StaleSafe,
+            };
+        }
+        if self.mode == Mode::StaleSafe {
+            let dt = now.saturating_sub(self.last_step_ns) as f64 * 1e-9;
+            let max = self.settings.safe_speed * dt;
+            for (c, &s) in self.command.iter_mut().zip(&self.safe) {
+                *c += (s - *c).clamp(-max, max);
+            }
+            synhand_core::hand::clamp_to_limits(self.pipeline.command_layout(), &mut self.command);
+        }
+    }
+
+    fn publish_command(&mut self, now: u64) -> Result<(), RuntimeError> {
+        self.seq += 1;
+        self.command_msg.header = self.command_header;
+        self.command_msg.header.seq = self.seq;
+        self.command_msg.header.stamp_ns = now;
+        self.command_msg.input_seq = self.input_seq;
+        self.command_msg.input_stamp_ns = self.input_stamp_ns;
+        self.command_msg.mode = self.mode as u32;
+        // The command fits: its length was checked against CAPACITY in configure.
+        let _ = self.command_msg.values.set(&self.command);
+        self.command_pub
+            .send_copy(self.command_msg)
+            .map_err(ipc("publishing a command"))?;
+        Ok(())
+    }
+
+    fn publish_status(&mut self, now: u64) {
+        let mut h = self.command_header;
+        h.seq = self.seq;
+        h.stamp_ns = now;
+        let _ = self.status_pub.send_copy(Status {
+            header: h,
+            mode: self.mode as u32,
+            reserved: 0,
+            counters: self.counters,
+        });
+    }
+
+    /// Shutdown: a last command in mode `stopped`, a last status; the ports and the iceoryx2
+    /// node are dropped, which removes their shared memory.
+    pub fn shutdown(mut self) -> Result<Counters, RuntimeError> {
+        self.mode = Mode::Stopped;
+        let now = wire::monotonic_ns();
+        self.publish_command(now)?;
+        self.publish_status(now);
+        self.shared.stop.store(true, Ordering::Relaxed);
+        if let Some(h) = self.supervisor.take() {
+            let _ = h.join();
+        }
+        Ok(self.counters)
+    }
+}
+
+impl Drop for RuntimeNode {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::Relaxed);
+    }
+}
+
+/// The values of a message as a `Vec` (for monitors and tests).
+pub fn values(v: &Values) -> Vec<f64> {
+    v.get().map(|s| s.to_vec()).unwrap_or_default()
+}

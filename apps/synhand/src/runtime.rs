@@ -1,0 +1,295 @@
+//! The runtime subcommands: `run`, `sim-hand`, `send`, `status`, `bench-runtime`. The work is
+//! in [`synhand_runtime`]; this module reads arguments and prints.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use synhand_core::wire::{self, Mode};
+use synhand_core::{Config, Error, WaitMode};
+use synhand_runtime::bench::{BenchOptions, BenchReport};
+use synhand_runtime::node::{NodeOverrides, RuntimeNode};
+use synhand_runtime::send::{SendOptions, SignalSource};
+use synhand_runtime::{signals, RuntimeError};
+
+fn err(config: &Path) -> impl Fn(RuntimeError) -> Error + '_ {
+    move |e| match e {
+        RuntimeError::Synhand(e) => e,
+        RuntimeError::Config(e) => Error::Config(e),
+        other => Error::io(config, other),
+    }
+}
+
+/// `--wait`.
+pub fn parse_wait(s: &str) -> Result<WaitMode, String> {
+    match s {
+        "busy-poll" => Ok(WaitMode::BusyPoll),
+        "blocking" => Ok(WaitMode::Blocking),
+        _ => Err(format!("expected busy-poll or blocking, found {s:?}")),
+    }
+}
+
+/// `synhand run`: configure, activate, run until SIGINT/SIGTERM, shut down.
+pub fn run_node(path: &Path, overrides: &NodeOverrides) -> Result<(), Error> {
+    signals::install();
+    let mut config = Config::load(path)?;
+    overrides.apply(&mut config);
+    let reg = crate::registry();
+    let mut node = RuntimeNode::configure(&config, &reg, overrides.quiet).map_err(err(path))?;
+    let s = node.services().clone();
+    if !overrides.quiet {
+        eprintln!(
+            "synhand run [{}]: {} -> {} at {} Hz ({:?}); input '{}', commands '{}'",
+            node.hand_id(),
+            config.synergy.name,
+            node.pipeline().target_hand().name(),
+            config.pipeline.rate_hz,
+            config.runtime.wait,
+            s.input,
+            s.command
+        );
+    }
+    node.activate().map_err(err(path))?;
+    node.run(signals::stop_requested, None).map_err(err(path))?;
+    let c = node.shutdown().map_err(err(path))?;
+    if !overrides.quiet {
+        eprintln!(
+            "synhand run: stopped{}: {} steps, {} inputs accepted, rejected {} not finite / {} wrong length / {} out of range / {} foreign, {} step errors, {} stale, {} dead peers, longest step {:.1} us",
+            signals::signal().map(|s| format!(" by signal {s}")).unwrap_or_default(),
+            c.steps, c.inputs_accepted, c.rejected_not_finite, c.rejected_length, c.rejected_range,
+            c.rejected_foreign, c.step_errors, c.stale_events, c.dead_peers, c.max_step_ns as f64 * 1e-3
+        );
+    }
+    Ok(())
+}
+
+/// `synhand sim-hand`.
+pub fn sim_hand(path: &Path, hand_id: Option<String>, prefix: Option<String>) -> Result<(), Error> {
+    signals::install();
+    let mut config = Config::load(path)?;
+    NodeOverrides {
+        hand_id,
+        prefix,
+        ..Default::default()
+    }
+    .apply(&mut config);
+    let reg = crate::registry();
+    let mut sim = synhand_runtime::sim::SimHand::configure(&config, &reg).map_err(err(path))?;
+    eprintln!(
+        "synhand sim-hand [{}]: {} actuators, tau {} s, speed limit {}, {} Hz",
+        sim.hand_id(),
+        sim.positions().len(),
+        config.sim.time_constant_s,
+        config.sim.max_velocity,
+        config.sim.rate_hz
+    );
+    sim.run(signals::stop_requested).map_err(err(path))?;
+    let c = sim.counters();
+    eprintln!(
+        "synhand sim-hand: stopped: {} ticks, {} commands applied, {} rejected, {} times without commands",
+        c.ticks, c.commands, c.rejected, c.stale_events
+    );
+    Ok(())
+}
+
+/// The signal of `synhand send`, from its flags.
+#[derive(Debug, Clone, Default)]
+pub struct SendArgs {
+    pub csv: Option<PathBuf>,
+    pub stdin: bool,
+    /// `AMPLITUDE,FREQUENCY_HZ`
+    pub sine: Option<String>,
+    /// `FROM,TO,SECONDS`
+    pub ramp: Option<String>,
+    pub component: Option<usize>,
+    pub rate_hz: f64,
+    pub duration_s: Option<f64>,
+    pub wait_s: f64,
+    pub unchecked: bool,
+    pub hand_id: Option<String>,
+    pub prefix: Option<String>,
+}
+
+fn numbers(flag: &str, s: &str, n: usize, what: &str) -> Result<Vec<f64>, Error> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(|x| x.trim().parse::<f64>()).collect();
+    match v {
+        Ok(v) if v.len() == n && v.iter().all(|x| x.is_finite()) => Ok(v),
+        _ => Err(Error::io(flag, format!("`{s}`: expected {what}"))),
+    }
+}
+
+/// `synhand send`.
+pub fn send(path: &Path, a: &SendArgs) -> Result<(), Error> {
+    signals::install();
+    let mut config = Config::load(path)?;
+    NodeOverrides {
+        hand_id: a.hand_id.clone(),
+        prefix: a.prefix.clone(),
+        ..Default::default()
+    }
+    .apply(&mut config);
+    let chosen = [a.csv.is_some(), a.stdin, a.sine.is_some(), a.ramp.is_some()];
+    if chosen.iter().filter(|&&c| c).count() != 1 {
+        return Err(Error::io(
+            "synhand send",
+            "give exactly one of --csv FILE, --stdin, --sine AMPLITUDE,HZ or --ramp FROM,TO,SECONDS",
+        ));
+    }
+    let source = if let Some(p) = &a.csv {
+        SignalSource::Csv(p.clone())
+    } else if a.stdin {
+        SignalSource::Stdin
+    } else if let Some(s) = &a.sine {
+        let v = numbers("--sine", s, 2, "AMPLITUDE,FREQUENCY_HZ")?;
+        SignalSource::Sine {
+            amplitude: v[0],
+            frequency_hz: v[1],
+            component: a.component,
+        }
+    } else {
+        let v = numbers(
+            "--ramp",
+            a.ramp.as_deref().unwrap_or(""),
+            3,
+            "FROM,TO,SECONDS",
+        )?;
+        SignalSource::Ramp {
+            from: v[0],
+            to: v[1],
+            seconds: v[2],
+            component: a.component,
+        }
+    };
+    let opts = SendOptions {
+        source,
+        rate_hz: a.rate_hz,
+        duration_s: a.duration_s,
+        wait_s: a.wait_s,
+        unchecked: a.unchecked,
+    };
+    let r = synhand_runtime::send::run(&config, &opts).map_err(err(path))?;
+    eprintln!("synhand send: {} inputs in {:.2} s", r.sent, r.seconds);
+    Ok(())
+}
+
+/// `synhand status`: the node's mode and counters, the hand's last state.
+pub fn status(
+    path: &Path,
+    hand_id: Option<String>,
+    prefix: Option<String>,
+    json: bool,
+) -> Result<(), Error> {
+    let mut config = Config::load(path)?;
+    NodeOverrides {
+        hand_id,
+        prefix,
+        ..Default::default()
+    }
+    .apply(&mut config);
+    let mut m = synhand_runtime::client::Monitor::for_config(&config).map_err(err(path))?;
+    m.wait_until(Duration::from_millis(500), |m| {
+        m.status().is_some() && m.schema().is_some()
+    });
+    let names: Vec<String> = m
+        .schema()
+        .map(|s| {
+            s.actuators[..s.n_actuators as usize]
+                .iter()
+                .map(|n| wire::name_str(n).to_string())
+                .collect()
+        })
+        .unwrap_or_default();
+    let status = m.status().map(|s| {
+        let c = &s.counters;
+        serde_json::json!({
+            "mode": Mode::from_code(s.mode).map(|m| m.name()).unwrap_or("unknown"),
+            "steps": c.steps, "inputs_accepted": c.inputs_accepted,
+            "rejected_not_finite": c.rejected_not_finite, "rejected_length": c.rejected_length,
+            "rejected_range": c.rejected_range, "rejected_foreign": c.rejected_foreign,
+            "step_errors": c.step_errors, "stale_events": c.stale_events,
+            "dead_peers": c.dead_peers, "max_step_us": c.max_step_ns as f64 * 1e-3,
+            "last_input_seq": c.last_input_seq,
+        })
+    });
+    let command = m
+        .command()
+        .map(|c| synhand_runtime::node::values(&c.values));
+    let state = m.state().map(|s| {
+        serde_json::json!({
+            "position": synhand_runtime::node::values(&s.position),
+            "command_stale": s.command_stale == 1,
+        })
+    });
+    let v = serde_json::json!({
+        "hand_id": m.hand_id, "services": {
+            "input": m.services.input, "command": m.services.command, "state": m.services.state,
+            "status": m.services.status, "posture": m.services.posture, "schema": m.services.schema,
+        },
+        "actuators": names, "status": status, "command": command, "state": state,
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else {
+        println!(
+            "hand {} (services under {})",
+            m.hand_id,
+            m.services.input.trim_end_matches("/input")
+        );
+        match m.status() {
+            None => println!("  no node publishes on '{}'", m.services.status),
+            Some(_) => println!("  node: {}", v["status"]),
+        }
+        match m.state() {
+            None => println!("  no hand publishes on '{}'", m.services.state),
+            Some(_) => println!("  hand: {}", v["state"]),
+        }
+    }
+    Ok(())
+}
+
+/// `synhand bench-runtime`.
+pub fn bench_runtime(opts: &BenchOptions, json: bool) -> Result<(), Error> {
+    signals::install();
+    let r: BenchReport = synhand_runtime::bench::run(opts, |m| eprintln!("bench-runtime: {m}"))
+        .map_err(err(&opts.config))?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&r.to_json()).unwrap_or_default()
+        );
+        return Ok(());
+    }
+    println!(
+        "machine: {} ({} cores); node: {}",
+        crate::bench::cpu_model(),
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(0),
+        opts.config.display()
+    );
+    println!("end-to-end latency, input publish -> command receipt:");
+    for l in &r.latency {
+        println!(
+            "  {:<10} {:>6} Hz  {:>6} inputs ({} answered)  p50 {:>7.1} us  p99 {:>7.1} us  max {:>8.1} us",
+            format!("{:?}", l.mode), l.rate_hz, l.sent, l.answered, l.p50_us, l.p99_us, l.max_us
+        );
+    }
+    println!("step rate (each input answered before the next is due):");
+    for x in &r.rates {
+        println!(
+            "  {:<10} {:>7} Hz  {:>6} inputs, {:>6} on time  p99 {:>7.1} us  {}",
+            format!("{:?}", x.mode),
+            x.rate_hz,
+            x.sent,
+            x.on_time,
+            x.p99_us,
+            if x.sustained {
+                "sustained"
+            } else {
+                "NOT sustained"
+            }
+        );
+    }
+    for m in &opts.modes {
+        println!("  highest sustained rate, {:?}: {} Hz", m, r.max_rate(*m));
+    }
+    Ok(())
+}

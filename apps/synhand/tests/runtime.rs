@@ -1,0 +1,603 @@
+//! The runtime as separate processes: `synhand run`, `synhand sim-hand` and `synhand send`
+//! over iceoryx2, and how they behave when things go wrong.
+//!
+//! The scenarios run one at a time (a lock): they share the machine's two cores and iceoryx2's
+//! list of nodes, and a node that starts cleans up every dead node it finds, which would hide a
+//! crashed peer from another scenario. Each uses its own service prefix.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+use synhand_core::wire::Mode;
+use synhand_core::{Config, Pipeline};
+use synhand_runtime::client::Monitor;
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("synhand-rt-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The demo pipeline (Xu PCA -> Allegro, joint to joint) with a `[runtime]` section.
+fn config(dir: &Path, name: &str, runtime: &str) -> PathBuf {
+    let demo =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/demo.toml")).unwrap();
+    let p = dir.join(name);
+    std::fs::write(
+        &p,
+        format!(
+            "{demo}\n[runtime]\n{runtime}\n\n[sim]\ntime_constant_s = 0.01\nmax_velocity = 20.0\n"
+        ),
+    )
+    .unwrap();
+    p
+}
+
+struct Proc {
+    child: Child,
+    name: &'static str,
+    log: PathBuf,
+}
+
+impl Proc {
+    fn start(name: &'static str, dir: &Path, args: &[&str]) -> Proc {
+        let log = dir.join(format!(
+            "{name}-{}.log",
+            Instant::now().elapsed().as_nanos()
+        ));
+        let f = std::fs::File::create(&log).unwrap();
+        let child = Command::new(env!("CARGO_BIN_EXE_synhand"))
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(f)
+            .spawn()
+            .unwrap();
+        Proc { child, name, log }
+    }
+    fn signal(&self, sig: i32) {
+        unsafe { libc::kill(self.child.id() as i32, sig) };
+    }
+    fn alive(&mut self) -> bool {
+        self.child.try_wait().unwrap().is_none()
+    }
+    fn log(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+    /// Waits for the process to end; its exit status and stderr.
+    fn wait(mut self, timeout: Duration) -> (Option<std::process::ExitStatus>, String) {
+        let t0 = Instant::now();
+        loop {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                return (Some(s), self.log());
+            }
+            if t0.elapsed() > timeout {
+                return (None, self.log());
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if self.child.try_wait().ok().flatten().is_none() {
+            self.signal(libc::SIGKILL);
+            let _ = self.child.wait();
+        }
+        let _ = self.name;
+    }
+}
+
+fn monitor(cfg: &Path) -> Monitor {
+    Monitor::for_config(&Config::load(cfg).unwrap()).unwrap()
+}
+
+fn mode(m: &Monitor) -> Option<Mode> {
+    m.status().and_then(|s| Mode::from_code(s.mode))
+}
+
+fn values(v: &synhand_core::wire::Values) -> Vec<f64> {
+    v.get().unwrap().to_vec()
+}
+
+/// Writes a CSV: `ramp` rows from 0 to `z`, then `hold` rows at `z`.
+fn grasp_csv(path: &Path, z: &[f64], ramp: usize, hold: usize) -> Vec<Vec<f64>> {
+    let mut rows = Vec::new();
+    for k in 1..=ramp {
+        let s = k as f64 / ramp as f64;
+        rows.push(z.iter().map(|v| v * s).collect::<Vec<_>>());
+    }
+    for _ in 0..hold {
+        rows.push(z.to_vec());
+    }
+    let mut f = std::fs::File::create(path).unwrap();
+    writeln!(f, "z1,z2").unwrap();
+    for r in &rows {
+        writeln!(
+            f,
+            "{}",
+            r.iter()
+                .map(|v| format!("{v}"))
+                .collect::<Vec<_>>()
+                .join(",")
+        )
+        .unwrap();
+    }
+    rows
+}
+
+/// The command the config's pipeline gives after these inputs, computed in this process.
+fn expected_command(cfg: &Path, rows: &[Vec<f64>]) -> Vec<f64> {
+    let c = Config::load(cfg).unwrap();
+    let mut p = Pipeline::from_config(&c, &synhand::registry()).unwrap();
+    let mut cmd = vec![0.0; p.command_layout().len()];
+    for r in rows {
+        p.step(r, &mut cmd).unwrap();
+    }
+    cmd
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn node_sim_hand_and_sender_run_a_grasp() {
+    let _g = serial();
+    let dir = tmp("grasp");
+    let cfg = config(
+        &dir,
+        "grasp.toml",
+        &format!(
+            "prefix = \"t{}-grasp\"\nwait = \"busy-poll\"",
+            std::process::id()
+        ),
+    );
+    let csv = dir.join("grasp.csv");
+    let rows = grasp_csv(&csv, &[1.2, -0.4], 300, 200);
+    let want = expected_command(&cfg, &rows);
+
+    let node = Proc::start("run", &dir, &["run", s(&cfg)]);
+    let sim = Proc::start("sim", &dir, &["sim-hand", s(&cfg)]);
+    let mut m = monitor(&cfg);
+    let limits: Vec<[f64; 2]> = {
+        let c = Config::load(&cfg).unwrap();
+        let p = Pipeline::from_config(&c, &synhand::registry()).unwrap();
+        p.command_layout().iter().map(|a| a.limits).collect()
+    };
+    let mut sender = Proc::start(
+        "send",
+        &dir,
+        &[
+            "send",
+            s(&cfg),
+            "--csv",
+            s(&csv),
+            "--rate",
+            "1000",
+            "--wait",
+            "30",
+        ],
+    );
+    // Every command seen is finite and inside the limits; the hand ends at the mapped posture.
+    let mut seen = 0usize;
+    let mut bad = None;
+    let reached = {
+        let t0 = Instant::now();
+        loop {
+            let _ = m.connect();
+            m.poll_with(|c| {
+                seen += 1;
+                for (i, (&v, l)) in c.values.get().unwrap().iter().zip(&limits).enumerate() {
+                    if !(v.is_finite() && v >= l[0] && v <= l[1]) {
+                        bad = Some((i, v));
+                    }
+                }
+            });
+            let done = !sender.alive()
+                && m.state()
+                    .map(|st| max_diff(&values(&st.position), &want) < 1e-3)
+                    .unwrap_or(false);
+            if done || t0.elapsed() > Duration::from_secs(30) {
+                break done;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    };
+    let (st, log) = sender.wait(Duration::from_secs(1));
+    assert!(
+        st.map(|s| s.success()).unwrap_or(false),
+        "send failed: {log}\nnode: {}",
+        node.log()
+    );
+    assert!(bad.is_none(), "a command outside the limits: {bad:?}");
+    assert!(seen > 400, "only {seen} commands seen");
+    let cmd = values(&m.command().unwrap().values);
+    assert!(
+        max_diff(&cmd, &want) < 1e-9,
+        "node's command {cmd:?} vs the pipeline's {want:?}"
+    );
+    assert!(
+        reached,
+        "the simulated hand did not reach the mapped posture: {:?} vs {want:?}\nsim: {}",
+        m.state().map(|s| values(&s.position)),
+        sim.log()
+    );
+    // The status comes at 10 Hz: wait for the one that counts every input.
+    let n = rows.len() as u64;
+    m.wait_until(Duration::from_secs(5), |m| {
+        m.status()
+            .map(|s| s.counters.inputs_accepted + s.counters.inputs_missed)
+            == Some(n)
+    });
+    let st = m.status().unwrap().counters;
+    assert_eq!(st.inputs_accepted + st.inputs_missed, n, "{st:?}");
+    assert_eq!(
+        st.rejected_not_finite + st.rejected_length + st.rejected_range + st.rejected_foreign,
+        0
+    );
+    // The schema names what the layouts hash.
+    let schema = m.schema().expect("a schema");
+    assert_eq!(schema.n_inputs, 2);
+    assert_eq!(
+        synhand_core::wire::name_str(&schema.actuators[0]),
+        "joint_0.0"
+    );
+}
+
+#[test]
+fn nan_and_wrong_length_are_rejected_and_the_last_command_is_held() {
+    let _g = serial();
+    let dir = tmp("bad");
+    let cfg = config(
+        &dir,
+        "bad.toml",
+        &format!(
+            "prefix = \"t{}-bad\"\nwait = \"blocking\"\ninput_timeout_s = 5.0",
+            std::process::id()
+        ),
+    );
+    let good = dir.join("good.csv");
+    let rows = grasp_csv(&good, &[0.8, 0.3], 50, 10);
+    let want = expected_command(&cfg, &rows);
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "z1,z2\nNaN,0.1\n0.5\n0.1,0.2,0.3\ninf,0\n").unwrap();
+
+    let node = Proc::start("run", &dir, &["run", s(&cfg)]);
+    let send = |csv: &Path, extra: &[&str]| {
+        let mut a = vec![
+            "send",
+            s(&cfg),
+            "--csv",
+            s(csv),
+            "--rate",
+            "500",
+            "--wait",
+            "30",
+        ];
+        a.extend_from_slice(extra);
+        Command::new(env!("CARGO_BIN_EXE_synhand"))
+            .args(&a)
+            .output()
+            .unwrap()
+    };
+    let o = send(&good, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The sender itself refuses a bad row, naming the file and line...
+    let o = send(&bad, &[]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("bad.csv:2") && err.contains("finite"), "{err}");
+    // ...and with --unchecked the node refuses them.
+    let o = send(&bad, &["--unchecked"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let mut m = monitor(&cfg);
+    let ok = m.wait_until(Duration::from_secs(10), |m| {
+        m.status()
+            .map(|s| s.counters.rejected_not_finite == 2 && s.counters.rejected_length == 2)
+            .unwrap_or(false)
+    });
+    assert!(
+        ok,
+        "counters: {:?}\nnode: {}",
+        m.status().map(|s| s.counters),
+        node.log()
+    );
+    let c = m.status().unwrap().counters;
+    assert_eq!(c.inputs_accepted + c.inputs_missed, rows.len() as u64);
+    assert_eq!(
+        c.last_input_seq,
+        rows.len() as u64,
+        "the last valid input was the last good row"
+    );
+    assert_eq!(mode(&m), Some(Mode::Running));
+    let cmd = m.command().unwrap();
+    assert_eq!(cmd.input_seq, rows.len() as u64);
+    assert!(max_diff(&values(&cmd.values), &want) < 1e-9);
+    assert!(
+        node.log().contains("2 inputs rejected: not finite"),
+        "{}",
+        node.log()
+    );
+}
+
+#[test]
+fn a_killed_sender_makes_the_input_stale_and_the_node_moves_to_the_safe_posture() {
+    let _g = serial();
+    let dir = tmp("stale");
+    let cfg = config(
+        &dir,
+        "stale.toml",
+        &format!(
+            "prefix = \"t{}-stale\"\nwait = \"blocking\"\ninput_timeout_s = 0.2\non_stale = \"safe\"\nsafe_posture = \"midpoint\"\nsafe_speed = 5.0",
+            std::process::id()
+        ),
+    );
+    let mut node = Proc::start("run", &dir, &["run", s(&cfg)]);
+    let sender = Proc::start(
+        "send",
+        &dir,
+        &[
+            "send",
+            s(&cfg),
+            "--sine",
+            "0.6,0.5",
+            "--duration",
+            "60",
+            "--wait",
+            "30",
+        ],
+    );
+    let mut m = monitor(&cfg);
+    assert!(
+        m.wait_until(Duration::from_secs(30), |m| mode(m) == Some(Mode::Running)
+            && m.status().unwrap().counters.inputs_accepted > 200),
+        "the node never ran: {}",
+        node.log()
+    );
+    sender.signal(libc::SIGKILL);
+    let (status, _) = sender.wait(Duration::from_secs(2));
+    assert!(status.is_some());
+    assert!(
+        m.wait_until(Duration::from_secs(5), |m| mode(m) == Some(Mode::StaleSafe)),
+        "mode {:?}",
+        mode(&m)
+    );
+    assert_eq!(m.status().unwrap().counters.stale_events, 1);
+    // It moves to the midpoint of every actuator, within the limits, and stays there.
+    let c = Config::load(&cfg).unwrap();
+    let p = Pipeline::from_config(&c, &synhand::registry()).unwrap();
+    let mid: Vec<f64> = p
+        .command_layout()
+        .iter()
+        .map(|a| 0.5 * (a.limits[0] + a.limits[1]))
+        .collect();
+    assert!(
+        m.wait_until(Duration::from_secs(10), |m| m
+            .command()
+            .map(|c| max_diff(&values(&c.values), &mid) < 1e-9)
+            .unwrap_or(false)),
+        "never reached the safe posture"
+    );
+    // The supervisor found the dead sender; the node runs on.
+    assert!(
+        m.wait_until(Duration::from_secs(10), |m| m
+            .status()
+            .unwrap()
+            .counters
+            .dead_peers
+            >= 1),
+        "dead peer not reported: {}",
+        node.log()
+    );
+    assert!(node.alive());
+    assert!(
+        node.log().contains("peer 'synhand-send/allegro' died"),
+        "{}",
+        node.log()
+    );
+}
+
+#[test]
+fn a_killed_node_restarts_and_the_hand_follows_again() {
+    let _g = serial();
+    let dir = tmp("restart");
+    let cfg = config(
+        &dir,
+        "restart.toml",
+        &format!(
+            "prefix = \"t{}-restart\"\nwait = \"blocking\"",
+            std::process::id()
+        ),
+    );
+    let a = dir.join("a.csv");
+    let rows_a = grasp_csv(&a, &[1.0, 0.2], 100, 50);
+    let b = dir.join("b.csv");
+    let rows_b = grasp_csv(&b, &[-0.6, 0.5], 100, 50);
+    let send = |csv: &Path| {
+        let o = Command::new(env!("CARGO_BIN_EXE_synhand"))
+            .args([
+                "send",
+                s(&cfg),
+                "--csv",
+                s(csv),
+                "--rate",
+                "1000",
+                "--wait",
+                "30",
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let mut sim = Proc::start("sim", &dir, &["sim-hand", s(&cfg)]);
+    let node = Proc::start("run", &dir, &["run", s(&cfg)]);
+    send(&a);
+    let want_a = expected_command(&cfg, &rows_a);
+    let mut m = monitor(&cfg);
+    assert!(m.wait_until(Duration::from_secs(10), |m| m
+        .state()
+        .map(|s| max_diff(&values(&s.position), &want_a) < 1e-3)
+        .unwrap_or(false)));
+
+    node.signal(libc::SIGKILL);
+    let _ = node.wait(Duration::from_secs(2));
+    // The hand notices that commands stopped, holds, and runs on.
+    assert!(
+        m.wait_until(Duration::from_secs(5), |m| m
+            .state()
+            .map(|s| s.command_stale == 1)
+            .unwrap_or(false)),
+        "sim never noticed: {}",
+        sim.log()
+    );
+    assert!(sim.alive());
+
+    // A new node starts on the services the dead one left behind.
+    let node2 = Proc::start("run2", &dir, &["run", s(&cfg)]);
+    send(&b);
+    // The second node started afresh from the initial posture: the pipeline maps b's rows alone.
+    let want_b = expected_command(&cfg, &rows_b);
+    assert!(
+        m.wait_until(Duration::from_secs(10), |m| m
+            .state()
+            .map(|s| s.command_stale == 0 && max_diff(&values(&s.position), &want_b) < 1e-3)
+            .unwrap_or(false)),
+        "hand {:?} vs {want_b:?}\nnode2: {}\nsim: {}",
+        m.state().map(|s| values(&s.position)),
+        node2.log(),
+        sim.log()
+    );
+}
+
+#[test]
+fn sigterm_stops_the_node_cleanly_and_releases_its_services() {
+    let _g = serial();
+    let dir = tmp("term");
+    let cfg = config(
+        &dir,
+        "term.toml",
+        &format!(
+            "prefix = \"t{}-term\"\nwait = \"busy-poll\"",
+            std::process::id()
+        ),
+    );
+    for sig in [libc::SIGTERM, libc::SIGINT] {
+        let node = Proc::start("run", &dir, &["run", s(&cfg)]);
+        {
+            let mut m = monitor(&cfg);
+            assert!(
+                m.wait_until(Duration::from_secs(30), |m| m.status().is_some()),
+                "no status: {}",
+                node.log()
+            );
+        }
+        node.signal(sig);
+        let (status, log) = node.wait(Duration::from_secs(10));
+        let status = status.expect("the node did not stop");
+        assert!(status.success(), "exit {status:?}: {log}");
+        assert!(log.contains(&format!("stopped by signal {sig}")), "{log}");
+        // Nothing is left: the input service is gone.
+        let c = Config::load(&cfg).unwrap();
+        assert!(
+            synhand_runtime::client::input_layout(&c).unwrap().is_none(),
+            "the input service outlived the node"
+        );
+    }
+}
+
+#[test]
+fn two_nodes_for_two_hands_run_side_by_side_and_do_not_mix() {
+    let _g = serial();
+    let dir = tmp("two");
+    let pre = format!("t{}-two", std::process::id());
+    let left = config(
+        &dir,
+        "left.toml",
+        &format!("prefix = \"{pre}\"\nhand_id = \"left\"\nwait = \"blocking\""),
+    );
+    // The second hand: the Xu hand itself (no mapping), under another id.
+    let right = dir.join("right.toml");
+    std::fs::write(
+        &right,
+        format!(
+            "[source]\nhand = \"xu-prosthetic\"\n[synergy]\nmethod = \"pca\"\ndataset = \"xu2015\"\ncomponents = 2\n\
+             [runtime]\nprefix = \"{pre}\"\nhand_id = \"right\"\nwait = \"blocking\"\n[sim]\ntime_constant_s = 0.01\nmax_velocity = 20.0\n"
+        ),
+    )
+    .unwrap();
+    let csv_l = dir.join("l.csv");
+    let rows_l = grasp_csv(&csv_l, &[0.9, 0.1], 100, 50);
+    let csv_r = dir.join("r.csv");
+    let rows_r = grasp_csv(&csv_r, &[-0.5, 0.7], 100, 50);
+    let _nl = Proc::start("run-left", &dir, &["run", s(&left)]);
+    let _nr = Proc::start("run-right", &dir, &["run", s(&right)]);
+    let _sl = Proc::start("sim-left", &dir, &["sim-hand", s(&left)]);
+    let _sr = Proc::start("sim-right", &dir, &["sim-hand", s(&right)]);
+    let sl = Proc::start(
+        "send-left",
+        &dir,
+        &["send", s(&left), "--csv", s(&csv_l), "--wait", "30"],
+    );
+    let sr = Proc::start(
+        "send-right",
+        &dir,
+        &["send", s(&right), "--csv", s(&csv_r), "--wait", "30"],
+    );
+    for p in [sl, sr] {
+        let (st, log) = p.wait(Duration::from_secs(30));
+        assert!(st.map(|s| s.success()).unwrap_or(false), "{log}");
+    }
+    for (cfg, rows) in [(&left, &rows_l), (&right, &rows_r)] {
+        let want = expected_command(cfg, rows);
+        let mut m = monitor(cfg);
+        assert!(
+            m.wait_until(Duration::from_secs(10), |m| m
+                .state()
+                .map(|s| max_diff(&values(&s.position), &want) < 1e-3)
+                .unwrap_or(false)
+                // Under load a node may find inputs overwritten; it uses the newest.
+                && m.status().map(|s| s.counters.inputs_accepted + s.counters.inputs_missed)
+                    == Some(rows.len() as u64)),
+            "{}: {:?}",
+            cfg.display(),
+            m.status().map(|s| s.counters)
+        );
+    }
+    // A hand that claims the id "left" but has other actuators is refused at connection.
+    let wrong = dir.join("wrong.toml");
+    std::fs::write(
+        &wrong,
+        format!("[source]\nhand = \"xu-prosthetic\"\n[synergy]\nmethod = \"pca\"\ndataset = \"xu2015\"\n[runtime]\nprefix = \"{pre}\"\nhand_id = \"left\"\n"),
+    )
+    .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_synhand"))
+        .args(["sim-hand", s(&wrong)])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("belongs to another hand or layout") && err.contains("synhand.layout="),
+        "{err}"
+    );
+}

@@ -1,0 +1,210 @@
+//! The `[runtime]` and `[sim]` sections of a config: how `synhand run` and `synhand sim-hand`
+//! behave on the bus. The messages themselves are in [`wire`](crate::wire) (feature `ipc`).
+//!
+//! ```toml
+//! [runtime]
+//! hand_id = "allegro-left"     # default: the target hand's plugin name
+//! prefix = "synhand"           # services are <prefix>/<hand_id>/<service>
+//! wait = "busy-poll"           # or "blocking" (sleeps on the input's event)
+//! input_timeout_s = 0.1        # no valid input for this long: the input is stale
+//! on_stale = "hold"            # or "safe": move to safe_posture at safe_speed
+//! safe_posture = "zero"        # "zero", "midpoint" or a list in actuator order (radians)
+//! safe_speed = 0.5             # rad/s (m/s for prismatic actuators)
+//! status_rate_hz = 10.0        # how often the node publishes its counters
+//!
+//! [runtime.services]           # optional: override any service name
+//! input = "lab/left/synergies"
+//!
+//! [sim]                        # the simulated hand (synhand sim-hand)
+//! time_constant_s = 0.02       # first-order servo: q' = (q_cmd - q) / tau
+//! max_velocity = 4.0           # rad/s (m/s), per actuator
+//! rate_hz = 1000.0
+//! command_timeout_s = 0.1      # no command for this long: hold and report it
+//! ```
+
+use crate::config::InitialPosture;
+use serde::{Deserialize, Serialize};
+
+/// How the node waits for its next input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum WaitMode {
+    /// Spin on the subscriber: about 1 µs from publish to receipt, one core kept busy.
+    #[default]
+    BusyPoll,
+    /// Sleep on the input service's event until a sender notifies or the period ends: frees the
+    /// core, costs a thread wake-up (tens of µs on a VM).
+    Blocking,
+}
+
+/// What the node does when its input goes stale.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum StaleBehaviour {
+    /// Keep sending the last valid command.
+    #[default]
+    Hold,
+    /// Move each actuator towards the safe posture at no more than `safe_speed`.
+    Safe,
+}
+
+/// Service-name overrides; an absent one is `<prefix>/<hand_id>/<name>`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServiceOverrides {
+    pub input: Option<String>,
+    pub input_event: Option<String>,
+    pub command: Option<String>,
+    pub posture: Option<String>,
+    pub state: Option<String>,
+    pub status: Option<String>,
+    pub schema: Option<String>,
+}
+
+/// The `[runtime]` section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RuntimeSettings {
+    /// The hand's id on the bus (also hashed into every message). Default: the target hand's
+    /// plugin name.
+    #[serde(default)]
+    pub hand_id: Option<String>,
+    /// First part of every service name.
+    #[serde(default = "default_prefix")]
+    pub prefix: String,
+    #[serde(default)]
+    pub wait: WaitMode,
+    /// Seconds without a valid input after which the input is stale.
+    #[serde(default = "default_timeout")]
+    pub input_timeout_s: f64,
+    #[serde(default)]
+    pub on_stale: StaleBehaviour,
+    /// Where `on_stale = "safe"` moves the hand (target actuator order, radians).
+    #[serde(default)]
+    pub safe_posture: InitialPosture,
+    /// Largest speed of the move to the safe posture, rad/s (m/s for prismatic actuators).
+    #[serde(default = "default_safe_speed")]
+    pub safe_speed: f64,
+    /// Rate of the status message (counters), Hz.
+    #[serde(default = "default_status_rate")]
+    pub status_rate_hz: f64,
+    #[serde(default)]
+    pub services: ServiceOverrides,
+}
+
+/// The `[sim]` section: the simulated hand.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSettings {
+    /// Time constant of the first-order servo, seconds.
+    #[serde(default = "default_tau")]
+    pub time_constant_s: f64,
+    /// Speed limit of every actuator, rad/s (m/s for prismatic actuators).
+    #[serde(default = "default_max_velocity")]
+    pub max_velocity: f64,
+    /// Servo and joint-state rate, Hz.
+    #[serde(default = "default_rate")]
+    pub rate_hz: f64,
+    /// Seconds without a command after which the hand holds and says so.
+    #[serde(default = "default_timeout")]
+    pub command_timeout_s: f64,
+    /// Posture the simulated hand starts in.
+    #[serde(default)]
+    pub initial: InitialPosture,
+}
+
+fn default_prefix() -> String {
+    "synhand".into()
+}
+fn default_timeout() -> f64 {
+    0.1
+}
+fn default_safe_speed() -> f64 {
+    0.5
+}
+fn default_status_rate() -> f64 {
+    10.0
+}
+fn default_tau() -> f64 {
+    0.02
+}
+fn default_max_velocity() -> f64 {
+    4.0
+}
+fn default_rate() -> f64 {
+    1000.0
+}
+
+impl Default for RuntimeSettings {
+    fn default() -> Self {
+        Self {
+            hand_id: None,
+            prefix: default_prefix(),
+            wait: WaitMode::default(),
+            input_timeout_s: default_timeout(),
+            on_stale: StaleBehaviour::default(),
+            safe_posture: InitialPosture::default(),
+            safe_speed: default_safe_speed(),
+            status_rate_hz: default_status_rate(),
+            services: ServiceOverrides::default(),
+        }
+    }
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        Self {
+            time_constant_s: default_tau(),
+            max_velocity: default_max_velocity(),
+            rate_hz: default_rate(),
+            command_timeout_s: default_timeout(),
+            initial: InitialPosture::default(),
+        }
+    }
+}
+
+impl RuntimeSettings {
+    /// The first field that is out of its range, with what was expected.
+    pub(crate) fn check(&self) -> Result<(), (&'static str, String)> {
+        positive("input_timeout_s", self.input_timeout_s)?;
+        positive("safe_speed", self.safe_speed)?;
+        positive("status_rate_hz", self.status_rate_hz)?;
+        if let Some(id) = &self.hand_id {
+            check_name_part("hand_id", id)?;
+        }
+        check_name_part("prefix", &self.prefix)?;
+        Ok(())
+    }
+}
+
+impl SimSettings {
+    pub(crate) fn check(&self) -> Result<(), (&'static str, String)> {
+        positive("time_constant_s", self.time_constant_s)?;
+        positive("max_velocity", self.max_velocity)?;
+        positive("rate_hz", self.rate_hz)?;
+        positive("command_timeout_s", self.command_timeout_s)?;
+        Ok(())
+    }
+}
+
+fn positive(field: &'static str, v: f64) -> Result<(), (&'static str, String)> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err((
+            field,
+            format!("expected a positive finite number, found {v}"),
+        ))
+    }
+}
+
+/// Service names are `/`-separated; a part must be non-empty printable ASCII without spaces.
+fn check_name_part(field: &'static str, s: &str) -> Result<(), (&'static str, String)> {
+    if s.is_empty() || s.len() > 64 || !s.bytes().all(|b| b.is_ascii_graphic()) {
+        return Err((
+            field,
+            format!("expected 1 to 64 printable ASCII characters without spaces, found {s:?}"),
+        ));
+    }
+    Ok(())
+}

@@ -214,6 +214,9 @@ pub struct Counters {
     /// Longest step (receive, compute, publish), ns.
     pub max_step_ns: u64,
     pub last_input_seq: u64,
+    /// Heap allocations made inside the control loop (0 is the contract; counted only when the
+    /// process runs synhand's real-time allocator, see `Status::heap_checked`).
+    pub heap_allocations: u64,
 }
 
 /// The node's mode and counters.
@@ -223,7 +226,8 @@ pub struct Counters {
 pub struct Status {
     pub header: Header,
     pub mode: u32,
-    pub reserved: u32,
+    /// 1 when `counters.heap_allocations` is measured (the node runs the real-time allocator).
+    pub heap_checked: u32,
     pub counters: Counters,
 }
 

@@ -20,6 +20,7 @@
 pub mod bench;
 pub mod client;
 pub mod node;
+pub mod rt_alloc;
 pub mod send;
 pub mod signals;
 pub mod sim;

@@ -23,6 +23,7 @@ pub(crate) struct Shared {
     pub foreign: AtomicU64,
     pub step_errors: AtomicU64,
     pub stale: AtomicU64,
+    pub heap: AtomicU64,
     pub stop: AtomicBool,
 }
 
@@ -38,6 +39,7 @@ impl Shared {
         self.foreign.store(c.rejected_foreign, r);
         self.step_errors.store(c.step_errors, r);
         self.stale.store(c.stale_events, r);
+        self.heap.store(c.heap_allocations, r);
     }
 }
 
@@ -71,7 +73,7 @@ pub(crate) fn spawn(
         .name("synhand-supervisor".into())
         .spawn(move || {
             let r = Ordering::Relaxed;
-            let mut seen = [0u64; 7];
+            let mut seen = [0u64; 8];
             let mut mode = 0u64;
             let mut tick = 0u32;
             while !shared.stop.load(r) {
@@ -95,6 +97,7 @@ pub(crate) fn spawn(
                     shared.foreign.load(r),
                     shared.step_errors.load(r),
                     shared.stale.load(r),
+                    shared.heap.load(r),
                     shared.accepted.load(r),
                 ];
                 let what = [
@@ -104,8 +107,9 @@ pub(crate) fn spawn(
                     "inputs rejected: another hand, layout or input kind",
                     "steps failed (last command held)",
                     "times the input went stale",
+                    "heap allocations in the control loop (the loop must not allocate)",
                 ];
-                for i in 0..6 {
+                for i in 0..7 {
                     if now[i] != seen[i] {
                         eprintln!("{who}: {} {} (total {})", now[i] - seen[i], what[i], now[i]);
                     }

@@ -8,7 +8,10 @@
 //!    the next start.
 //! 2. [`RuntimeNode::activate`]: publishes the schema and the initial command (mode `waiting`).
 //! 3. [`RuntimeNode::cycle`], in a loop ([`RuntimeNode::run`]): allocates nothing and takes no
-//!    lock (tested with a counting allocator).
+//!    lock. iceoryx2 0.10 itself takes one small `Rc` per published sample; under
+//!    [`rt_alloc::RtAlloc`](crate::rt_alloc::RtAlloc) (installed by the `synhand` binary) those
+//!    come from a fixed lock-free pool, and any heap allocation in the loop is counted and
+//!    published (`heap_allocations`; the tests require 0).
 //! 4. [`RuntimeNode::shutdown`]: publishes a last command (mode `stopped`) and releases the
 //!    shared memory (dropping the ports and the iceoryx2 node).
 //!
@@ -358,6 +361,7 @@ impl RuntimeNode {
         stop: impl Fn() -> bool,
         max_steps: Option<u64>,
     ) -> Result<(), RuntimeError> {
+        let _rt = crate::rt_alloc::LoopGuard::enter();
         while !stop() {
             if let Some(m) = max_steps {
                 if self.counters.steps >= m {
@@ -429,6 +433,7 @@ impl RuntimeNode {
             let _ = self.posture_pub.send_copy(self.posture_msg);
         }
         self.counters.dead_peers = self.shared.dead_peers.load(Ordering::Relaxed);
+        self.counters.heap_allocations = crate::rt_alloc::loop_heap_allocations();
         self.counters.steps += 1;
         let took = wire::monotonic_ns().saturating_sub(t0);
         self.counters.max_step_ns = self.counters.max_step_ns.max(took);
@@ -549,7 +554,7 @@ impl RuntimeNode {
         let _ = self.status_pub.send_copy(Status {
             header: h,
             mode: self.mode as u32,
-            reserved: 0,
+            heap_checked: crate::rt_alloc::installed() as u32,
             counters: self.counters,
         });
     }

@@ -280,6 +280,10 @@ enum HandCommand {
     },
 }
 
+/// The control loops of `synhand run` stay off the heap: see `synhand_runtime::rt_alloc`.
+#[global_allocator]
+static ALLOC: synhand_runtime::rt_alloc::RtAlloc = synhand_runtime::rt_alloc::RtAlloc;
+
 fn main() -> ExitCode {
     // Die quietly when the reader of stdout goes away (`synhand ... | head`), as Unix tools do,
     // instead of panicking on a failed print.

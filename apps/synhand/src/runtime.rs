@@ -52,10 +52,10 @@ pub fn run_node(path: &Path, overrides: &NodeOverrides) -> Result<(), Error> {
     let c = node.shutdown().map_err(err(path))?;
     if !overrides.quiet {
         eprintln!(
-            "synhand run: stopped{}: {} steps, {} inputs accepted, rejected {} not finite / {} wrong length / {} out of range / {} foreign, {} step errors, {} stale, {} dead peers, longest step {:.1} us",
+            "synhand run: stopped{}: {} steps, {} inputs accepted, rejected {} not finite / {} wrong length / {} out of range / {} foreign, {} step errors, {} stale, {} dead peers, {} heap allocations in the loop, longest step {:.1} us",
             signals::signal().map(|s| format!(" by signal {s}")).unwrap_or_default(),
             c.steps, c.inputs_accepted, c.rejected_not_finite, c.rejected_length, c.rejected_range,
-            c.rejected_foreign, c.step_errors, c.stale_events, c.dead_peers, c.max_step_ns as f64 * 1e-3
+            c.rejected_foreign, c.step_errors, c.stale_events, c.dead_peers, c.heap_allocations, c.max_step_ns as f64 * 1e-3
         );
     }
     Ok(())
@@ -206,6 +206,8 @@ pub fn status(
             "rejected_range": c.rejected_range, "rejected_foreign": c.rejected_foreign,
             "step_errors": c.step_errors, "stale_events": c.stale_events,
             "dead_peers": c.dead_peers, "max_step_us": c.max_step_ns as f64 * 1e-3,
+            "inputs_missed": c.inputs_missed,
+            "heap_allocations": if s.heap_checked == 1 { serde_json::json!(c.heap_allocations) } else { serde_json::json!("not measured") },
             "last_input_seq": c.last_input_seq,
         })
     });

@@ -250,6 +250,9 @@ fn node_sim_hand_and_sender_run_a_grasp() {
     });
     let st = m.status().unwrap().counters;
     assert_eq!(st.inputs_accepted + st.inputs_missed, n, "{st:?}");
+    // The live process's loop made no heap allocation (measured by its real-time allocator).
+    assert_eq!(m.status().unwrap().heap_checked, 1);
+    assert_eq!(st.heap_allocations, 0, "{st:?}");
     assert_eq!(
         st.rejected_not_finite + st.rejected_length + st.rejected_range + st.rejected_foreign,
         0

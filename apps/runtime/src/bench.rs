@@ -8,8 +8,10 @@
 //! publish, the node's wake-up, one pipeline step, publish, receipt.
 //!
 //! The rate sweep restarts the node at each rate (`--rate`, so its timer runs at that rate too)
-//! and sends for `sweep_seconds`; a rate is *sustained* when at least 99.9 % of the inputs are
-//! answered before the next one is due.
+//! and sends for `sweep_seconds`; a rate is *sustained* when the node answers at least 99.9 % of
+//! the inputs (none lost or left unanswered) and 99 % of them within one period. (Requiring every
+//! input within one period would measure the VM's preemptions: a 5 ms pause of a vCPU, which this
+//! machine shows a few times a minute, makes 50 inputs late at 10 kHz.)
 
 use crate::{ipc, RuntimeError};
 use std::path::PathBuf;
@@ -37,6 +39,8 @@ pub struct BenchOptions {
 /// Latency figures of one wait mode.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Latency {
+    /// `false`: the synhand node; `true`: the bare iceoryx2 echo (the transport alone).
+    pub echo: bool,
     pub mode: WaitMode,
     pub rate_hz: f64,
     pub sent: u64,
@@ -44,6 +48,9 @@ pub struct Latency {
     pub p50_us: f64,
     pub p99_us: f64,
     pub max_us: f64,
+    /// The first leg: input stamp to the start of the node's step (publish + wake-up).
+    pub to_node_p50_us: f64,
+    pub to_node_p99_us: f64,
 }
 
 /// One rate of the sweep.
@@ -52,6 +59,8 @@ pub struct Rate {
     pub mode: WaitMode,
     pub rate_hz: f64,
     pub sent: u64,
+    /// Answered at all (within 50 ms).
+    pub answered: u64,
     /// Answered before the next input was due.
     pub on_time: u64,
     pub p99_us: f64,
@@ -82,11 +91,14 @@ impl BenchReport {
         };
         serde_json::json!({
             "latency": self.latency.iter().map(|l| serde_json::json!({
+                "process": if l.echo { "iceoryx2 echo" } else { "synhand node" },
                 "mode": m(l.mode), "rate_hz": l.rate_hz, "sent": l.sent, "answered": l.answered,
                 "p50_us": l.p50_us, "p99_us": l.p99_us, "max_us": l.max_us,
+                "to_node_p50_us": l.to_node_p50_us, "to_node_p99_us": l.to_node_p99_us,
             })).collect::<Vec<_>>(),
             "rates": self.rates.iter().map(|r| serde_json::json!({
-                "mode": m(r.mode), "rate_hz": r.rate_hz, "sent": r.sent, "on_time": r.on_time,
+                "mode": m(r.mode), "rate_hz": r.rate_hz, "sent": r.sent, "answered": r.answered,
+                "on_time": r.on_time,
                 "p99_us": r.p99_us, "sustained": r.sustained,
             })).collect::<Vec<_>>(),
             "max_sustained_hz": {
@@ -113,16 +125,31 @@ fn spawn_node(
     rate: f64,
     hand_id: &str,
 ) -> Result<NodeProcess, RuntimeError> {
+    spawn(
+        opts,
+        "run",
+        mode,
+        hand_id,
+        &["--quiet", "--rate", &rate.to_string()],
+    )
+}
+
+fn spawn(
+    opts: &BenchOptions,
+    role: &str,
+    mode: WaitMode,
+    hand_id: &str,
+    extra: &[&str],
+) -> Result<NodeProcess, RuntimeError> {
     let wait = match mode {
         WaitMode::BusyPoll => "busy-poll",
         WaitMode::Blocking => "blocking",
     };
     let child = Process::new(&opts.exe)
-        .arg("run")
+        .arg(role)
         .arg(&opts.config)
-        .args(["--wait", wait, "--hand-id", hand_id, "--quiet"])
-        .arg("--rate")
-        .arg(rate.to_string())
+        .args(["--wait", wait, "--hand-id", hand_id])
+        .args(extra)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::inherit())
@@ -141,12 +168,21 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 
 /// Ping-pong at `rate` for `seconds`; latencies (µs) of the inputs answered within `timeout_ns`,
 /// and how many were answered before the next one was due.
+struct PingPong {
+    sent: u64,
+    /// End-to-end latencies, µs.
+    latency: Vec<f64>,
+    /// Input stamp to the node's step start, µs.
+    to_node: Vec<f64>,
+    on_time: u64,
+}
+
 fn ping_pong(
     config: &Config,
     rate: f64,
     seconds: f64,
     warmup_s: f64,
-) -> Result<(u64, Vec<f64>, u64), RuntimeError> {
+) -> Result<PingPong, RuntimeError> {
     let hand_id = crate::hand_id(config);
     let services = Services::new(&config.runtime, &hand_id);
     let mut sender = crate::send::Sender::connect(config, Duration::from_secs(60))?;
@@ -169,6 +205,7 @@ fn ping_pong(
     let warm = (warmup_s * rate) as u64;
     let total = warm + (seconds * rate).round() as u64;
     let mut lat = Vec::with_capacity(total as usize);
+    let mut to_node = Vec::with_capacity(total as usize);
     let mut v = vec![0.0; n];
     let mut on_time = 0u64;
     let mut next = wire::monotonic_ns() + period_ns;
@@ -187,7 +224,7 @@ fn ping_pong(
             let mut got = None;
             while let Ok(Some(c)) = sub.receive() {
                 if c.input_seq == seq {
-                    got = Some(wire::monotonic_ns());
+                    got = Some((wire::monotonic_ns(), c.header.stamp_ns));
                 }
             }
             if let Some(t) = got {
@@ -202,8 +239,9 @@ fn ping_pong(
         if k < warm {
             continue;
         }
-        if let Some(t) = answered {
+        if let Some((t, step)) = answered {
             lat.push((t - stamp) as f64 * 1e-3);
+            to_node.push(step.saturating_sub(stamp) as f64 * 1e-3);
             if t < stamp + period_ns {
                 on_time += 1;
             }
@@ -214,7 +252,12 @@ fn ping_pong(
             next = now;
         }
     }
-    Ok((total - warm, lat, on_time))
+    Ok(PingPong {
+        sent: total - warm,
+        latency: lat,
+        to_node,
+        on_time,
+    })
 }
 
 /// Runs the benchmark; `progress` is told what is being measured.
@@ -229,25 +272,43 @@ pub fn run(
             WaitMode::BusyPoll => "busy-poll",
             WaitMode::Blocking => "blocking",
         };
-        let hand_id = format!("bench-{}-{mi}", std::process::id());
         let mut config = base.clone();
-        config.runtime.hand_id = Some(hand_id.clone());
-        progress(&format!(
-            "{name}: latency, {} s at {} Hz",
-            opts.seconds, opts.rate_hz
-        ));
-        {
-            let _node = spawn_node(opts, mode, opts.rate_hz, &hand_id)?;
-            let (sent, mut lat, _) = ping_pong(&config, opts.rate_hz, opts.seconds, 0.5)?;
-            lat.sort_by(|a, b| a.total_cmp(b));
+        for echo in [true, false] {
+            let what = if echo {
+                "iceoryx2 echo"
+            } else {
+                "synhand node"
+            };
+            progress(&format!(
+                "{name}: latency of the {what}, {} s at {} Hz",
+                opts.seconds, opts.rate_hz
+            ));
+            let hand_id = format!(
+                "bench-{}-{mi}-{}",
+                std::process::id(),
+                if echo { "echo" } else { "node" }
+            );
+            config.runtime.hand_id = Some(hand_id.clone());
+            let _node = if echo {
+                spawn(opts, "bench-echo", mode, &hand_id, &[])?
+            } else {
+                spawn_node(opts, mode, opts.rate_hz, &hand_id)?
+            };
+            let mut pp = ping_pong(&config, opts.rate_hz, opts.seconds, 0.5)?;
+            pp.latency.sort_by(|a, b| a.total_cmp(b));
+            pp.to_node.sort_by(|a, b| a.total_cmp(b));
+            let lat = &pp.latency;
             report.latency.push(Latency {
+                echo,
                 mode,
                 rate_hz: opts.rate_hz,
-                sent,
+                sent: pp.sent,
                 answered: lat.len() as u64,
-                p50_us: percentile(&lat, 50.0),
-                p99_us: percentile(&lat, 99.0),
+                p50_us: percentile(lat, 50.0),
+                p99_us: percentile(lat, 99.0),
                 max_us: lat.last().copied().unwrap_or(f64::NAN),
+                to_node_p50_us: percentile(&pp.to_node, 50.0),
+                to_node_p99_us: percentile(&pp.to_node, 99.0),
             });
         }
         for (ri, &rate) in opts.sweep.iter().enumerate() {
@@ -256,17 +317,73 @@ pub fn run(
             let mut config = base.clone();
             config.runtime.hand_id = Some(hand_id.clone());
             let _node = spawn_node(opts, mode, rate, &hand_id)?;
-            let (sent, mut lat, on_time) = ping_pong(&config, rate, opts.sweep_seconds, 0.2)?;
-            lat.sort_by(|a, b| a.total_cmp(b));
+            let mut pp = ping_pong(&config, rate, opts.sweep_seconds, 0.2)?;
+            pp.latency.sort_by(|a, b| a.total_cmp(b));
             report.rates.push(Rate {
                 mode,
                 rate_hz: rate,
-                sent,
-                on_time,
-                p99_us: percentile(&lat, 99.0),
-                sustained: sent > 0 && on_time as f64 >= 0.999 * sent as f64,
+                sent: pp.sent,
+                answered: pp.latency.len() as u64,
+                on_time: pp.on_time,
+                p99_us: percentile(&pp.latency, 99.0),
+                sustained: pp.sent > 0
+                    && pp.latency.len() as f64 >= 0.999 * pp.sent as f64
+                    && percentile(&pp.latency, 99.0) < 1e6 / rate,
             });
         }
     }
     Ok(report)
+}
+
+/// The transport alone, for comparison: subscribes to `<prefix>/<hand_id>/input` and answers each
+/// input at once with a command that carries its sequence number and stamp, with no pipeline.
+/// Blocking mode waits on the input's event, as the node does.
+pub fn echo(config: &Config, mode: WaitMode, stop: impl Fn() -> bool) -> Result<(), RuntimeError> {
+    use synhand_core::wire::{Input, Layout};
+    let hand_id = crate::hand_id(config);
+    let services = Services::new(&config.runtime, &hand_id);
+    let iox = crate::iox_node("synhand-echo", &hand_id)?;
+    let input =
+        Layout::new(&hand_id, &["z1", "z2"]).with_kind(synhand_core::InputKind::SynergyCoordinates);
+    let sub = wire::open_service::<Input>(&iox, &services.input, &input, wire::INPUT_QOS)?
+        .subscriber_builder()
+        .buffer_size(wire::INPUT_QOS.buffer)
+        .create()
+        .map_err(ipc("echo subscriber"))?;
+    let listener = match mode {
+        WaitMode::Blocking => Some(
+            wire::open_event(&iox, &services.input_event)?
+                .listener_builder()
+                .create()
+                .map_err(ipc("echo listener"))?,
+        ),
+        WaitMode::BusyPoll => None,
+    };
+    let publisher = wire::open_service::<Command>(
+        &iox,
+        &services.command,
+        &Layout::new(&hand_id, &["echo"]),
+        wire::COMMAND_QOS,
+    )?
+    .publisher_builder()
+    .create()
+    .map_err(ipc("echo publisher"))?;
+    let mut out = Command::default();
+    while !stop() {
+        if let Some(l) = &listener {
+            let _ = l.timed_wait(|_| {}, Duration::from_millis(10));
+        }
+        while let Ok(Some(s)) = sub.receive() {
+            out.header.seq += 1;
+            out.header.stamp_ns = wire::monotonic_ns();
+            out.input_seq = s.header.seq;
+            out.input_stamp_ns = s.header.stamp_ns;
+            out.values = s.values;
+            let _ = publisher.send_copy(out);
+        }
+        if listener.is_none() {
+            std::hint::spin_loop();
+        }
+    }
+    Ok(())
 }

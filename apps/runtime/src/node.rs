@@ -17,10 +17,11 @@
 //!
 //! ## When the node steps
 //!
-//! A node steps as soon as an input arrives, and at the latest one period (`1 / rate_hz`) after
-//! its previous step: inputs are answered at once (the end-to-end latency is one step, not one
-//! period), and without inputs the node still publishes at `rate_hz`, which is when stale input
-//! is noticed. Between steps it spins on the subscriber (`wait = "busy-poll"`) or sleeps on the
+//! A node steps as soon as an input arrives, and otherwise one period (`1 / rate_hz`) after its
+//! previous step (1.5 periods after an input step, so that inputs arriving at the configured rate
+//! are never raced by a timer step): inputs are answered at once (the end-to-end latency is one
+//! step, not one period), and without inputs the node still publishes at `rate_hz`, which is
+//! when stale input is noticed. Between steps it spins on the subscriber (`wait = "busy-poll"`) or sleeps on the
 //! input's event (`wait = "blocking"`). The blocking mode waits on the event's listener with a
 //! timeout rather than through a `WaitSet`: iceoryx2 0.10's `WaitSet` fills a `Vec` on every wake
 //! (waitset.rs, `wait_and_process_once_with_timeout`), which the loop must not do, and one
@@ -133,6 +134,7 @@ pub struct RuntimeNode {
     timeout_ns: u64,
     status_period_ns: u64,
     restart_pipeline: bool,
+    grace_ns: u64,
     shared: Arc<Shared>,
     supervisor: Option<std::thread::JoinHandle<()>>,
     quiet: bool,
@@ -299,6 +301,7 @@ impl RuntimeNode {
             timeout_ns: (settings.input_timeout_s * 1e9) as u64,
             status_period_ns: (1e9 / settings.status_rate_hz) as u64,
             restart_pipeline: false,
+            grace_ns: 0,
             settings,
             shared,
             supervisor: None,
@@ -375,7 +378,9 @@ impl RuntimeNode {
 
     /// One cycle: wait for an input or the end of the period, step, publish. Allocates nothing.
     pub fn cycle(&mut self, stop: &impl Fn() -> bool) -> Result<CycleKind, RuntimeError> {
-        let deadline = self.last_step_ns + self.period_ns;
+        // After an input step the timer waits half a period longer, so that inputs arriving at
+        // the configured rate are answered on arrival and never raced by a timer step.
+        let deadline = self.last_step_ns + self.period_ns + self.grace_ns;
         match self.settings.wait {
             WaitMode::BusyPoll => loop {
                 if self.input_sub.has_samples().unwrap_or(true) {
@@ -412,6 +417,7 @@ impl RuntimeNode {
                 valid = true;
             }
         }
+        self.grace_ns = if valid { self.period_ns / 2 } else { 0 };
         let kind = if valid {
             self.step_on_input(t0);
             CycleKind::Input

@@ -166,6 +166,56 @@ fn gplvm_figures(quick: bool) -> Result<Vec<Figure>, Error> {
     Ok(out)
 }
 
+/// The runtime in one process (no wake-ups, no second process): publishing one input, and one
+/// node cycle that receives it, steps the demo pipeline and publishes the command and posture.
+fn runtime_figures(quick: bool) -> Result<Vec<Figure>, Error> {
+    use synhand_runtime::node::RuntimeNode;
+    use synhand_runtime::send::Sender;
+    let text = format!(
+        "{}\n[runtime]\nprefix = \"bench{}\"\nwait = \"busy-poll\"\n",
+        crate::demo::DEMO_CONFIG,
+        std::process::id()
+    );
+    let cfg = Config::parse(&text, crate::demo::DEMO_CONFIG_PATH)?;
+    let rt = |e: synhand_runtime::RuntimeError| Error::io("synhand bench (runtime)", e);
+    let mut node = RuntimeNode::configure(&cfg, &crate::registry(), true).map_err(rt)?;
+    node.activate().map_err(rt)?;
+    let mut sender = Sender::connect(&cfg, std::time::Duration::from_secs(5)).map_err(rt)?;
+    let never = || false;
+    let calls = if quick { 200 } else { 20_000 };
+    let mut k = 0u64;
+    let send = time(
+        "runtime: publish one input + one node cycle, same process",
+        calls,
+        || {
+            k += 1;
+            let z = [0.001 * (k % 1000) as f64, 0.0];
+            let _ = black_box(sender.send(&z));
+            // keep the node's buffer drained so that this times publishing alone
+            let _ = node.cycle(&never);
+        },
+    );
+    let mut k = 0u64;
+    let mut cycle_ns = Vec::with_capacity(calls);
+    for _ in 0..calls {
+        k += 1;
+        let z = [0.001 * (k % 1000) as f64, 0.0];
+        let _ = sender.send(&z);
+        let t = Instant::now();
+        let _ = black_box(node.cycle(&never));
+        cycle_ns.push(t.elapsed().as_nanos() as f64);
+    }
+    cycle_ns.sort_by(|a, b| a.total_cmp(b));
+    let cycle = Figure {
+        name: "runtime: one node cycle (receive, check, Xu PCA -> Allegro step, publish command + posture)".into(),
+        median_ns: cycle_ns[cycle_ns.len() / 2],
+        min_ns: cycle_ns[0],
+        calls_per_batch: 1,
+    };
+    let _ = node.shutdown();
+    Ok(vec![send, cycle])
+}
+
 /// Runs every benchmark.
 pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     let calls = if quick { 200 } else { 100_000 };
@@ -203,6 +253,7 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
         figures.push(pipeline_figure(name, &c, registry, calls / 10)?);
     }
     figures.extend(gplvm_figures(quick)?);
+    figures.extend(runtime_figures(quick)?);
     let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
     figures.push(fk_jacobian_figure(
         "FK + Jacobian, 20-DoF paradigmatic hand (5 points, 15x20)",

@@ -234,6 +234,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The peer `bench-runtime` measures the bare transport with: answers each input at once.
+    #[command(hide = true)]
+    BenchEcho {
+        config: PathBuf,
+        #[arg(long, value_parser = synhand::runtime::parse_wait)]
+        wait: synhand_core::WaitMode,
+        #[arg(long)]
+        hand_id: String,
+    },
     /// Time the hot paths (build with --release).
     Bench {
         /// Fewer iterations (a smoke run).
@@ -1085,6 +1094,11 @@ fn run(cli: Cli) -> Result<(), Error> {
             };
             synhand::runtime::bench_runtime(&o, json)?;
         }
+        Command::BenchEcho {
+            config,
+            wait,
+            hand_id,
+        } => synhand::runtime::bench_echo(&config, wait, hand_id)?,
         Command::Bench { quick, json } => {
             let r = bench::run(&reg, quick)?;
             if json {

@@ -247,6 +247,14 @@ pub fn status(
     Ok(())
 }
 
+/// `synhand bench-echo`: the bare-transport peer of `bench-runtime`.
+pub fn bench_echo(path: &Path, wait: WaitMode, hand_id: String) -> Result<(), Error> {
+    signals::install();
+    let mut config = Config::load(path)?;
+    config.runtime.hand_id = Some(hand_id);
+    synhand_runtime::bench::echo(&config, wait, signals::stop_requested).map_err(err(path))
+}
+
 /// `synhand bench-runtime`.
 pub fn bench_runtime(opts: &BenchOptions, json: bool) -> Result<(), Error> {
     signals::install();
@@ -267,20 +275,23 @@ pub fn bench_runtime(opts: &BenchOptions, json: bool) -> Result<(), Error> {
             .unwrap_or(0),
         opts.config.display()
     );
-    println!("end-to-end latency, input publish -> command receipt:");
+    println!("end-to-end latency, input publish -> command receipt (the iceoryx2 echo answers with no pipeline: the transport alone):");
     for l in &r.latency {
         println!(
-            "  {:<10} {:>6} Hz  {:>6} inputs ({} answered)  p50 {:>7.1} us  p99 {:>7.1} us  max {:>8.1} us",
-            format!("{:?}", l.mode), l.rate_hz, l.sent, l.answered, l.p50_us, l.p99_us, l.max_us
+            "  {:<10} {:<14} {:>6} Hz  {:>6} inputs ({} answered)  p50 {:>7.1} us  p99 {:>7.1} us  max {:>8.1} us  (input -> node step: p50 {:.1} us, p99 {:.1} us)",
+            format!("{:?}", l.mode), if l.echo { "iceoryx2 echo" } else { "synhand node" },
+            l.rate_hz, l.sent, l.answered, l.p50_us, l.p99_us, l.max_us,
+            l.to_node_p50_us, l.to_node_p99_us
         );
     }
-    println!("step rate (each input answered before the next is due):");
+    println!("step rate (sustained: >= 99.9 % of inputs answered, p99 latency below one period):");
     for x in &r.rates {
         println!(
-            "  {:<10} {:>7} Hz  {:>6} inputs, {:>6} on time  p99 {:>7.1} us  {}",
+            "  {:<10} {:>7} Hz  {:>6} inputs, {:>6} answered, {:>6} within a period  p99 {:>7.1} us  {}",
             format!("{:?}", x.mode),
             x.rate_hz,
             x.sent,
+            x.answered,
             x.on_time,
             x.p99_us,
             if x.sustained {

@@ -352,6 +352,32 @@ impl Section {
 }
 
 /// Finds the span of `field` in section `[section]` (best effort, for error positions).
+/// `section.key` of the `key = value` line holding byte `offset`, under its `[section]` header.
+fn field_at(text: &str, offset: usize) -> Option<String> {
+    let mut section = None;
+    let mut start = 0;
+    for line in text.split_inclusive('\n') {
+        let t = line.trim();
+        if t.starts_with('[') {
+            section = t
+                .trim_start_matches('[')
+                .split(']')
+                .next()
+                .map(|s| s.trim().to_string());
+        }
+        if offset < start + line.len() {
+            let (key, _) = t.split_once('=')?;
+            let key = key.trim().trim_matches('"');
+            return Some(match section {
+                Some(s) => format!("{s}.{key}"),
+                None => key.to_string(),
+            });
+        }
+        start += line.len();
+    }
+    None
+}
+
 fn find_field_span(text: &str, section: &str, field: &str) -> Option<Range<usize>> {
     let mut in_section = false;
     let mut offset = 0;
@@ -546,6 +572,8 @@ impl Config {
                 .and_then(|s| s.split('`').next())
                 .map(|s| s.to_string())
                 .or_else(|| msg.strip_prefix("missing field `").and_then(|s| s.split('`').next()).map(|s| s.to_string()));
+            // A bad value: name the field from where it is (`[section]` header + key).
+            let field = field.or_else(|| e.span().and_then(|sp| field_at(text, sp.start)));
             let hint = if msg.starts_with("unknown field") {
                 " (a config has the sections [source], [synergy], [mapping], [target], [pipeline], [runtime] and [sim])"
             } else {

@@ -510,6 +510,27 @@ pub struct Playback {
     pub clamped_steps: usize,
 }
 
+/// Calls `f` with each control step's input, in order: the segments sampled at the pipeline's
+/// rate with their interpolations. Offline playback and online playback (`synhand play --online`,
+/// which publishes these inputs to a running node) both go through here.
+pub fn for_each_input<E>(
+    segments: &[Segment],
+    mut f: impl FnMut(usize, &[f64]) -> Result<(), E>,
+) -> Result<(), E> {
+    let n = segments.first().map(|s| s.from.len()).unwrap_or(0);
+    let mut u = vec![0.0; n];
+    for (i, seg) in segments.iter().enumerate() {
+        for k in 1..=seg.samples {
+            let a = seg.interpolation.blend(k as f64 / seg.samples as f64);
+            for (j, v) in u.iter_mut().enumerate() {
+                *v = seg.from[j] + a * (seg.to[j] - seg.from[j]);
+            }
+            f(i, &u)?;
+        }
+    }
+    Ok(())
+}
+
 /// Plays compiled segments through the pipeline offline.
 pub fn play(pipe: &mut Pipeline, segments: &[Segment]) -> Result<Playback, StepError> {
     pipe.reset();
@@ -521,18 +542,8 @@ pub fn play(pipe: &mut Pipeline, segments: &[Segment]) -> Result<Playback, StepE
         target_errors: vec![],
         clamped_steps: 0,
     };
-    let mut u = vec![0.0; pipe.source().input_dim()];
-    for seg in segments {
-        for k in 1..=seg.samples {
-            let a = seg.interpolation.blend(k as f64 / seg.samples as f64);
-            for (j, v) in u.iter_mut().enumerate() {
-                *v = seg.from[j] + a * (seg.to[j] - seg.from[j]);
-            }
-            let r = pipe.step(&u, &mut cmd)?;
-            pb.clamped_steps += (r.clamped > 0) as usize;
-            pb.commands.push(cmd.clone());
-            pb.source_postures.push(pipe.source_posture().to_vec());
-        }
+    let mut seg_now = 0;
+    let end_step = |pb: &mut Playback, pipe: &Pipeline, seg: &Segment| {
         pb.step_ends.push(pb.commands.len() - 1);
         let err = pipe
             .synergy_coordinates()
@@ -541,6 +552,22 @@ pub fn play(pipe: &mut Pipeline, segments: &[Segment]) -> Result<Playback, StepE
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         pb.target_errors.push(err);
+    };
+    for_each_input::<StepError>(segments, |i, u| {
+        if i != seg_now {
+            end_step(&mut pb, pipe, &segments[seg_now]);
+            seg_now = i;
+        }
+        let r = pipe.step(u, &mut cmd)?;
+        pb.clamped_steps += (r.clamped > 0) as usize;
+        pb.commands.push(cmd.clone());
+        pb.source_postures.push(pipe.source_posture().to_vec());
+        Ok(())
+    })?;
+    if let Some(seg) = segments.get(seg_now) {
+        if !pb.commands.is_empty() {
+            end_step(&mut pb, pipe, seg);
+        }
     }
     Ok(pb)
 }

@@ -116,11 +116,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Play a grasp program offline: target commands as CSV and one picture per step.
+    /// Play a grasp program offline (target commands as CSV and one picture per step), or
+    /// online: publish its inputs in real time to a running `synhand run` node of the config.
     Play {
         program: PathBuf,
         #[arg(long)]
         config: PathBuf,
+        /// Send the program's inputs to the config's running node instead of stepping here.
+        #[arg(long)]
+        online: bool,
+        /// With --online: seconds to wait for the node.
+        #[arg(long, default_value_t = 10.0)]
+        wait: f64,
         /// Output directory (commands.csv, steps.svg).
         #[arg(short, long, default_value = "out/play")]
         output: PathBuf,
@@ -927,6 +934,8 @@ fn run(cli: Cli) -> Result<(), Error> {
                     command: Command::Play {
                         program: program.clone(),
                         config,
+                        online: false,
+                        wait: 0.0,
                         output: out.clone(),
                         view: view.into(),
                     },
@@ -941,6 +950,8 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Play {
             program,
             config,
+            online,
+            wait,
             output,
             view,
         } => {
@@ -967,6 +978,9 @@ fn run(cli: Cli) -> Result<(), Error> {
                     )
                 })?;
             let pb = synhand_program::play(&mut p, &segs)?;
+            if online {
+                return synhand::runtime::play_online(&cfg, &prog.name, &segs, &pb, p.dt(), wait);
+            }
             let acts: Vec<String> = p
                 .target_hand()
                 .actuators()

@@ -247,6 +247,78 @@ pub fn status(
     Ok(())
 }
 
+/// `synhand play --online`: publishes a compiled program's inputs to the config's running node,
+/// paced at the pipeline's rate, then compares the node's last command with the offline playback
+/// of the same program (equal for position-level mappings started from the same state).
+pub fn play_online(
+    config: &Config,
+    name: &str,
+    segments: &[synhand_program::Segment],
+    offline: &synhand_program::Playback,
+    dt: f64,
+    wait_s: f64,
+) -> Result<(), Error> {
+    signals::install();
+    let path = config.file().to_path_buf();
+    let e = err(&path);
+    let mut sender =
+        synhand_runtime::send::Sender::connect(config, Duration::from_secs_f64(wait_s))
+            .map_err(&e)?;
+    let n = segments.first().map(|s| s.from.len()).unwrap_or(0);
+    if sender.len() != n {
+        return Err(Error::io(
+            &path,
+            format!(
+                "the running node takes {} inputs; this config's pipeline has {n}: is the node running another config?",
+                sender.len()
+            ),
+        ));
+    }
+    let mut monitor = synhand_runtime::client::Monitor::for_config(config).map_err(&e)?;
+    let _ = monitor.connect();
+    let period = Duration::from_secs_f64(dt);
+    let t0 = std::time::Instant::now();
+    let mut next = t0;
+    let mut last_seq = 0;
+    let mut sent = 0usize;
+    synhand_program::for_each_input(segments, |_, u| {
+        if signals::stop_requested() {
+            return Err(Error::io(&path, "interrupted"));
+        }
+        last_seq = sender.send(u).map_err(&e)?.0;
+        sent += 1;
+        next += period;
+        let now = std::time::Instant::now();
+        if next > now {
+            std::thread::sleep(next - now);
+        }
+        Ok(())
+    })?;
+    let answered = monitor.wait_until(Duration::from_secs(2), |m| {
+        m.command().map(|c| c.input_seq) == Some(last_seq)
+    });
+    println!(
+        "`{name}` online: {sent} inputs in {:.2} s to '{}'",
+        t0.elapsed().as_secs_f64(),
+        monitor.services.input
+    );
+    match (answered, monitor.command(), offline.commands.last()) {
+        (true, Some(c), Some(want)) => {
+            let got = synhand_runtime::node::values(&c.values);
+            let d = got
+                .iter()
+                .zip(want)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            println!(
+                "  the node answered the last input; its command differs from the offline playback by at most {d:.2e} (rad or m)"
+            );
+        }
+        _ => println!("  the node's answer to the last input was not seen within 2 s"),
+    }
+    Ok(())
+}
+
 /// `synhand bench-echo`: the bare-transport peer of `bench-runtime`.
 pub fn bench_echo(path: &Path, wait: WaitMode, hand_id: String) -> Result<(), Error> {
     signals::install();

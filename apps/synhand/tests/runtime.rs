@@ -604,3 +604,69 @@ fn two_nodes_for_two_hands_run_side_by_side_and_do_not_mix() {
         "{err}"
     );
 }
+
+#[test]
+fn a_grasp_program_plays_online_through_the_node_onto_the_simulated_hand() {
+    let _g = serial();
+    let dir = tmp("play");
+    let cfg = config(
+        &dir,
+        "play.toml",
+        &format!(
+            "prefix = \"t{}-play\"\nwait = \"blocking\"",
+            std::process::id()
+        ),
+    );
+    let program = concat!(env!("CARGO_MANIFEST_DIR"), "/programs/reach-to-grasp.toml");
+    // The offline playback of the same program: its last command.
+    let offline = dir.join("offline");
+    let o = Command::new(env!("CARGO_BIN_EXE_synhand"))
+        .args(["play", program, "--config", s(&cfg), "-o", s(&offline)])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(offline.join("commands.csv")).unwrap();
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .skip(2) // the step and time columns
+        .map(|v| v.parse().unwrap())
+        .collect();
+
+    let node = Proc::start("run", &dir, &["run", s(&cfg)]);
+    let _sim = Proc::start("sim", &dir, &["sim-hand", s(&cfg)]);
+    let o = Command::new(env!("CARGO_BIN_EXE_synhand"))
+        .args([
+            "play",
+            program,
+            "--config",
+            s(&cfg),
+            "--online",
+            "--wait",
+            "30",
+        ])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{}\n{out}\nnode: {}",
+        String::from_utf8_lossy(&o.stderr),
+        node.log()
+    );
+    assert!(out.contains("inputs in"), "{out}");
+    assert!(out.contains("the node answered the last input"), "{out}");
+    let mut m = monitor(&cfg);
+    assert!(
+        m.wait_until(Duration::from_secs(10), |m| m
+            .state()
+            .map(|s| max_diff(&values(&s.position), &last) < 1e-3)
+            .unwrap_or(false)),
+        "hand {:?} vs offline {last:?}",
+        m.state().map(|s| values(&s.position))
+    );
+    let cmd = values(&m.command().unwrap().values);
+    assert!(max_diff(&cmd, &last) < 1e-6, "{cmd:?} vs {last:?}");
+}

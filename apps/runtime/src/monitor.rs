@@ -77,9 +77,9 @@ pub(crate) fn spawn(
             let mut mode = 0u64;
             let mut tick = 0u32;
             while !shared.stop.load(r) {
-                std::thread::sleep(Duration::from_millis(50));
+                std::thread::sleep(Duration::from_millis(100));
                 tick += 1;
-                if tick % 4 == 0 {
+                if tick % 5 == 0 {
                     for name in clean_dead_nodes() {
                         shared.dead_peers.fetch_add(1, r);
                         if !quiet {

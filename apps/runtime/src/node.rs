@@ -347,6 +347,12 @@ impl RuntimeNode {
         self.last_valid_ns = now;
         self.next_status_ns = now;
         self.publish_command(now)?;
+        // The first publish on each port faults its shared memory in: do it here, not in a step.
+        self.posture_msg.header = self.posture_header;
+        self.posture_msg.header.stamp_ns = now;
+        let _ = self.posture_msg.values.set(self.pipeline.source_posture());
+        let _ = self.posture_pub.send_copy(self.posture_msg);
+        self.publish_status(now);
         self.supervisor = Some(
             monitor::spawn(
                 format!("synhand run [{}]", self.hand_id),

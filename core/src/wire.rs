@@ -499,6 +499,22 @@ pub enum WireError {
     },
 }
 
+/// A publish-subscribe builder with `qos` (safe overflow: the oldest sample is overwritten).
+fn pubsub<T: Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    sn: &ServiceName,
+    qos: Qos,
+) -> iceoryx2::service::builder::publish_subscribe::Builder<T, (), ipc::Service> {
+    node.service_builder(sn)
+        .publish_subscribe::<T>()
+        .enable_safe_overflow(true)
+        .history_size(qos.history)
+        .subscriber_max_buffer_size(qos.buffer)
+        .max_publishers(qos.max_publishers)
+        .max_subscribers(qos.max_subscribers)
+        .max_nodes(qos.max_nodes)
+}
+
 /// Opens (or creates) a publish-subscribe service with the given QoS, checking its attributes.
 pub fn open_service<T: Debug + ZeroCopySend>(
     node: &Node<ipc::Service>,
@@ -512,16 +528,7 @@ pub fn open_service<T: Debug + ZeroCopySend>(
     };
     let sn =
         ServiceName::new(service).map_err(|e| err(format!("not a valid service name ({e:?})")))?;
-    let builder = || {
-        node.service_builder(&sn)
-            .publish_subscribe::<T>()
-            .enable_safe_overflow(true)
-            .history_size(qos.history)
-            .subscriber_max_buffer_size(qos.buffer)
-            .max_publishers(qos.max_publishers)
-            .max_subscribers(qos.max_subscribers)
-            .max_nodes(qos.max_nodes)
-    };
+    let builder = || pubsub::<T>(node, &sn, qos);
     match builder().open_or_create_with_attributes(&layout.verifier(service)?) {
         Ok(f) => Ok(f),
         Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
@@ -561,17 +568,7 @@ pub fn open_existing<T: Debug + ZeroCopySend>(
     };
     let sn =
         ServiceName::new(service).map_err(|e| err(format!("not a valid service name ({e:?})")))?;
-    let f = match node
-        .service_builder(&sn)
-        .publish_subscribe::<T>()
-        .enable_safe_overflow(true)
-        .history_size(qos.history)
-        .subscriber_max_buffer_size(qos.buffer)
-        .max_publishers(qos.max_publishers)
-        .max_subscribers(qos.max_subscribers)
-        .max_nodes(qos.max_nodes)
-        .open()
-    {
+    let f = match pubsub::<T>(node, &sn, qos).open() {
         Ok(f) => f,
         Err(PublishSubscribeOpenError::DoesNotExist) => return Ok(None),
         Err(e) => return Err(err(format!("cannot open it ({e:?})"))),

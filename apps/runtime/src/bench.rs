@@ -345,29 +345,20 @@ pub fn echo(config: &Config, mode: WaitMode, stop: impl Fn() -> bool) -> Result<
     let iox = crate::iox_node("synhand-echo", &hand_id)?;
     let input =
         Layout::new(&hand_id, &["z1", "z2"]).with_kind(synhand_core::InputKind::SynergyCoordinates);
-    let sub = wire::open_service::<Input>(&iox, &services.input, &input, wire::INPUT_QOS)?
-        .subscriber_builder()
-        .buffer_size(wire::INPUT_QOS.buffer)
-        .create()
-        .map_err(ipc("echo subscriber"))?;
-    let listener = match mode {
-        WaitMode::Blocking => Some(
-            wire::open_event(&iox, &services.input_event)?
-                .listener_builder()
-                .create()
-                .map_err(ipc("echo listener"))?,
-        ),
-        WaitMode::BusyPoll => None,
-    };
-    let publisher = wire::open_service::<Command>(
+    let sub = crate::subscriber::<Input>(
+        &iox,
+        &services.input,
+        &input,
+        wire::INPUT_QOS,
+        wire::INPUT_QOS.buffer,
+    )?;
+    let listener = crate::input_listener(&iox, &services, mode)?;
+    let publisher = crate::publisher::<Command>(
         &iox,
         &services.command,
         &Layout::new(&hand_id, &["echo"]),
         wire::COMMAND_QOS,
-    )?
-    .publisher_builder()
-    .create()
-    .map_err(ipc("echo publisher"))?;
+    )?;
     let mut out = Command::default();
     while !stop() {
         if let Some(l) = &listener {

@@ -82,3 +82,57 @@ pub fn hand_id(config: &synhand_core::Config) -> String {
         .clone()
         .unwrap_or_else(|| config.target.name.clone())
 }
+
+type Iox = iceoryx2::node::Node<iceoryx2::service::ipc::Service>;
+
+/// A publisher on a service opened with [`wire::open_service`](synhand_core::wire::open_service).
+pub(crate) fn publisher<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    iox: &Iox,
+    service: &str,
+    layout: &synhand_core::wire::Layout,
+    qos: synhand_core::wire::Qos,
+) -> Result<
+    iceoryx2::port::publisher::Publisher<iceoryx2::service::ipc::Service, T, ()>,
+    RuntimeError,
+> {
+    synhand_core::wire::open_service::<T>(iox, service, layout, qos)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| RuntimeError::Ipc(format!("publisher on '{service}': {e:?}")))
+}
+
+/// A subscriber with a buffer of `buffer` samples.
+pub(crate) fn subscriber<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    iox: &Iox,
+    service: &str,
+    layout: &synhand_core::wire::Layout,
+    qos: synhand_core::wire::Qos,
+    buffer: usize,
+) -> Result<
+    iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, T, ()>,
+    RuntimeError,
+> {
+    synhand_core::wire::open_service::<T>(iox, service, layout, qos)?
+        .subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .map_err(|e| RuntimeError::Ipc(format!("subscriber on '{service}': {e:?}")))
+}
+
+/// The listener on the input's event, in blocking mode; none in busy-poll mode.
+pub(crate) fn input_listener(
+    iox: &Iox,
+    services: &synhand_core::wire::Services,
+    mode: synhand_core::WaitMode,
+) -> Result<Option<iceoryx2::port::listener::Listener<iceoryx2::service::ipc::Service>>, RuntimeError>
+{
+    match mode {
+        synhand_core::WaitMode::Blocking => Ok(Some(
+            synhand_core::wire::open_event(iox, &services.input_event)?
+                .listener_builder()
+                .create()
+                .map_err(ipc("input listener"))?,
+        )),
+        synhand_core::WaitMode::BusyPoll => Ok(None),
+    }
+}

@@ -190,58 +190,38 @@ impl RuntimeNode {
 
         monitor::clean_dead_nodes();
         let iox = crate::iox_node("synhand-run", &hand_id)?;
-        let input_service =
-            wire::open_service::<Input>(&iox, &services.input, &input_layout, wire::INPUT_QOS)?;
-        let input_sub = input_service
-            .subscriber_builder()
-            .buffer_size(wire::INPUT_QOS.buffer)
-            .create()
-            .map_err(ipc("input subscriber"))?;
-        let listener = match settings.wait {
-            WaitMode::Blocking => Some(
-                wire::open_event(&iox, &services.input_event)?
-                    .listener_builder()
-                    .create()
-                    .map_err(ipc("input listener"))?,
-            ),
-            WaitMode::BusyPoll => None,
-        };
-        let command_pub = wire::open_service::<Command>(
+        let input_sub = crate::subscriber::<Input>(
+            &iox,
+            &services.input,
+            &input_layout,
+            wire::INPUT_QOS,
+            wire::INPUT_QOS.buffer,
+        )?;
+        let listener = crate::input_listener(&iox, &services, settings.wait)?;
+        let command_pub = crate::publisher::<Command>(
             &iox,
             &services.command,
             &command_layout,
             wire::COMMAND_QOS,
-        )?
-        .publisher_builder()
-        .create()
-        .map_err(ipc("command publisher"))?;
-        let posture_pub = wire::open_service::<Posture>(
+        )?;
+        let posture_pub = crate::publisher::<Posture>(
             &iox,
             &services.posture,
             &posture_layout,
             wire::MONITOR_QOS,
-        )?
-        .publisher_builder()
-        .create()
-        .map_err(ipc("posture publisher"))?;
-        let status_pub = wire::open_service::<Status>(
+        )?;
+        let status_pub = crate::publisher::<Status>(
             &iox,
             &services.status,
             &wire::status_layout(&hand_id),
             wire::MONITOR_QOS,
-        )?
-        .publisher_builder()
-        .create()
-        .map_err(ipc("status publisher"))?;
-        let schema_pub = wire::open_service::<Schema>(
+        )?;
+        let schema_pub = crate::publisher::<Schema>(
             &iox,
             &services.schema,
             &wire::schema_layout(&hand_id),
             wire::SCHEMA_QOS,
-        )?
-        .publisher_builder()
-        .create()
-        .map_err(ipc("schema publisher"))?;
+        )?;
 
         let mut schema = Box::new(Schema {
             header: command_layout.header(),

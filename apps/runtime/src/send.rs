@@ -250,47 +250,18 @@ pub fn run(config: &Config, opts: &SendOptions) -> Result<SendReport, RuntimeErr
                 sent += 1;
             }
         }
-        SignalSource::Sine {
-            amplitude,
-            frequency_hz,
-            component,
-        } => {
+        SignalSource::Sine { component, .. } | SignalSource::Ramp { component, .. } => {
             check_component(*component, n)?;
-            let dur = opts.duration_s.unwrap_or(10.0);
+            let Some((dur, value)) = generator(&opts.source, opts.duration_s) else {
+                return Err(RuntimeError::Other("not a generator".into()));
+            };
             let mut v = vec![0.0; n];
             let steps = (dur * opts.rate_hz).round() as u64;
             for k in 0..steps {
                 if crate::signals::stop_requested() {
                     break;
                 }
-                let t = k as f64 / opts.rate_hz;
-                let x = amplitude * (2.0 * std::f64::consts::PI * frequency_hz * t).sin();
-                fill(&mut v, *component, x);
-                sender.send(&v)?;
-                pace(&mut sent);
-            }
-        }
-        SignalSource::Ramp {
-            from,
-            to,
-            seconds,
-            component,
-        } => {
-            check_component(*component, n)?;
-            let dur = opts.duration_s.unwrap_or(seconds + 0.5);
-            let mut v = vec![0.0; n];
-            let steps = (dur * opts.rate_hz).round() as u64;
-            for k in 0..steps {
-                if crate::signals::stop_requested() {
-                    break;
-                }
-                let t = k as f64 / opts.rate_hz;
-                let s = if *seconds > 0.0 {
-                    (t / seconds).min(1.0)
-                } else {
-                    1.0
-                };
-                fill(&mut v, *component, from + (to - from) * s);
+                fill(&mut v, *component, value(k as f64 / opts.rate_hz));
                 sender.send(&v)?;
                 pace(&mut sent);
             }
@@ -300,6 +271,36 @@ pub fn run(config: &Config, opts: &SendOptions) -> Result<SendReport, RuntimeErr
         sent,
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// A generator's length (seconds) and its value at time t.
+type Generator = (f64, Box<dyn Fn(f64) -> f64>);
+
+fn generator(source: &SignalSource, duration_s: Option<f64>) -> Option<Generator> {
+    match *source {
+        SignalSource::Sine {
+            amplitude,
+            frequency_hz,
+            ..
+        } => Some((
+            duration_s.unwrap_or(10.0),
+            Box::new(move |t| amplitude * (2.0 * std::f64::consts::PI * frequency_hz * t).sin()),
+        )),
+        SignalSource::Ramp {
+            from, to, seconds, ..
+        } => Some((
+            duration_s.unwrap_or(seconds + 0.5),
+            Box::new(move |t| {
+                let s = if seconds > 0.0 {
+                    (t / seconds).min(1.0)
+                } else {
+                    1.0
+                };
+                from + (to - from) * s
+            }),
+        )),
+        SignalSource::Csv(_) | SignalSource::Stdin => None,
+    }
 }
 
 fn fill(v: &mut [f64], component: Option<usize>, x: f64) {

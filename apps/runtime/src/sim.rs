@@ -71,17 +71,15 @@ impl SimHand {
             .map_err(|m| config.field_error("sim", "initial", m))?;
         crate::monitor::clean_dead_nodes();
         let iox = crate::iox_node("synhand-sim", &hand_id)?;
-        let command_sub =
-            wire::open_service::<Command>(&iox, &services.command, &layout, wire::COMMAND_QOS)?
-                .subscriber_builder()
-                .buffer_size(wire::HAND_COMMAND_BUFFER)
-                .create()
-                .map_err(ipc("command subscriber"))?;
+        let command_sub = crate::subscriber::<Command>(
+            &iox,
+            &services.command,
+            &layout,
+            wire::COMMAND_QOS,
+            wire::HAND_COMMAND_BUFFER,
+        )?;
         let state_pub =
-            wire::open_service::<JointState>(&iox, &services.state, &layout, wire::MONITOR_QOS)?
-                .publisher_builder()
-                .create()
-                .map_err(ipc("state publisher"))?;
+            crate::publisher::<JointState>(&iox, &services.state, &layout, wire::MONITOR_QOS)?;
         let n = actuators.len();
         let nj = hand.joints().len();
         Ok(Self {

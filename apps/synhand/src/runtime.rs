@@ -27,6 +27,18 @@ pub fn parse_wait(s: &str) -> Result<WaitMode, String> {
     }
 }
 
+/// The config with `--hand-id` and `--prefix` applied.
+fn load(path: &Path, hand_id: Option<String>, prefix: Option<String>) -> Result<Config, Error> {
+    let mut config = Config::load(path)?;
+    NodeOverrides {
+        hand_id,
+        prefix,
+        ..Default::default()
+    }
+    .apply(&mut config);
+    Ok(config)
+}
+
 /// `synhand run`: configure, activate, run until SIGINT/SIGTERM, shut down.
 pub fn run_node(path: &Path, overrides: &NodeOverrides) -> Result<(), Error> {
     signals::install();
@@ -64,13 +76,7 @@ pub fn run_node(path: &Path, overrides: &NodeOverrides) -> Result<(), Error> {
 /// `synhand sim-hand`.
 pub fn sim_hand(path: &Path, hand_id: Option<String>, prefix: Option<String>) -> Result<(), Error> {
     signals::install();
-    let mut config = Config::load(path)?;
-    NodeOverrides {
-        hand_id,
-        prefix,
-        ..Default::default()
-    }
-    .apply(&mut config);
+    let config = load(path, hand_id, prefix)?;
     let reg = crate::registry();
     let mut sim = synhand_runtime::sim::SimHand::configure(&config, &reg).map_err(err(path))?;
     eprintln!(
@@ -119,13 +125,7 @@ fn numbers(flag: &str, s: &str, n: usize, what: &str) -> Result<Vec<f64>, Error>
 /// `synhand send`.
 pub fn send(path: &Path, a: &SendArgs) -> Result<(), Error> {
     signals::install();
-    let mut config = Config::load(path)?;
-    NodeOverrides {
-        hand_id: a.hand_id.clone(),
-        prefix: a.prefix.clone(),
-        ..Default::default()
-    }
-    .apply(&mut config);
+    let config = load(path, a.hand_id.clone(), a.prefix.clone())?;
     let chosen = [a.csv.is_some(), a.stdin, a.sine.is_some(), a.ramp.is_some()];
     if chosen.iter().filter(|&&c| c).count() != 1 {
         return Err(Error::io(
@@ -177,13 +177,7 @@ pub fn status(
     prefix: Option<String>,
     json: bool,
 ) -> Result<(), Error> {
-    let mut config = Config::load(path)?;
-    NodeOverrides {
-        hand_id,
-        prefix,
-        ..Default::default()
-    }
-    .apply(&mut config);
+    let config = load(path, hand_id, prefix)?;
     let mut m = synhand_runtime::client::Monitor::for_config(&config).map_err(err(path))?;
     m.wait_until(Duration::from_millis(500), |m| {
         m.status().is_some() && m.schema().is_some()

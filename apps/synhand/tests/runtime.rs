@@ -98,6 +98,19 @@ impl Drop for Proc {
     }
 }
 
+/// One scenario: the lock, a fresh folder, and the demo config under its own service prefix
+/// with `runtime` added to its `[runtime]` section.
+fn scenario(name: &str, runtime: &str) -> (std::sync::MutexGuard<'static, ()>, PathBuf, PathBuf) {
+    let g = serial();
+    let dir = tmp(name);
+    let cfg = config(
+        &dir,
+        &format!("{name}.toml"),
+        &format!("prefix = \"t{}-{name}\"\n{runtime}", std::process::id()),
+    );
+    (g, dir, cfg)
+}
+
 fn monitor(cfg: &Path) -> Monitor {
     Monitor::for_config(&Config::load(cfg).unwrap()).unwrap()
 }
@@ -161,16 +174,7 @@ fn s(p: &Path) -> &str {
 
 #[test]
 fn node_sim_hand_and_sender_run_a_grasp() {
-    let _g = serial();
-    let dir = tmp("grasp");
-    let cfg = config(
-        &dir,
-        "grasp.toml",
-        &format!(
-            "prefix = \"t{}-grasp\"\nwait = \"busy-poll\"",
-            std::process::id()
-        ),
-    );
+    let (_g, dir, cfg) = scenario("grasp", "wait = \"busy-poll\"");
     let csv = dir.join("grasp.csv");
     let rows = grasp_csv(&csv, &[1.2, -0.4], 300, 200);
     let want = expected_command(&cfg, &rows);
@@ -268,16 +272,7 @@ fn node_sim_hand_and_sender_run_a_grasp() {
 
 #[test]
 fn nan_and_wrong_length_are_rejected_and_the_last_command_is_held() {
-    let _g = serial();
-    let dir = tmp("bad");
-    let cfg = config(
-        &dir,
-        "bad.toml",
-        &format!(
-            "prefix = \"t{}-bad\"\nwait = \"blocking\"\ninput_timeout_s = 5.0",
-            std::process::id()
-        ),
-    );
+    let (_g, dir, cfg) = scenario("bad", "wait = \"blocking\"\ninput_timeout_s = 5.0");
     let good = dir.join("good.csv");
     let rows = grasp_csv(&good, &[0.8, 0.3], 50, 10);
     let want = expected_command(&cfg, &rows);
@@ -345,16 +340,7 @@ fn nan_and_wrong_length_are_rejected_and_the_last_command_is_held() {
 
 #[test]
 fn a_killed_sender_makes_the_input_stale_and_the_node_moves_to_the_safe_posture() {
-    let _g = serial();
-    let dir = tmp("stale");
-    let cfg = config(
-        &dir,
-        "stale.toml",
-        &format!(
-            "prefix = \"t{}-stale\"\nwait = \"blocking\"\ninput_timeout_s = 0.2\non_stale = \"safe\"\nsafe_posture = \"midpoint\"\nsafe_speed = 5.0",
-            std::process::id()
-        ),
-    );
+    let (_g, dir, cfg) = scenario("stale", "wait = \"blocking\"\ninput_timeout_s = 0.2\non_stale = \"safe\"\nsafe_posture = \"midpoint\"\nsafe_speed = 5.0");
     let mut node = Proc::start("run", &dir, &["run", s(&cfg)]);
     let sender = Proc::start(
         "send",
@@ -422,16 +408,7 @@ fn a_killed_sender_makes_the_input_stale_and_the_node_moves_to_the_safe_posture(
 
 #[test]
 fn a_killed_node_restarts_and_the_hand_follows_again() {
-    let _g = serial();
-    let dir = tmp("restart");
-    let cfg = config(
-        &dir,
-        "restart.toml",
-        &format!(
-            "prefix = \"t{}-restart\"\nwait = \"blocking\"",
-            std::process::id()
-        ),
-    );
+    let (_g, dir, cfg) = scenario("restart", "wait = \"blocking\"");
     let a = dir.join("a.csv");
     let rows_a = grasp_csv(&a, &[1.0, 0.2], 100, 50);
     let b = dir.join("b.csv");
@@ -494,16 +471,7 @@ fn a_killed_node_restarts_and_the_hand_follows_again() {
 
 #[test]
 fn sigterm_stops_the_node_cleanly_and_releases_its_services() {
-    let _g = serial();
-    let dir = tmp("term");
-    let cfg = config(
-        &dir,
-        "term.toml",
-        &format!(
-            "prefix = \"t{}-term\"\nwait = \"busy-poll\"",
-            std::process::id()
-        ),
-    );
+    let (_g, dir, cfg) = scenario("term", "wait = \"busy-poll\"");
     for sig in [libc::SIGTERM, libc::SIGINT] {
         let node = Proc::start("run", &dir, &["run", s(&cfg)]);
         {
@@ -607,16 +575,7 @@ fn two_nodes_for_two_hands_run_side_by_side_and_do_not_mix() {
 
 #[test]
 fn a_grasp_program_plays_online_through_the_node_onto_the_simulated_hand() {
-    let _g = serial();
-    let dir = tmp("play");
-    let cfg = config(
-        &dir,
-        "play.toml",
-        &format!(
-            "prefix = \"t{}-play\"\nwait = \"blocking\"",
-            std::process::id()
-        ),
-    );
+    let (_g, dir, cfg) = scenario("play", "wait = \"blocking\"");
     let program = concat!(env!("CARGO_MANIFEST_DIR"), "/programs/reach-to-grasp.toml");
     // The offline playback of the same program: its last command.
     let offline = dir.join("offline");

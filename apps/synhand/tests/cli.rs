@@ -222,8 +222,12 @@ fn check_prints_the_resolved_config_and_bad_configs_fail_with_their_line() {
 fn bench_quick_prints_its_figures() {
     let out = ok(&["bench", "--quick", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(v["figures"].as_array().unwrap().len(), 7);
-    assert!(v["figures"][0]["median_ns"].as_f64().unwrap() > 0.0);
+    let figs = v["figures"].as_array().unwrap();
+    assert_eq!(figs.len(), 9);
+    assert!(figs.iter().all(|f| f["median_ns"].as_f64().unwrap() > 0.0));
+    assert!(figs
+        .iter()
+        .any(|f| f["name"].as_str().unwrap().starts_with("runtime: one node cycle")));
 }
 
 #[test]

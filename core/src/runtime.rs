@@ -6,6 +6,7 @@
 //! hand_id = "allegro-left"     # default: the target hand's plugin name
 //! prefix = "synhand"           # services are <prefix>/<hand_id>/<service>
 //! wait = "busy-poll"           # or "blocking" (sleeps on the input's event)
+//! spin_before_s = 0.0          # blocking: wake this long before the next input is due and spin
 //! input_timeout_s = 0.1        # no valid input for this long: the input is stale
 //! on_stale = "hold"            # or "safe": move to safe_posture at safe_speed
 //! safe_posture = "zero"        # "zero", "midpoint" or a list in actuator order (radians)
@@ -74,6 +75,11 @@ pub struct RuntimeSettings {
     pub prefix: String,
     #[serde(default)]
     pub wait: WaitMode,
+    /// Blocking mode only: wake this many seconds before the next input is due (one period
+    /// after the last) and spin until it arrives, for at most twice as long. 0 (the default):
+    /// sleep until the input's event.
+    #[serde(default)]
+    pub spin_before_s: f64,
     /// Seconds without a valid input after which the input is stale.
     #[serde(default = "default_timeout")]
     pub input_timeout_s: f64,
@@ -141,6 +147,7 @@ impl Default for RuntimeSettings {
             hand_id: None,
             prefix: default_prefix(),
             wait: WaitMode::default(),
+            spin_before_s: 0.0,
             input_timeout_s: default_timeout(),
             on_stale: StaleBehaviour::default(),
             safe_posture: InitialPosture::default(),
@@ -167,6 +174,15 @@ impl RuntimeSettings {
     /// The first field that is out of its range, with what was expected.
     pub(crate) fn check(&self) -> Result<(), (&'static str, String)> {
         positive("input_timeout_s", self.input_timeout_s)?;
+        if !(self.spin_before_s.is_finite() && self.spin_before_s >= 0.0) {
+            return Err((
+                "spin_before_s",
+                format!(
+                    "expected 0 or a positive number of seconds, found {}",
+                    self.spin_before_s
+                ),
+            ));
+        }
         positive("safe_speed", self.safe_speed)?;
         positive("status_rate_hz", self.status_rate_hz)?;
         if let Some(id) = &self.hand_id {

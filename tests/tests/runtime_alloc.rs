@@ -88,3 +88,24 @@ fn the_guard_counts_what_the_pool_cannot_serve() {
     assert_eq!(rt_alloc::loop_heap_allocations() - before, 1);
     assert!(rt_alloc::installed());
 }
+
+/// Without inputs a blocking node still steps at its rate: its wait ends on a precise timer
+/// (a socket receive timeout, which the listener's own `timed_wait` uses, is rounded up to
+/// scheduler ticks and made such a node step at ~130 Hz instead of 1 kHz).
+#[test]
+fn a_blocking_node_without_inputs_steps_at_its_rate() {
+    let cfg = config("blocking");
+    let mut cfg = cfg;
+    cfg.runtime.prefix = format!("rate{}", std::process::id());
+    let mut node = RuntimeNode::configure(&cfg, &synhand::registry(), true).unwrap();
+    node.activate().unwrap();
+    let never = || false;
+    let t0 = std::time::Instant::now();
+    for _ in 0..200 {
+        assert_eq!(node.cycle(&never).unwrap(), CycleKind::Timer);
+    }
+    let took = t0.elapsed().as_secs_f64();
+    // 200 periods of 1 ms; generous bounds for a shared VM.
+    assert!(took > 0.19 && took < 0.6, "200 timer steps took {took} s");
+    node.shutdown().unwrap();
+}

@@ -34,6 +34,8 @@ pub struct BenchOptions {
     /// Rate sweep: rates and the length of each.
     pub sweep: Vec<f64>,
     pub sweep_seconds: f64,
+    /// Also measure blocking mode with this `spin_before_s` (0: don't).
+    pub spin_before_s: f64,
 }
 
 /// Latency figures of one wait mode.
@@ -42,6 +44,8 @@ pub struct Latency {
     /// `false`: the synhand node; `true`: the bare iceoryx2 echo (the transport alone).
     pub echo: bool,
     pub mode: WaitMode,
+    /// The node's `spin_before_s`, µs (blocking mode; 0: plain blocking).
+    pub spin_before_us: f64,
     pub rate_hz: f64,
     pub sent: u64,
     pub answered: u64,
@@ -92,7 +96,8 @@ impl BenchReport {
         serde_json::json!({
             "latency": self.latency.iter().map(|l| serde_json::json!({
                 "process": if l.echo { "iceoryx2 echo" } else { "synhand node" },
-                "mode": m(l.mode), "rate_hz": l.rate_hz, "sent": l.sent, "answered": l.answered,
+                "mode": m(l.mode), "spin_before_us": l.spin_before_us,
+                "rate_hz": l.rate_hz, "sent": l.sent, "answered": l.answered,
                 "p50_us": l.p50_us, "p99_us": l.p99_us, "max_us": l.max_us,
                 "to_node_p50_us": l.to_node_p50_us, "to_node_p99_us": l.to_node_p99_us,
             })).collect::<Vec<_>>(),
@@ -213,7 +218,10 @@ fn ping_pong(
         if crate::signals::stop_requested() {
             break;
         }
+        // Between inputs the benchmark polls its command subscriber, as a busy-polling
+        // controller would (and takes the node's timer commands off the buffer).
         while wire::monotonic_ns() < next {
+            while let Ok(Some(_)) = sub.receive() {}
             std::hint::spin_loop();
         }
         // A small sine on every input, inside any source's range.
@@ -273,26 +281,39 @@ pub fn run(
             WaitMode::Blocking => "blocking",
         };
         let mut config = base.clone();
-        for echo in [true, false] {
-            let what = if echo {
-                "iceoryx2 echo"
-            } else {
-                "synhand node"
+        // The bare echo, the node, and in blocking mode the node with `spin_before_s`.
+        let mut variants = vec![(true, 0.0), (false, 0.0)];
+        if mode == WaitMode::Blocking && opts.spin_before_s > 0.0 {
+            variants.push((false, opts.spin_before_s));
+        }
+        for (vi, (echo, spin)) in variants.into_iter().enumerate() {
+            let what = match (echo, spin > 0.0) {
+                (true, _) => "iceoryx2 echo".to_string(),
+                (false, false) => "synhand node".to_string(),
+                (false, true) => format!("synhand node, spinning {} us before", spin * 1e6),
             };
             progress(&format!(
                 "{name}: latency of the {what}, {} s at {} Hz",
                 opts.seconds, opts.rate_hz
             ));
-            let hand_id = format!(
-                "bench-{}-{mi}-{}",
-                std::process::id(),
-                if echo { "echo" } else { "node" }
-            );
+            let hand_id = format!("bench-{}-{mi}-v{vi}", std::process::id());
             config.runtime.hand_id = Some(hand_id.clone());
             let _node = if echo {
                 spawn(opts, "bench-echo", mode, &hand_id, &[])?
             } else {
-                spawn_node(opts, mode, opts.rate_hz, &hand_id)?
+                spawn(
+                    opts,
+                    "run",
+                    mode,
+                    &hand_id,
+                    &[
+                        "--quiet",
+                        "--rate",
+                        &opts.rate_hz.to_string(),
+                        "--spin-before",
+                        &spin.to_string(),
+                    ],
+                )?
             };
             let mut pp = ping_pong(&config, opts.rate_hz, opts.seconds, 0.5)?;
             pp.latency.sort_by(|a, b| a.total_cmp(b));
@@ -301,6 +322,7 @@ pub fn run(
             report.latency.push(Latency {
                 echo,
                 mode,
+                spin_before_us: spin * 1e6,
                 rate_hz: opts.rate_hz,
                 sent: pp.sent,
                 answered: lat.len() as u64,

@@ -22,10 +22,19 @@
 //! are never raced by a timer step): inputs are answered at once (the end-to-end latency is one
 //! step, not one period), and without inputs the node still publishes at `rate_hz`, which is
 //! when stale input is noticed. Between steps it spins on the subscriber (`wait = "busy-poll"`) or sleeps on the
-//! input's event (`wait = "blocking"`). The blocking mode waits on the event's listener with a
-//! timeout rather than through a `WaitSet`: iceoryx2 0.10's `WaitSet` fills a `Vec` on every wake
+//! input's event (`wait = "blocking"`). The blocking mode `ppoll`s the event listener's socket
+//! with the time left in the period, rather than through a `WaitSet`: iceoryx2 0.10's `WaitSet` fills a `Vec` on every wake
 //! (waitset.rs, `wait_and_process_once_with_timeout`), which the loop must not do, and one
 //! listener is all the node waits on.
+//!
+//! `spin_before_s` (blocking mode) is the middle way for periodic inputs: the node sleeps until
+//! that long before the next input is due, then spins for it (at most twice that long) and sleeps
+//! again. Periodic inputs then see busy-poll latency at a CPU cost of about
+//! `2 · spin_before_s · rate_hz`; an input that comes early still wakes the node through its event.
+//!
+//! In busy-poll mode the node also loans a command sample and gives it back unsent every 20 µs
+//! while it waits: after a millisecond of idling, the publish path is out of cache and one
+//! round trip through iceoryx2 takes 7–8 µs on the development VM instead of 3 µs.
 //!
 //! ## Faults
 //!
@@ -48,16 +57,20 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
-use std::time::Duration;
 use synhand_core::wire::{
     self, Command, Counters, Header, Input, Layout, Mode, Posture, Schema, Services, Status, Values,
 };
 use synhand_core::{Config, Pipeline, Registry, RuntimeSettings, StaleBehaviour, WaitMode};
 
+/// While spinning, how often the node touches its publish path so that it stays in cache.
+const KEEP_WARM_NS: u64 = 20_000;
+
 /// Overrides of the config, from the command line.
 #[derive(Debug, Clone, Default)]
 pub struct NodeOverrides {
     pub wait: Option<WaitMode>,
+    /// Override `[runtime] spin_before_s`.
+    pub spin_before_s: Option<f64>,
     pub rate_hz: Option<f64>,
     pub hand_id: Option<String>,
     pub prefix: Option<String>,
@@ -73,6 +86,9 @@ impl NodeOverrides {
         }
         if let Some(r) = self.rate_hz {
             config.pipeline.rate_hz = r;
+        }
+        if let Some(s) = self.spin_before_s {
+            config.runtime.spin_before_s = s;
         }
         if let Some(h) = &self.hand_id {
             config.runtime.hand_id = Some(h.clone());
@@ -103,6 +119,8 @@ pub struct RuntimeNode {
     // Ports. Field order is drop order: ports before the iceoryx2 node.
     input_sub: Subscriber<ipc::Service, Input, ()>,
     listener: Option<Listener<ipc::Service>>,
+    /// The listener's socket, for `ppoll`.
+    listener_fd: i32,
     command_pub: Publisher<ipc::Service, Command, ()>,
     posture_pub: Publisher<ipc::Service, Posture, ()>,
     status_pub: Publisher<ipc::Service, Status, ()>,
@@ -135,6 +153,7 @@ pub struct RuntimeNode {
     status_period_ns: u64,
     restart_pipeline: bool,
     grace_ns: u64,
+    spin_ns: u64,
     shared: Arc<Shared>,
     supervisor: Option<std::thread::JoinHandle<()>>,
     quiet: bool,
@@ -198,6 +217,11 @@ impl RuntimeNode {
             wire::INPUT_QOS.buffer,
         )?;
         let listener = crate::input_listener(&iox, &services, settings.wait)?;
+        // SAFETY: the descriptor is only polled, while `listener` (which owns it) lives.
+        let listener_fd = listener
+            .as_ref()
+            .map(|l| unsafe { l.file_descriptor().native_handle() })
+            .unwrap_or(-1);
         let command_pub = crate::publisher::<Command>(
             &iox,
             &services.command,
@@ -253,6 +277,7 @@ impl RuntimeNode {
             services,
             input_sub,
             listener,
+            listener_fd,
             command_pub,
             posture_pub,
             status_pub,
@@ -282,6 +307,7 @@ impl RuntimeNode {
             status_period_ns: (1e9 / settings.status_rate_hz) as u64,
             restart_pipeline: false,
             grace_ns: 0,
+            spin_ns: (settings.spin_before_s * 1e9) as u64,
             settings,
             shared,
             supervisor: None,
@@ -368,24 +394,56 @@ impl RuntimeNode {
         // the configured rate are answered on arrival and never raced by a timer step.
         let deadline = self.last_step_ns + self.period_ns + self.grace_ns;
         match self.settings.wait {
-            WaitMode::BusyPoll => loop {
-                if self.input_sub.has_samples().unwrap_or(true) {
-                    break;
-                }
-                if wire::monotonic_ns() >= deadline || stop() {
-                    break;
-                }
-                std::hint::spin_loop();
-            },
-            WaitMode::Blocking => {
-                let now = wire::monotonic_ns();
-                if let Some(l) = &self.listener {
-                    if now < deadline && !self.input_sub.has_samples().unwrap_or(true) {
-                        // An interrupted wait (a signal) simply ends the wait early.
-                        let _ = l.timed_wait(|_| {}, Duration::from_nanos(deadline - now));
-                    } else {
-                        let _ = l.try_wait(|_| {});
+            WaitMode::BusyPoll => {
+                let mut warmed = wire::monotonic_ns();
+                loop {
+                    if self.input_sub.has_samples().unwrap_or(true) {
+                        break;
                     }
+                    let now = wire::monotonic_ns();
+                    if now >= deadline || stop() {
+                        break;
+                    }
+                    if now - warmed > KEEP_WARM_NS {
+                        // Loan a command sample and give it back unsent: keeps the publish path
+                        // in cache (measured: p50 7 -> 3 us, p99 20 -> 10 us end to end here).
+                        let _ = self.command_pub.loan_uninit();
+                        warmed = now;
+                    }
+                    std::hint::spin_loop();
+                }
+            }
+            WaitMode::Blocking => {
+                // With `spin_before_s`, wake that long before the next input is due (one period
+                // after the last) and spin until it comes, for at most twice that long.
+                let (spin_from, spin_until) = if self.spin_ns > 0 && self.mode == Mode::Running {
+                    let from = (self.last_valid_ns + self.period_ns).saturating_sub(self.spin_ns);
+                    (from.min(deadline), (from + 2 * self.spin_ns).min(deadline))
+                } else {
+                    (deadline, deadline)
+                };
+                let mut warmed = 0;
+                while let Some(l) = &self.listener {
+                    if self.input_sub.has_samples().unwrap_or(true) || stop() {
+                        break;
+                    }
+                    let now = wire::monotonic_ns();
+                    if now >= deadline {
+                        break;
+                    }
+                    if now >= spin_from && now < spin_until {
+                        if now - warmed > KEEP_WARM_NS {
+                            let _ = self.command_pub.loan_uninit();
+                            warmed = now;
+                        }
+                        std::hint::spin_loop();
+                        continue;
+                    }
+                    let wake = if now < spin_from { spin_from } else { deadline };
+                    // Returns on an event (perhaps one left from an input already taken: the
+                    // loop then waits again), at `wake`, or early on a signal.
+                    wait_readable(self.listener_fd, wake - now);
+                    let _ = l.try_wait(|_| {});
                 }
             }
         }
@@ -570,6 +628,24 @@ impl Drop for RuntimeNode {
     fn drop(&mut self) {
         self.shared.stop.store(true, Ordering::Relaxed);
     }
+}
+
+/// Sleeps until `fd` is readable (an event arrived) or `timeout_ns` passed. `ppoll` keeps the
+/// timeout to the microsecond; the listener's own `timed_wait` is a socket receive timeout,
+/// which the kernel rounds up to scheduler ticks (a blocking node stepped at ~130 Hz, not
+/// 1 kHz, without inputs). Allocates nothing.
+fn wait_readable(fd: i32, timeout_ns: u64) {
+    let mut p = libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: (timeout_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (timeout_ns % 1_000_000_000) as libc::c_long,
+    };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask.
+    unsafe { libc::ppoll(&mut p, 1, &ts, std::ptr::null()) };
 }
 
 /// The values of a message as a `Vec` (for monitors and tests).

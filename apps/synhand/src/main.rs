@@ -151,6 +151,9 @@ enum Command {
         /// Override `[runtime] wait`: busy-poll or blocking.
         #[arg(long, value_parser = synhand::runtime::parse_wait)]
         wait: Option<synhand_core::WaitMode>,
+        /// Override `[runtime] spin_before_s` (blocking mode).
+        #[arg(long)]
+        spin_before: Option<f64>,
         /// Override `[pipeline] rate_hz`.
         #[arg(long)]
         rate: Option<f64>,
@@ -235,6 +238,9 @@ enum Command {
         sweep: Vec<f64>,
         #[arg(long, default_value_t = 1.0)]
         sweep_seconds: f64,
+        /// Also measure blocking mode with this `spin_before_s` (seconds; 0: don't).
+        #[arg(long, default_value_t = 3e-4)]
+        spin_before: f64,
         /// Only this wait mode.
         #[arg(long, value_parser = synhand::runtime::parse_wait)]
         wait: Option<synhand_core::WaitMode>,
@@ -1026,6 +1032,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Run {
             config,
             wait,
+            spin_before,
             rate,
             hand_id,
             prefix,
@@ -1033,6 +1040,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         } => {
             let o = synhand_runtime::node::NodeOverrides {
                 wait,
+                spin_before_s: spin_before,
                 rate_hz: rate,
                 hand_id,
                 prefix,
@@ -1086,6 +1094,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             rate,
             sweep,
             sweep_seconds,
+            spin_before,
             wait,
             json,
         } => {
@@ -1105,6 +1114,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 seconds,
                 sweep,
                 sweep_seconds,
+                spin_before_s: spin_before,
             };
             synhand::runtime::bench_runtime(&o, json)?;
         }

@@ -344,8 +344,13 @@ pub fn bench_runtime(opts: &BenchOptions, json: bool) -> Result<(), Error> {
     println!("end-to-end latency, input publish -> command receipt (the iceoryx2 echo answers with no pipeline: the transport alone):");
     for l in &r.latency {
         println!(
-            "  {:<10} {:<14} {:>6} Hz  {:>6} inputs ({} answered)  p50 {:>7.1} us  p99 {:>7.1} us  max {:>8.1} us  (input -> node step: p50 {:.1} us, p99 {:.1} us)",
-            format!("{:?}", l.mode), if l.echo { "iceoryx2 echo" } else { "synhand node" },
+            "  {:<10} {:<18} {:>6} Hz  {:>6} inputs ({} answered)  p50 {:>7.1} us  p99 {:>7.1} us  max {:>8.1} us  (input -> node step: p50 {:.1} us, p99 {:.1} us)",
+            format!("{:?}", l.mode),
+            match (l.echo, l.spin_before_us > 0.0) {
+                (true, _) => "iceoryx2 echo".to_string(),
+                (false, false) => "synhand node".to_string(),
+                (false, true) => format!("node, spin {:.0} us", l.spin_before_us),
+            },
             l.rate_hz, l.sent, l.answered, l.p50_us, l.p99_us, l.max_us,
             l.to_node_p50_us, l.to_node_p99_us
         );

@@ -225,9 +225,10 @@ fn bench_quick_prints_its_figures() {
     let figs = v["figures"].as_array().unwrap();
     assert_eq!(figs.len(), 9);
     assert!(figs.iter().all(|f| f["median_ns"].as_f64().unwrap() > 0.0));
-    assert!(figs
-        .iter()
-        .any(|f| f["name"].as_str().unwrap().starts_with("runtime: one node cycle")));
+    assert!(figs.iter().any(|f| f["name"]
+        .as_str()
+        .unwrap()
+        .starts_with("runtime: one node cycle")));
 }
 
 #[test]

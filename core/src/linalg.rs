@@ -258,6 +258,9 @@ pub struct PseudoInverseSolver {
     env: Vec<usize>,
     w: Vec<f64>,
     y: Vec<f64>,
+    /// The eigenvector estimate of the Gram matrix's smallest eigenvalue, kept between calls.
+    eig: Vec<f64>,
+    eig_warm: bool,
     /// How many solves took the SVD path (for tests and diagnostics).
     pub svd_solves: usize,
 }
@@ -289,6 +292,8 @@ impl PseudoInverseSolver {
             env: vec![0; k],
             w: vec![0.0; k],
             y: vec![0.0; k],
+            eig: (0..k).map(Self::generic_start).collect(),
+            eig_warm: false,
             svd_solves: 0,
         }
     }
@@ -340,10 +345,13 @@ impl PseudoInverseSolver {
                 .unwrap_or(first);
             self.span[i] = (first, last);
         }
-        // G = A Aᵀ (wide) or Aᵀ A (tall), plus λ² I, over overlapping spans only
+        // G = A Aᵀ (wide) or Aᵀ A (tall), plus λ² I, over overlapping spans only. Only the lower
+        // triangle is kept (nothing below reads the upper one), and the envelope of each row (its
+        // first nonzero) is noted on the way.
         let mut trace = 0.0;
         for i in 0..k {
             let (fi, li) = self.span[i];
+            self.env[i] = i;
             for j in 0..=i {
                 let (fj, lj) = self.span[j];
                 let (lo, hi) = (fi.max(fj), li.min(lj));
@@ -359,8 +367,10 @@ impl PseudoInverseSolver {
                     v += l2;
                     trace += v;
                 }
+                if v != 0.0 && self.env[i] == i && j < i {
+                    self.env[i] = j;
+                }
                 self.gram[i * k + j] = v;
-                self.gram[j * k + i] = v;
             }
         }
         // trace(G) ≥ λ_max: an upper bound keeps the conditioning test on the safe side.
@@ -368,18 +378,15 @@ impl PseudoInverseSolver {
         if !(lmax > 0.0 && lmax.is_finite()) {
             return None;
         }
-        let start = |i: usize| (1.7 * i as f64 + 0.3).sin() + 1.1;
         // The envelope of G: row i is zero left of `env[i]`; Cholesky keeps it, so every loop
-        // below starts there.
-        for i in 0..k {
-            self.env[i] = (0..=i).find(|&j| self.gram[i * k + j] != 0.0).unwrap_or(i);
+        // below starts there. Column j of the factor ends after the last row reaching it.
+        for j in 0..k {
+            self.col_end[j] = j + 1;
         }
-        for i in 0..k {
-            self.col_end[i] = (i + 1..k)
-                .rev()
-                .find(|&p| self.env[p] <= i)
-                .map(|p| p + 1)
-                .unwrap_or(i + 1);
+        for p in 0..k {
+            for j in self.env[p]..p {
+                self.col_end[j] = self.col_end[j].max(p + 1);
+            }
         }
         // Cholesky in place (lower triangle of `gram` becomes L)
         for j in 0..k {
@@ -393,13 +400,11 @@ impl PseudoInverseSolver {
             }
             let d = d.sqrt();
             self.gram[j * k + j] = d;
-            for i in j + 1..k {
+            // Rows outside the envelope hold zeros already (G is zero there, and Cholesky
+            // creates no fill outside the envelope).
+            for i in j + 1..self.col_end[j] {
                 let ei = self.env[i];
                 if ei > j {
-                    self.gram[i * k + j] = 0.0;
-                    continue;
-                }
-                if i >= self.col_end[j] {
                     continue;
                 }
                 let mut v = self.gram[i * k + j];
@@ -409,12 +414,12 @@ impl PseudoInverseSolver {
                 self.gram[i * k + j] = v / d;
             }
         }
-        // λ_min by inverse iteration
-        for i in 0..k {
-            self.y[i] = start(i + 7);
-        }
+        // λ_min by inverse iteration, from the last call's eigenvector estimate (consecutive
+        // control steps see nearly the same matrix, so two iterations from there are closer to
+        // λ_min than four from a fixed vector; the first call starts from a fixed generic one).
+        self.y[..k].copy_from_slice(&self.eig[..k]);
         let mut lmin = f64::INFINITY;
-        for _ in 0..4 {
+        for _ in 0..if self.eig_warm { 2 } else { 4 } {
             let norm = self.y.iter().map(|v| v * v).sum::<f64>().sqrt();
             for i in 0..k {
                 self.w[i] = self.y[i] / norm;
@@ -422,6 +427,16 @@ impl PseudoInverseSolver {
             self.chol_solve_w_into_y();
             let g = self.y.iter().map(|v| v * v).sum::<f64>().sqrt();
             lmin = 1.0 / g;
+        }
+        if lmin.is_finite() {
+            // Keep 1 % of the generic start in: on a block-diagonal Gram matrix the other blocks'
+            // components would otherwise decay step after step into subnormal numbers, whose
+            // arithmetic is ~100x slower (seen: the DLR/HIT II step went from 5 to 9 µs).
+            let norm = self.y.iter().map(|v| v * v).sum::<f64>().sqrt();
+            for i in 0..k {
+                self.eig[i] = self.y[i] / norm + 0.01 * Self::generic_start(i);
+            }
+            self.eig_warm = true;
         }
         if lmin < 1e-6 * lmax {
             return None;
@@ -445,6 +460,12 @@ impl PseudoInverseSolver {
             x[..k].copy_from_slice(&self.y[..k]);
         }
         Some(k)
+    }
+
+    /// The start of inverse iteration when nothing better is known: all components positive and
+    /// unequal, so no eigenvector is orthogonal to it by symmetry.
+    fn generic_start(i: usize) -> f64 {
+        (1.7 * (i + 7) as f64 + 0.3).sin() + 1.1
     }
 
     /// `y = (L Lᵀ)⁻¹ w` with the factor in `gram`'s lower triangle.

@@ -29,7 +29,7 @@
 //! hand: fingers along +y, palm facing −z); align a robot with the `base = { xyz, rpy }` field of
 //! its hand section.
 
-use crate::sphere::{min_enclosing_sphere, Sphere};
+use crate::sphere::{min_enclosing_sphere_ordered, Sphere};
 use faer::{Mat, MatRef};
 use nalgebra::Point3;
 use std::sync::Arc;
@@ -122,6 +122,9 @@ pub struct SphereMap {
     rhs: Vec<f64>,
     qdot_free: Vec<f64>,
     saturated: Vec<bool>,
+    /// Welzl's point orders, kept between steps (the last support first).
+    order_h: Vec<usize>,
+    order_r: Vec<usize>,
 }
 
 impl SphereMap {
@@ -167,6 +170,8 @@ impl SphereMap {
             rhs: vec![0.0; 3 * nr],
             qdot_free: vec![0.0; na_r],
             saturated: vec![false; na_r],
+            order_h: (0..nh).collect(),
+            order_r: (0..nr).collect(),
             source,
             target,
             params,
@@ -188,8 +193,10 @@ impl SphereMap {
         self.target
             .reference_kinematics(q_r, &mut self.p_r, self.j_r.as_mut())
             .map_err(herr)?;
-        let sh = min_enclosing_sphere(&self.p_h).ok_or_else(|| merr("no human sphere"))?;
-        let sr = min_enclosing_sphere(&self.p_r).ok_or_else(|| merr("no robot sphere"))?;
+        let sh = min_enclosing_sphere_ordered(&self.p_h, &mut self.order_h)
+            .ok_or_else(|| merr("no human sphere"))?;
+        let sr = min_enclosing_sphere_ordered(&self.p_r, &mut self.order_r)
+            .ok_or_else(|| merr("no robot sphere"))?;
         if !(sh.radius > 0.0) {
             return Err(merr(
                 "the source hand's reference points coincide: its virtual sphere has radius 0",

@@ -181,6 +181,19 @@ pub fn min_enclosing_sphere(points: &[Point3<f64>]) -> Option<Sphere> {
     Some(mtf(points, &mut order[..n], n, &mut support, 0))
 }
 
+/// The same sphere, starting from the point order `order` leaves behind: a permutation of
+/// `0..points.len()` that the move-to-front recursion updates, so that the last call's support
+/// points come first. Along a trajectory the support rarely changes and the recursion then
+/// finishes in one pass. The result is exact whatever the order.
+pub fn min_enclosing_sphere_ordered(points: &[Point3<f64>], order: &mut [usize]) -> Option<Sphere> {
+    let n = points.len();
+    if n == 0 || n > MAX_POINTS || order.len() != n {
+        return None;
+    }
+    let mut support = [Point3::origin(); 4];
+    Some(mtf(points, order, n, &mut support, 0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -216,6 +229,26 @@ mod tests {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         (*seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+
+    #[test]
+    fn ordered_start_gives_the_same_sphere() {
+        let pts: Vec<Point3<f64>> = (0..5)
+            .map(|i| {
+                let t = i as f64;
+                Point3::new((1.3 * t).sin(), (0.7 * t).cos(), 0.2 * t)
+            })
+            .collect();
+        let cold = min_enclosing_sphere(&pts).unwrap();
+        let mut order: Vec<usize> = vec![4, 2, 0, 3, 1];
+        for _ in 0..3 {
+            let warm = min_enclosing_sphere_ordered(&pts, &mut order).unwrap();
+            assert!((warm.radius - cold.radius).abs() < 1e-12);
+            assert!((warm.center - cold.center).norm() < 1e-12);
+            let mut sorted = order.clone();
+            sorted.sort();
+            assert_eq!(sorted, vec![0, 1, 2, 3, 4], "still a permutation");
+        }
     }
 
     #[test]

@@ -7,6 +7,7 @@ pub mod bench;
 pub mod demo;
 pub mod figures;
 pub mod io;
+pub mod muscle;
 pub mod runtime;
 pub mod show;
 

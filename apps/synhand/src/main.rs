@@ -256,11 +256,29 @@ enum Command {
         #[arg(long)]
         hand_id: String,
     },
+    /// The muscle model (Flavigné and Perdereau).
+    Muscle {
+        #[command(subcommand)]
+        what: MuscleCommand,
+    },
     /// Time the hot paths (build with --release).
     Bench {
         /// Fewer iterations (a smoke run).
         #[arg(long)]
         quick: bool,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum MuscleCommand {
+    /// Solve the primary synergy matrix (22 DoFs x 29 muscles) from its constraint file by LP,
+    /// and report which constraints bind.
+    Solve {
+        /// A constraint file (default: the shipped synergy-plugins/muscle/data/primary.toml).
+        #[arg(long)]
+        constraints: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -1123,6 +1141,9 @@ fn run(cli: Cli) -> Result<(), Error> {
             wait,
             hand_id,
         } => synhand::runtime::bench_echo(&config, wait, hand_id)?,
+        Command::Muscle {
+            what: MuscleCommand::Solve { constraints, json },
+        } => synhand::muscle::solve(constraints.as_deref(), json)?,
         Command::Bench { quick, json } => {
             let r = bench::run(&reg, quick)?;
             if json {

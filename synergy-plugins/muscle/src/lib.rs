@@ -7,9 +7,14 @@
 //!   the DoFs of a human-like hand (Table I), its coefficients solved by linear programming from
 //!   an editable constraint file, with a report of the constraints that bind.
 //!
-//! Still to come (issue 5): the second level (five grasp parameters → 29 activations, Eq. 5–7),
-//! the Feix taxonomy grasp database, contact-stopping execution and the Shadow remap.
+//! - [`secondary`]: the second level, five grasp parameters in [0, 1] → 29 activations
+//!   (Eq. 5–7), the `f_i(P)` in a data file.
+//!
+//! Still to come (issue 5): the `muscle` synergy source, the Feix taxonomy grasp database,
+//! contact-stopping execution and the Shadow remap.
 
 pub mod primary;
+pub mod secondary;
 
 pub use primary::{PrimaryConstraints, PrimaryError, PrimarySolution};
+pub use secondary::{check_parameters, ParameterError, SecondLevel, PARAMETERS};

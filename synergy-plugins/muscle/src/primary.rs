@@ -238,13 +238,15 @@ impl PrimaryConstraints {
                 let (sign, coef) = match sc.split_at(1) {
                     ("+", c) if !c.is_empty() => (1.0, c),
                     ("-", c) if !c.is_empty() => (-1.0, c),
-                    _ => return Err(at(
-                        d.terms.span().start,
-                        format!(
+                    _ => {
+                        return Err(at(
+                            d.terms.span().start,
+                            format!(
                             "DoF `{}`: `{sc}` must be a signed coefficient name such as -A1 or +C1",
                             d.name.get_ref()
                         ),
-                    )),
+                        ))
+                    }
                 };
                 let Some(mi) = muscles.iter().position(|m| m == muscle) else {
                     return Err(at(

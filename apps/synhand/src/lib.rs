@@ -25,6 +25,7 @@ pub fn registry() -> Registry {
         .add_plugin(&synhand_santello::SantelloPlugin)
         .add_plugin(&synhand_joint_map::JointMapPlugin)
         .add_plugin(&synhand_virtual_sphere::VirtualSpherePlugin)
-        .add_plugin(&synhand_gplvm::GplvmPlugin);
+        .add_plugin(&synhand_gplvm::GplvmPlugin)
+        .add_plugin(&synhand_muscle::MusclePlugin);
     r
 }

@@ -10,11 +10,75 @@
 //! - [`secondary`]: the second level, five grasp parameters in [0, 1] → 29 activations
 //!   (Eq. 5–7), the `f_i(P)` in a data file.
 //!
-//! Still to come (issue 5): the `muscle` synergy source, the Feix taxonomy grasp database,
-//! contact-stopping execution and the Shadow remap.
+//! - [`source`]: the `muscle` synergy source on the shipped Shadow hand (the remap of the 22
+//!   DoFs onto its actuators, J1 + J2 coupled as the paper does).
+//!
+//! Still to come (issue 5): the Feix taxonomy grasp database and contact-stopping execution.
+//!
+//! ```toml
+//! [source]
+//! hand = "shadow"
+//! [synergy]
+//! method = "muscle"
+//! constraints = "my-primary.toml"    # optional: default, the shipped data/primary.toml
+//! functions = "my-secondary.toml"    # optional: default, the shipped data/secondary.toml
+//! ```
 
 pub mod primary;
 pub mod secondary;
+pub mod source;
 
 pub use primary::{PrimaryConstraints, PrimaryError, PrimarySolution};
 pub use secondary::{check_parameters, ParameterError, SecondLevel, PARAMETERS};
+
+use serde::{Deserialize, Serialize};
+use synhand_core::registry::{Plugin, Registry, SynergyContext};
+use synhand_core::SynergySource;
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MuscleParams {
+    /// A primary constraint file (relative to the config), instead of the shipped one.
+    #[serde(default)]
+    constraints: Option<String>,
+    /// A second-level function file, instead of the shipped one.
+    #[serde(default)]
+    functions: Option<String>,
+}
+
+/// Registers the `muscle` synergy source.
+pub struct MusclePlugin;
+
+impl Plugin for MusclePlugin {
+    fn build(&self, registry: &mut Registry) {
+        registry.register_synergy(
+            "muscle",
+            "learning-free two-level muscle model (Flavigne & Perdereau): 5 grasp parameters -> 29 muscles -> 22 DoFs -> Shadow",
+            Box::new(|ctx: &SynergyContext<'_>| {
+                let p: MuscleParams = ctx.section.params()?;
+                let primary = match &p.constraints {
+                    Some(f) => PrimaryConstraints::load(&ctx.section.resolve_path(f)),
+                    None => PrimaryConstraints::shipped(),
+                }
+                .map_err(|e| ctx.section.error("constraints", e.to_string()))?;
+                let second = match &p.functions {
+                    Some(f) => {
+                        let path = ctx.section.resolve_path(f);
+                        std::fs::read_to_string(&path)
+                            .map_err(|e| PrimaryError {
+                                file: path.clone(),
+                                line: None,
+                                message: format!("cannot read it: {e}"),
+                            })
+                            .and_then(|t| SecondLevel::parse(&t, &path, &primary.muscles))
+                    }
+                    None => SecondLevel::shipped(&primary.muscles),
+                }
+                .map_err(|e| ctx.section.error("functions", e.to_string()))?;
+                let s = source::MuscleSource::new(primary, second, ctx.hand.as_ref())
+                    .map_err(|m| ctx.section.name_error(m))?;
+                Ok(Box::new(s) as Box<dyn SynergySource>)
+            }),
+        );
+    }
+}

@@ -282,6 +282,17 @@ enum MuscleCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The 33 Feix taxonomy grasps through the muscle model on Shadow: a posture table (CSV) and
+    /// a contact sheet (SVG).
+    Grasps {
+        #[arg(short, long, default_value = "out/grasps")]
+        output: PathBuf,
+        /// `azimuth,elevation` in degrees.
+        #[arg(long, default_value = "30,25", allow_hyphen_values = true)]
+        view: String,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -1144,6 +1155,9 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Muscle {
             what: MuscleCommand::Solve { constraints, json },
         } => synhand::muscle::solve(constraints.as_deref(), json)?,
+        Command::Muscle {
+            what: MuscleCommand::Grasps { output, view, json },
+        } => synhand::muscle::grasps(&output, &view, json)?,
         Command::Bench { quick, json } => {
             let r = bench::run(&reg, quick)?;
             if json {

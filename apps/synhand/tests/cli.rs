@@ -386,3 +386,23 @@ fn a_table_hand_fits_synergies_to_a_recording_without_a_hand_model() {
         "{shown}"
     );
 }
+
+#[test]
+fn muscle_solve_reports_binding_constraints_and_grasps_export_33_postures() {
+    let out = ok(&["muscle", "solve", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["violations"], 0);
+    assert!(!v["binding"].as_array().unwrap().is_empty());
+    assert_eq!(v["matrix_rad"].as_array().unwrap().len(), 22);
+    let d = tmp("grasps");
+    ok(&["muscle", "grasps", "-o", d.to_str().unwrap()]);
+    let csv = std::fs::read_to_string(d.join("grasps.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 34, "a header and 33 grasps");
+    assert!(csv
+        .lines()
+        .nth(14)
+        .unwrap()
+        .starts_with("14,tripod,1,0.25,1,1,0.2,"));
+    let svg = std::fs::read_to_string(d.join("grasps.svg")).unwrap();
+    assert!(svg.contains("14. Tripod"));
+}

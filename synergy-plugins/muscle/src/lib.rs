@@ -13,7 +13,10 @@
 //! - [`source`]: the `muscle` synergy source on the shipped Shadow hand (the remap of the 22
 //!   DoFs onto its actuators, J1 + J2 coupled as the paper does).
 //!
-//! Still to come (issue 5): the Feix taxonomy grasp database and contact-stopping execution.
+//! - [`taxonomy`]: the 33 Feix grasps with their five parameters (one rule per parameter), and
+//!   requests (a grasp id, name or raw parameters, plus an optional contact scheme).
+//!
+//! Still to come (issue 5): contact-stopping execution against an object.
 //!
 //! ```toml
 //! [source]
@@ -27,6 +30,7 @@
 pub mod primary;
 pub mod secondary;
 pub mod source;
+pub mod taxonomy;
 
 pub use primary::{PrimaryConstraints, PrimaryError, PrimarySolution};
 pub use secondary::{check_parameters, ParameterError, SecondLevel, PARAMETERS};

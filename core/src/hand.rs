@@ -92,6 +92,17 @@ pub struct ReferencePoint {
     pub offset: [f64; 3],
 }
 
+/// One finger of a hand at some posture (see [`HandKinematics::finger_chains`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FingerChain {
+    /// The reference point at its tip.
+    pub reference_point: usize,
+    /// Actuators that move this finger and no other.
+    pub actuators: Vec<usize>,
+    /// Joint origins from the first of its own joints, then the reference point.
+    pub points: Vec<Point3<f64>>,
+}
+
 /// A hand model: joints, actuators, couplings, reference points, forward kinematics and Jacobian.
 ///
 /// Implementations must not allocate in [`reference_positions`](Self::reference_positions) or
@@ -129,6 +140,14 @@ pub trait HandKinematics: Send + Sync {
     /// child), in the base frame, metres. Empty for hands known only through their reference
     /// points or joints. Allocates; not for control loops.
     fn skeleton(&self, _q_a: &[f64]) -> Result<Vec<[Point3<f64>; 2]>, HandError> {
+        Ok(Vec::new())
+    }
+
+    /// Each finger at `q_a`, for contact checks: the actuators that move it alone and the chain
+    /// of points (base frame, metres) from its first own joint to its reference point. One per
+    /// reference point; empty for hands without a kinematic tree. Allocates; not for control
+    /// loops.
+    fn finger_chains(&self, _q_a: &[f64]) -> Result<Vec<FingerChain>, HandError> {
         Ok(Vec::new())
     }
 

@@ -17,6 +17,7 @@
 //! Units are SI inside: radians, metres, seconds.
 
 pub mod config;
+pub mod contact;
 pub mod error;
 pub mod hand;
 pub mod linalg;
@@ -34,7 +35,8 @@ pub mod wire;
 pub use config::{Config, InitialPosture, NamedPosture, Section, SectionKind};
 pub use error::{ConfigError, Error, HandError, MappingError, StepError, SynergyError};
 pub use hand::{
-    ActuatorInfo, Coupling, HandKinematics, JointInfo, JointKind, JointSpaceHand, ReferencePoint,
+    ActuatorInfo, Coupling, FingerChain, HandKinematics, JointInfo, JointKind, JointSpaceHand,
+    ReferencePoint,
 };
 pub use linear::{LinearSynergies, LinearSynergiesModel};
 pub use mapping::{MappingStrategy, SourceMotion};

@@ -650,6 +650,46 @@ impl HandKinematics for KinematicTree {
         Ok(segs)
     }
 
+    fn finger_chains(&self, q_a: &[f64]) -> Result<Vec<crate::hand::FingerChain>, HandError> {
+        check_positions_args(self, q_a, self.paths.len())?;
+        // How many paths each actuator moves: a finger's own actuators move one.
+        let mut uses = vec![0usize; self.actuators.len()];
+        for path in &self.paths {
+            let mut seen = vec![false; self.actuators.len()];
+            for s in &path.segments {
+                seen[s.motion.coupling.actuator] = true;
+            }
+            for (u, s) in uses.iter_mut().zip(seen) {
+                *u += s as usize;
+            }
+        }
+        let mut out = Vec::with_capacity(self.paths.len());
+        for (i, path) in self.paths.iter().enumerate() {
+            let mut t = self.base;
+            let mut points = Vec::new();
+            let mut actuators = Vec::new();
+            for s in &path.segments {
+                t *= s.pre;
+                let a = s.motion.coupling.actuator;
+                if uses[a] == 1 {
+                    if !actuators.contains(&a) {
+                        actuators.push(a);
+                    }
+                    points.push(Point3::from(t.translation.vector));
+                }
+                let q = s.motion.coupling.apply(q_a[a]);
+                t *= joint_motion(s.motion.kind, &s.motion.axis, q);
+            }
+            points.push(t * (path.tail * path.offset));
+            out.push(crate::hand::FingerChain {
+                reference_point: i,
+                actuators,
+                points,
+            });
+        }
+        Ok(out)
+    }
+
     fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
         check_positions_args(self, q_a, out.len())?;
         for (path, o) in self.paths.iter().zip(out.iter_mut()) {

@@ -110,3 +110,93 @@ fn a_program_of_parameter_steps_plays_and_reaches_its_targets() {
         }
     }
 }
+
+/// The fingers of the Shadow hand: one chain per fingertip, each with its own actuators only.
+#[test]
+fn shadow_fingers_have_their_own_actuators() {
+    let p = pipeline();
+    let hand = p.source_hand();
+    let q = vec![0.0; hand.n_actuators()];
+    let chains = hand.finger_chains(&q).unwrap();
+    assert_eq!(chains.len(), 5);
+    for c in &chains {
+        let names: Vec<&str> = c
+            .actuators
+            .iter()
+            .map(|&a| hand.actuators()[a].name.as_str())
+            .collect();
+        assert!(
+            !names.iter().any(|n| n.starts_with("WR")),
+            "the wrist is shared: {names:?}"
+        );
+        let prefix = &names[0][..2];
+        assert!(names.iter().all(|n| n.starts_with(prefix)), "{names:?}");
+        assert!(c.points.len() >= 4, "{names:?}: {} points", c.points.len());
+    }
+}
+
+/// Closing the hand by the closure parameter onto a small sphere in the index finger's way: the
+/// index stops at first contact, the little finger does not touch and closes fully.
+#[test]
+fn a_finger_stops_at_its_first_contact_and_the_others_close_on() {
+    use synhand_core::contact::{close_until_contact, Object, Shape};
+    let mut p = pipeline();
+    let hand = p.source_hand().clone();
+    let n = hand.n_actuators();
+    let params = |s: f64| [0.0, 1.0, 0.5, s, 0.5];
+    // Where the index fingertip is halfway through the closing.
+    let mut cmd = vec![0.0; n];
+    p.step(&params(0.5), &mut cmd).unwrap();
+    let chains = hand.finger_chains(p.source_posture()).unwrap();
+    let index = chains
+        .iter()
+        .find(|c| hand.actuators()[c.actuators[0]].name.starts_with("FF"))
+        .unwrap();
+    let tip = *index.points.last().unwrap();
+    let object = Object::new(
+        Shape::Sphere { radius: 0.006 },
+        nalgebra::Isometry3::translation(tip.x, tip.y, tip.z),
+    )
+    .unwrap();
+    let mut q_open = vec![0.0; n];
+    let closing = close_until_contact(hand.as_ref(), &object, 0.008, 100, |s, q| {
+        p.reset();
+        p.step(&params(s), &mut q_open).unwrap();
+        q.copy_from_slice(p.source_posture());
+    })
+    .unwrap();
+    let finger = |prefix: &str| {
+        chains
+            .iter()
+            .position(|c| hand.actuators()[c.actuators[0]].name.starts_with(prefix))
+            .unwrap()
+    };
+    let (ff, lf) = (finger("FF"), finger("LF"));
+    assert!(closing.touched[ff], "{:?}", closing.touched);
+    assert!(!closing.touched[lf], "{:?}", closing.touched);
+    let stop = closing.stopped_at[ff].unwrap();
+    assert!(
+        stop > 10 && stop <= 55,
+        "the index stops before or at halfway, at sample {stop}"
+    );
+    // The index is held where it stopped, short of full closure; the little finger closed fully.
+    p.reset();
+    p.step(&params(1.0), &mut cmd).unwrap();
+    let closed = p.source_posture().to_vec();
+    let j3 = |name: &str| {
+        hand.actuators()
+            .iter()
+            .position(|a| a.name == name)
+            .unwrap()
+    };
+    assert!(closing.posture[j3("FFJ3")] < closed[j3("FFJ3")] - 0.1);
+    assert!((closing.posture[j3("LFJ3")] - closed[j3("LFJ3")]).abs() < 1e-12);
+    // And the stopped finger's capsules do not penetrate the object.
+    let after = hand.finger_chains(&closing.posture).unwrap();
+    let d = after[ff]
+        .points
+        .windows(2)
+        .map(|w| object.segment_distance(&w[0], &w[1]))
+        .fold(f64::INFINITY, f64::min);
+    assert!(d > 0.0, "the index penetrates by {d}");
+}

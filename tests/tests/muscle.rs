@@ -200,3 +200,55 @@ fn a_finger_stops_at_its_first_contact_and_the_others_close_on() {
         .fold(f64::INFINITY, f64::min);
     assert!(d > 0.0, "the index penetrates by {d}");
 }
+
+/// Execution reports which digits touched against the contact scheme.
+#[test]
+fn execution_reports_the_touching_digits_against_the_contact_scheme() {
+    use synhand_core::contact::{Object, Shape};
+    use synhand_muscle::taxonomy::{Digit, Request, Target};
+    let mut p = pipeline();
+    let hand = p.source_hand().clone();
+    let target = [0.0, 1.0, 0.5, 1.0, 0.5];
+    let mut cmd = vec![0.0; hand.n_actuators()];
+    p.step(&[0.0, 1.0, 0.5, 0.5, 0.5], &mut cmd).unwrap();
+    let chains = hand.finger_chains(p.source_posture()).unwrap();
+    let index = chains
+        .iter()
+        .find(|c| {
+            synhand_muscle::execution::shadow_digit(hand.as_ref(), &c.actuators)
+                == Some(Digit::Index)
+        })
+        .unwrap();
+    let tip = *index.points.last().unwrap();
+    let object = Object::new(
+        Shape::Sphere { radius: 0.006 },
+        nalgebra::Isometry3::translation(tip.x, tip.y, tip.z),
+    )
+    .unwrap();
+    let start = [0.0, 1.0, 0.5, 0.0, 0.5];
+    let run = |p: &mut Pipeline, contact: Vec<Digit>| {
+        let r = Request {
+            target: Target::Parameters(target),
+            contact: Some(contact),
+        }
+        .resolve()
+        .unwrap();
+        synhand_muscle::execution::execute(p, &start, &r, &object, 100).unwrap()
+    };
+    let ok = run(&mut p, vec![Digit::Index]);
+    assert_eq!(ok.touched, vec![Digit::Index]);
+    assert!(ok.success);
+    let fail = run(&mut p, vec![Digit::Thumb, Digit::Index]);
+    assert!(!fail.success, "the thumb never reached the small sphere");
+    assert_eq!(fail.expected, vec![Digit::Thumb, Digit::Index]);
+    // A bad start is an error that names it.
+    let r = Request {
+        target: Target::Grasp("tripod".into()),
+        contact: None,
+    }
+    .resolve()
+    .unwrap();
+    let e = synhand_muscle::execution::execute(&mut p, &[2.0, 0.0, 0.0, 0.0, 0.0], &r, &object, 10)
+        .unwrap_err();
+    assert!(e.contains("`power` = 2"), "{e}");
+}

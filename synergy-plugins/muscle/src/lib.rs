@@ -16,7 +16,11 @@
 //! - [`taxonomy`]: the 33 Feix grasps with their five parameters (one rule per parameter), and
 //!   requests (a grasp id, name or raw parameters, plus an optional contact scheme).
 //!
-//! Still to come (issue 5): contact-stopping execution against an object.
+//! - [`execution`]: a request executed from the current parameters by linear interpolation, each
+//!   finger stopping at its first contact with an object primitive; which digits touched against
+//!   the contact scheme.
+//!
+//! Still to come (issue 5): the paper's §IV grasps against the can as tests.
 //!
 //! ```toml
 //! [source]
@@ -27,6 +31,7 @@
 //! functions = "my-secondary.toml"    # optional: default, the shipped data/secondary.toml
 //! ```
 
+pub mod execution;
 pub mod primary;
 pub mod secondary;
 pub mod source;

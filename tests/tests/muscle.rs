@@ -135,29 +135,39 @@ fn shadow_fingers_have_their_own_actuators() {
     }
 }
 
-/// Closing the hand by the closure parameter onto a small sphere in the index finger's way: the
-/// index stops at first contact, the little finger does not touch and closes fully.
-#[test]
-fn a_finger_stops_at_its_first_contact_and_the_others_close_on() {
-    use synhand_core::contact::{close_until_contact, Object, Shape};
-    let mut p = pipeline();
+/// A 6 mm sphere where the index fingertip is halfway through closing the hand with
+/// parameters [0, 1, 0.5, closure, 0.5].
+fn sphere_in_the_index_path(p: &mut Pipeline) -> synhand_core::contact::Object {
+    use synhand_core::contact::{Object, Shape};
     let hand = p.source_hand().clone();
-    let n = hand.n_actuators();
-    let params = |s: f64| [0.0, 1.0, 0.5, s, 0.5];
-    // Where the index fingertip is halfway through the closing.
-    let mut cmd = vec![0.0; n];
-    p.step(&params(0.5), &mut cmd).unwrap();
+    let mut cmd = vec![0.0; hand.n_actuators()];
+    p.reset();
+    p.step(&[0.0, 1.0, 0.5, 0.5, 0.5], &mut cmd).unwrap();
     let chains = hand.finger_chains(p.source_posture()).unwrap();
     let index = chains
         .iter()
         .find(|c| hand.actuators()[c.actuators[0]].name.starts_with("FF"))
         .unwrap();
     let tip = *index.points.last().unwrap();
-    let object = Object::new(
+    Object::new(
         Shape::Sphere { radius: 0.006 },
         nalgebra::Isometry3::translation(tip.x, tip.y, tip.z),
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// Closing the hand by the closure parameter onto a small sphere in the index finger's way: the
+/// index stops at first contact, the little finger does not touch and closes fully.
+#[test]
+fn a_finger_stops_at_its_first_contact_and_the_others_close_on() {
+    use synhand_core::contact::close_until_contact;
+    let mut p = pipeline();
+    let hand = p.source_hand().clone();
+    let n = hand.n_actuators();
+    let params = |s: f64| [0.0, 1.0, 0.5, s, 0.5];
+    let object = sphere_in_the_index_path(&mut p);
+    let mut cmd = vec![0.0; n];
+    let chains = hand.finger_chains(&vec![0.0; n]).unwrap();
     let mut q_open = vec![0.0; n];
     let closing = close_until_contact(hand.as_ref(), &object, 0.008, 100, |s, q| {
         p.reset();
@@ -204,27 +214,10 @@ fn a_finger_stops_at_its_first_contact_and_the_others_close_on() {
 /// Execution reports which digits touched against the contact scheme.
 #[test]
 fn execution_reports_the_touching_digits_against_the_contact_scheme() {
-    use synhand_core::contact::{Object, Shape};
     use synhand_muscle::taxonomy::{Digit, Request, Target};
     let mut p = pipeline();
-    let hand = p.source_hand().clone();
     let target = [0.0, 1.0, 0.5, 1.0, 0.5];
-    let mut cmd = vec![0.0; hand.n_actuators()];
-    p.step(&[0.0, 1.0, 0.5, 0.5, 0.5], &mut cmd).unwrap();
-    let chains = hand.finger_chains(p.source_posture()).unwrap();
-    let index = chains
-        .iter()
-        .find(|c| {
-            synhand_muscle::execution::shadow_digit(hand.as_ref(), &c.actuators)
-                == Some(Digit::Index)
-        })
-        .unwrap();
-    let tip = *index.points.last().unwrap();
-    let object = Object::new(
-        Shape::Sphere { radius: 0.006 },
-        nalgebra::Isometry3::translation(tip.x, tip.y, tip.z),
-    )
-    .unwrap();
+    let object = sphere_in_the_index_path(&mut p);
     let start = [0.0, 1.0, 0.5, 0.0, 0.5];
     let run = |p: &mut Pipeline, contact: Vec<Digit>| {
         let r = Request {

@@ -672,11 +672,7 @@ impl Config {
 
     /// A config error at a `[pipeline]` field.
     pub fn pipeline_error(&self, field: &str, message: impl Into<String>) -> ConfigError {
-        self.doc.error_at(
-            find_field_span(&self.doc.text, "pipeline", field),
-            Some(format!("pipeline.{field}")),
-            message,
-        )
+        self.field_error("pipeline", field, message)
     }
 
     /// A config error at a field of `[runtime]`, `[sim]` or another top-level section.

@@ -499,6 +499,18 @@ pub enum WireError {
     },
 }
 
+fn service_error(service: &str, message: String) -> WireError {
+    WireError::Service {
+        service: service.to_string(),
+        message,
+    }
+}
+
+fn service_name(service: &str) -> Result<ServiceName, WireError> {
+    ServiceName::new(service)
+        .map_err(|e| service_error(service, format!("not a valid service name ({e:?})")))
+}
+
 /// A publish-subscribe builder with `qos` (safe overflow: the oldest sample is overwritten).
 fn pubsub<T: Debug + ZeroCopySend>(
     node: &Node<ipc::Service>,
@@ -522,12 +534,8 @@ pub fn open_service<T: Debug + ZeroCopySend>(
     layout: &Layout,
     qos: Qos,
 ) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, WireError> {
-    let err = |message: String| WireError::Service {
-        service: service.to_string(),
-        message,
-    };
-    let sn =
-        ServiceName::new(service).map_err(|e| err(format!("not a valid service name ({e:?})")))?;
+    let err = |message: String| service_error(service, message);
+    let sn = service_name(service)?;
     let builder = || pubsub::<T>(node, &sn, qos);
     match builder().open_or_create_with_attributes(&layout.verifier(service)?) {
         Ok(f) => Ok(f),
@@ -562,12 +570,8 @@ pub fn open_existing<T: Debug + ZeroCopySend>(
     service: &str,
     qos: Qos,
 ) -> Result<Option<(publish_subscribe::PortFactory<ipc::Service, T, ()>, Layout)>, WireError> {
-    let err = |message: String| WireError::Service {
-        service: service.to_string(),
-        message,
-    };
-    let sn =
-        ServiceName::new(service).map_err(|e| err(format!("not a valid service name ({e:?})")))?;
+    let err = |message: String| service_error(service, message);
+    let sn = service_name(service)?;
     let f = match pubsub::<T>(node, &sn, qos).open() {
         Ok(f) => f,
         Err(PublishSubscribeOpenError::DoesNotExist) => return Ok(None),
@@ -586,17 +590,9 @@ pub fn open_existing<T: Debug + ZeroCopySend>(
     let len = get("synhand.len")
         .and_then(|n| n.parse().ok())
         .ok_or_else(|| missing("synhand.len"))?;
-    let kind = get("synhand.kind").and_then(|k| {
-        [
-            InputKind::SynergyCoordinates,
-            InputKind::GraspParameters,
-            InputKind::ObjectFeatures,
-            InputKind::EmgSample,
-        ]
-        .into_iter()
-        .map(input_kind_name)
-        .find(|n| *n == k)
-    });
+    let kind = get("synhand.kind")
+        .and_then(|k| input_kind_from_name(&k))
+        .map(input_kind_name);
     Ok(Some((
         f,
         Layout {
@@ -618,7 +614,7 @@ pub fn schema_layout(hand_id: &str) -> Layout {
     Layout::new(hand_id, &["schema"])
 }
 
-/// The input kind of a wire code.
+/// The input kind of a `synhand.kind` name.
 pub fn input_kind_from_name(name: &str) -> Option<InputKind> {
     [
         InputKind::SynergyCoordinates,
@@ -635,12 +631,8 @@ pub fn open_event(
     node: &Node<ipc::Service>,
     service: &str,
 ) -> Result<event::PortFactory<ipc::Service>, WireError> {
-    let err = |message: String| WireError::Service {
-        service: service.to_string(),
-        message,
-    };
-    let sn =
-        ServiceName::new(service).map_err(|e| err(format!("not a valid service name ({e:?})")))?;
+    let err = |message: String| service_error(service, message);
+    let sn = service_name(service)?;
     node.service_builder(&sn)
         .event()
         .max_notifiers(8)

@@ -404,12 +404,7 @@ impl RuntimeNode {
                     if now >= deadline || stop() {
                         break;
                     }
-                    if now - warmed > KEEP_WARM_NS {
-                        // Loan a command sample and give it back unsent: keeps the publish path
-                        // in cache (measured: p50 7 -> 3 us, p99 20 -> 10 us end to end here).
-                        let _ = self.command_pub.loan_uninit();
-                        warmed = now;
-                    }
+                    self.keep_warm(now, &mut warmed);
                     std::hint::spin_loop();
                 }
             }
@@ -432,10 +427,7 @@ impl RuntimeNode {
                         break;
                     }
                     if now >= spin_from && now < spin_until {
-                        if now - warmed > KEEP_WARM_NS {
-                            let _ = self.command_pub.loan_uninit();
-                            warmed = now;
-                        }
+                        self.keep_warm(now, &mut warmed);
                         std::hint::spin_loop();
                         continue;
                     }
@@ -498,6 +490,17 @@ impl RuntimeNode {
         self.shared.store(self.mode as u32, &self.counters);
         self.last_step_ns = t0;
         Ok(kind)
+    }
+
+    /// While spinning: every [`KEEP_WARM_NS`] since `warmed`, loan a command sample and give it
+    /// back unsent, which keeps the publish path in cache (measured: p50 7 -> 3 us, p99 20 ->
+    /// 10 us end to end on the development VM).
+    #[inline]
+    fn keep_warm(&self, now: u64, warmed: &mut u64) {
+        if now - *warmed > KEEP_WARM_NS {
+            let _ = self.command_pub.loan_uninit();
+            *warmed = now;
+        }
     }
 
     /// Checks one input; copies it into `self.input` when valid. No allocation.

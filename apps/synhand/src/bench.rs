@@ -54,10 +54,6 @@ fn time(name: &str, calls: usize, mut f: impl FnMut()) -> Figure {
 
 /// The CPU model, from /proc/cpuinfo.
 pub fn cpu_model() -> String {
-    machine()
-}
-
-fn machine() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {
@@ -267,7 +263,7 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
         calls,
     )?);
     Ok(BenchReport {
-        machine: machine(),
+        machine: cpu_model(),
         cores: std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1),

@@ -119,9 +119,7 @@ fn mode(m: &Monitor) -> Option<Mode> {
     m.status().and_then(|s| Mode::from_code(s.mode))
 }
 
-fn values(v: &synhand_core::wire::Values) -> Vec<f64> {
-    v.get().unwrap().to_vec()
-}
+use synhand_runtime::node::values;
 
 /// Writes a CSV: `ramp` rows from 0 to `z`, then `hold` rows at `z`.
 fn grasp_csv(path: &Path, z: &[f64], ramp: usize, hold: usize) -> Vec<Vec<f64>> {

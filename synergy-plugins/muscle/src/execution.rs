@@ -58,7 +58,7 @@ pub fn execute(
         SHADOW_FINGER_RADIUS,
         samples,
         |s, q| {
-            let p: Vec<f64> = (0..5).map(|k| from[k] + s * (to[k] - from[k])).collect();
+            let p: [f64; 5] = std::array::from_fn(|k| from[k] + s * (to[k] - from[k]));
             pipeline.reset();
             match pipeline.step(&p, &mut cmd) {
                 Ok(_) => q.copy_from_slice(pipeline.source_posture()),

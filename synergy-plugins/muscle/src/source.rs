@@ -51,8 +51,6 @@ pub struct MuscleSource {
     second: SecondLevel,
     takes: Vec<Take>,
     limits: Vec<[f64; 2]>,
-    a: [f64; 29],
-    q22: [f64; 22],
 }
 
 impl MuscleSource {
@@ -163,8 +161,6 @@ impl MuscleSource {
             matrix,
             second,
             takes,
-            a: [0.0; 29],
-            q22: [0.0; 22],
         })
     }
 
@@ -185,22 +181,17 @@ impl MuscleSource {
         }
     }
 
-    /// Parameters → Shadow posture, with caller-provided buffers (no allocation).
-    fn posture_into(
-        &self,
-        p: &[f64],
-        a: &mut [f64; 29],
-        q22: &mut [f64; 22],
-        q: &mut [f64],
-    ) -> Result<(), SynergyError> {
+    /// Parameters → Shadow posture (stack buffers only: no allocation).
+    fn posture_into(&self, p: &[f64], q: &mut [f64]) -> Result<(), SynergyError> {
+        let (mut a, mut q22) = ([0.0; 29], [0.0; 22]);
         self.second
-            .activations(p, a)
+            .activations(p, &mut a)
             .map_err(|e| SynergyError::Fit {
                 source_name: "muscle".into(),
                 message: e.to_string(),
             })?;
-        self.matrix.posture(&self.primary, a, q22);
-        self.remap(q22, q);
+        self.matrix.posture(&self.primary, &a, &mut q22);
+        self.remap(&q22, q);
         Ok(())
     }
 }
@@ -231,17 +222,13 @@ impl SynergySource for MuscleSource {
         z: &mut [f64],
         posture: &mut [f64],
     ) -> Result<(), SynergyError> {
-        let (mut a, mut q22) = (self.a, self.q22);
-        self.posture_into(input, &mut a, &mut q22, posture)?;
-        self.a = a;
-        self.q22 = q22;
+        self.posture_into(input, posture)?;
         z.copy_from_slice(input);
         Ok(())
     }
 
     fn synergy_matrix(&self, z: &[f64], mut s: MatMut<'_, f64>) -> Result<(), SynergyError> {
         let n = self.takes.len();
-        let (mut a, mut q22) = ([0.0; 29], [0.0; 22]);
         let (mut qp, mut qm) = ([0.0; MAX_ACTUATORS], [0.0; MAX_ACTUATORS]);
         let mut p = [0.0; 5];
         let h = 1e-4;
@@ -249,9 +236,9 @@ impl SynergySource for MuscleSource {
             p.copy_from_slice(&z[..5]);
             let (lo, hi) = ((z[k] - h).max(0.0), (z[k] + h).min(1.0));
             p[k] = hi;
-            self.posture_into(&p, &mut a, &mut q22, &mut qp[..n])?;
+            self.posture_into(&p, &mut qp[..n])?;
             p[k] = lo;
-            self.posture_into(&p, &mut a, &mut q22, &mut qm[..n])?;
+            self.posture_into(&p, &mut qm[..n])?;
             for r in 0..n {
                 s[(r, k)] = (qp[r] - qm[r]) / (hi - lo);
             }

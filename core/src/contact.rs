@@ -3,8 +3,10 @@
 //! by anything else that closes a hand on an object (the grasp net's generator,
 //! `close-until-contact` steps).
 //!
-//! Fingers are capsules: each segment of a [`FingerChain`](crate::hand::FingerChain) swept by a
-//! radius. Objects are a sphere, a finite cylinder or a box at a pose in the hand's base frame.
+//! Fingers are capsules: each piece of a [`FingerChain`](crate::hand::FingerChain) swept by its
+//! radius — the hand's collision geometry where the model gives one (a URDF link's cylinder,
+//! capsule or sphere), else the nearest known radius on the same finger, else a default the
+//! caller gives ([`FingerChain::capsule_radii`](crate::hand::FingerChain::capsule_radii)). Objects are a sphere, a finite cylinder or a box at a pose in the hand's base frame.
 //! Distances are exact for points ([`Object::signed_distance`]); a segment's distance is the
 //! smallest over [`SEGMENT_SAMPLES`] points along it plus its ends, which is within
 //! `length / (2 · (SEGMENT_SAMPLES − 1))` of the exact value (under 1 mm for a 5 cm phalanx).
@@ -79,11 +81,20 @@ impl Object {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Whether a chain of capsules of `radius` touches (or penetrates) the object.
-    pub fn touches(&self, points: &[Point3<f64>], radius: f64) -> bool {
+    /// Whether a chain of capsules touches (or penetrates) the object: piece `k` runs from
+    /// `points[k]` to `points[k + 1]` with radius `radii[k]`.
+    pub fn touches(&self, points: &[Point3<f64>], radii: &[f64]) -> bool {
+        self.clearance(points, radii) <= 0.0
+    }
+
+    /// The smallest gap between a chain of capsules and the object's surface (negative: the
+    /// deepest penetration), metres; `+∞` for a chain of fewer than two points.
+    pub fn clearance(&self, points: &[Point3<f64>], radii: &[f64]) -> f64 {
         points
             .windows(2)
-            .any(|w| self.segment_distance(&w[0], &w[1]) <= radius)
+            .zip(radii)
+            .map(|(w, r)| self.segment_distance(&w[0], &w[1]) - r)
+            .fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -116,13 +127,14 @@ pub struct Closing {
 }
 
 /// Closes `hand` along `posture_at(s)` for `s` = 1/samples … 1, checking contact at each sample.
-/// A finger whose capsules (of `radius`) touch the object stops: its own actuators keep the values
+/// A finger whose capsules (radii from the hand's collision geometry, `default_radius` where it
+/// has none) touch the object stops: its own actuators keep the values
 /// of the last sample before the contact for the rest of the motion, while the other fingers go
 /// on. Actuators shared by several fingers (a wrist) follow the trajectory.
 pub fn close_until_contact(
     hand: &dyn HandKinematics,
     object: &Object,
-    radius: f64,
+    default_radius: f64,
     samples: usize,
     mut posture_at: impl FnMut(f64, &mut [f64]),
 ) -> Result<Closing, HandError> {
@@ -130,9 +142,13 @@ pub fn close_until_contact(
     let mut prev = vec![0.0; n];
     posture_at(0.0, &mut prev);
     let start = hand.finger_chains(&prev)?;
+    let radii: Vec<Vec<f64>> = start
+        .iter()
+        .map(|f| f.capsule_radii(default_radius))
+        .collect();
     let penetrating_at_start: Vec<usize> = start
         .iter()
-        .filter(|f| object.touches(&f.points, radius))
+        .filter(|f| object.touches(&f.points, &radii[f.reference_point]))
         .map(|f| f.reference_point)
         .collect();
     let nf = start.len();
@@ -153,7 +169,9 @@ pub fn close_until_contact(
         }
         let chains = hand.finger_chains(&q)?;
         for f in &chains {
-            if stopped_at[f.reference_point].is_none() && object.touches(&f.points, radius) {
+            if stopped_at[f.reference_point].is_none()
+                && object.touches(&f.points, &radii[f.reference_point])
+            {
                 stopped_at[f.reference_point] = Some(k);
                 for &a in &f.actuators {
                     held[a] = prev[a];
@@ -227,9 +245,10 @@ mod tests {
     fn a_segment_through_an_object_touches_it() {
         let o = Object::new(Shape::Sphere { radius: 0.02 }, Isometry3::identity()).unwrap();
         let pts = [Point3::new(-0.1, 0.0, 0.0), Point3::new(0.1, 0.0, 0.0)];
-        assert!(o.touches(&pts, 0.0));
+        assert!(o.touches(&pts, &[0.0]));
         let far = [Point3::new(-0.1, 0.05, 0.0), Point3::new(0.1, 0.05, 0.0)];
-        assert!(!o.touches(&far, 0.01));
-        assert!(o.touches(&far, 0.031));
+        assert!(!o.touches(&far, &[0.01]));
+        assert!(o.touches(&far, &[0.031]));
+        assert!((o.clearance(&far, &[0.01]) - 0.02).abs() < 1e-12);
     }
 }

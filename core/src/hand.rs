@@ -101,6 +101,29 @@ pub struct FingerChain {
     pub actuators: Vec<usize>,
     /// Joint origins from the first of its own joints, then the reference point.
     pub points: Vec<Point3<f64>>,
+    /// Per piece `points[k]`–`points[k + 1]`: the capsule radius of the links it spans, from the
+    /// hand's collision geometry where the model has one (metres).
+    pub radii: Vec<Option<f64>>,
+}
+
+impl FingerChain {
+    /// The capsule radius of each piece: its own where known, else the nearest known one on the
+    /// same finger (towards the palm first), else `default` (metres).
+    pub fn capsule_radii(&self, default: f64) -> Vec<f64> {
+        let n = self.points.len().saturating_sub(1);
+        (0..n)
+            .map(|k| {
+                let own = self.radii.get(k).copied().flatten();
+                own.or_else(|| {
+                    (0..k)
+                        .rev()
+                        .find_map(|j| self.radii.get(j).copied().flatten())
+                })
+                .or_else(|| (k + 1..n).find_map(|j| self.radii.get(j).copied().flatten()))
+                .unwrap_or(default)
+            })
+            .collect()
+    }
 }
 
 /// A hand model: joints, actuators, couplings, reference points, forward kinematics and Jacobian.

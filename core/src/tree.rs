@@ -68,6 +68,10 @@ pub struct KinematicTreeBuilder {
     pub joints: Vec<TreeJoint>,
     /// `None`: the fingertips (see [`default_fingertips`](KinematicTree::default_fingertips)).
     pub reference_points: Option<Vec<ReferencePointSpec>>,
+    /// Capsule radius of links, metres, from their collision geometry (a URDF's cylinders,
+    /// capsules and spheres); used by [`HandKinematics::finger_chains`]. Links not named here
+    /// have none.
+    pub collision_radii: BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -82,6 +86,9 @@ struct Segment {
     /// Fixed transform before the joint motion (joint origin, with any fixed joints folded in).
     pre: Isometry3<f64>,
     motion: Motion,
+    /// The links this joint moves up to the next movable joint on the path (its child and the
+    /// children of the fixed joints after it): indices into `KinematicTree::links`.
+    links: Vec<usize>,
 }
 
 #[derive(Debug, Clone)]
@@ -98,6 +105,9 @@ pub struct LinkInfo {
     pub name: String,
     /// The joint (index into [`KinematicTree::tree_joints`]) whose child this link is.
     pub parent_joint: Option<usize>,
+    /// Capsule radius from the collision geometry, metres (see
+    /// [`KinematicTreeBuilder::collision_radii`]).
+    pub radius: Option<f64>,
 }
 
 /// A kinematic tree with couplings and reference points. Implements [`HandKinematics`].
@@ -129,6 +139,7 @@ impl KinematicTreeBuilder {
             base: Isometry3::identity(),
             joints: Vec::new(),
             reference_points: None,
+            collision_radii: BTreeMap::new(),
         }
     }
 
@@ -147,6 +158,7 @@ impl KinematicTreeBuilder {
                 links.push(LinkInfo {
                     name: n.to_string(),
                     parent_joint: None,
+                    radius: None,
                 });
                 links.len() - 1
             })
@@ -191,6 +203,23 @@ impl KinematicTreeBuilder {
                     format!("joint `{}` has a non-finite origin", j.name),
                 ));
             }
+        }
+        for (link, &r) in &self.collision_radii {
+            let li = *link_index.get(link).ok_or_else(|| {
+                invalid(
+                    hand,
+                    format!("a collision radius is given for `{link}`, which is not a link of the model"),
+                )
+            })?;
+            if !(r.is_finite() && r > 0.0) {
+                return Err(invalid(
+                    hand,
+                    format!(
+                        "link `{link}`: collision radius {r} must be finite and positive (metres)"
+                    ),
+                ));
+            }
+            links[li].radius = Some(r);
         }
         let roots: Vec<&str> = links
             .iter()
@@ -472,6 +501,7 @@ impl KinematicTree {
             for &tj in &chain {
                 let j = &self.tree_joints[tj];
                 acc *= j.origin;
+                let child = self.link_index(&j.child).unwrap();
                 if let Some(mi) = self.movable_index[tj] {
                     let info = &self.joints[mi];
                     segments.push(Segment {
@@ -481,8 +511,11 @@ impl KinematicTree {
                             axis: Unit::new_normalize(j.axis),
                             coupling: info.coupling,
                         },
+                        links: vec![child],
                     });
                     acc = Isometry3::identity();
+                } else if let Some(last) = segments.last_mut() {
+                    last.links.push(child);
                 }
             }
             paths.push(Path {
@@ -667,6 +700,7 @@ impl HandKinematics for KinematicTree {
         for (i, path) in self.paths.iter().enumerate() {
             let mut t = self.base;
             let mut points = Vec::new();
+            let mut radii: Vec<Option<f64>> = Vec::new();
             let mut actuators = Vec::new();
             for s in &path.segments {
                 t *= s.pre;
@@ -676,15 +710,28 @@ impl HandKinematics for KinematicTree {
                         actuators.push(a);
                     }
                     points.push(Point3::from(t.translation.vector));
+                    radii.push(None);
+                }
+                // The links this joint moves belong to the piece that starts at the last point.
+                if let Some(r) = radii.last_mut() {
+                    for &l in &s.links {
+                        if let Some(lr) = self.links[l].radius {
+                            *r = Some(r.map_or(lr, |x: f64| x.max(lr)));
+                        }
+                    }
                 }
                 let q = s.motion.coupling.apply(q_a[a]);
                 t *= joint_motion(s.motion.kind, &s.motion.axis, q);
             }
             points.push(t * (path.tail * path.offset));
+            if points.len() == 1 {
+                radii.clear();
+            }
             out.push(crate::hand::FingerChain {
                 reference_point: i,
                 actuators,
                 points,
+                radii,
             });
         }
         Ok(out)
@@ -779,6 +826,35 @@ mod tests {
             ..rev("tip", "l2", "tip", [0.5, 0.0, 0.0], [1.0, 0.0, 0.0])
         });
         b.build().unwrap()
+    }
+
+    #[test]
+    fn finger_pieces_take_their_links_collision_radii() {
+        let mut b = KinematicTreeBuilder::new("planar");
+        b.joints
+            .push(rev("j1", "base", "l1", [0.0; 3], [0.0, 0.0, 1.0]));
+        b.joints
+            .push(rev("j2", "l1", "l2", [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]));
+        b.joints.push(TreeJoint {
+            kind: TreeJointKind::Fixed,
+            ..rev("tip", "l2", "tip", [0.5, 0.0, 0.0], [1.0, 0.0, 0.0])
+        });
+        // l2's radius and the fixed tip link's (larger) one both belong to the second piece.
+        b.collision_radii = [("l2".to_string(), 0.01), ("tip".to_string(), 0.02)].into();
+        let t = b.clone().build().unwrap();
+        let f = t.finger_chains(&[0.0, 0.0]).unwrap();
+        assert_eq!(f[0].points.len(), 3);
+        assert_eq!(f[0].radii, vec![None, Some(0.02)]);
+        // The unknown first piece takes its finger's nearest known radius.
+        assert_eq!(f[0].capsule_radii(0.5), vec![0.02, 0.02]);
+        b.collision_radii = [("l9".to_string(), 0.01)].into();
+        let e = b.clone().build().unwrap_err().to_string();
+        assert!(e.contains("`l9`, which is not a link"), "{e}");
+        b.collision_radii = [("l1".to_string(), -0.01)].into();
+        let e = b.build().unwrap_err().to_string();
+        assert!(e.contains("link `l1`: collision radius -0.01"), "{e}");
+        let bare = planar_two_link().finger_chains(&[0.0, 0.0]).unwrap();
+        assert_eq!(bare[0].capsule_radii(0.5), vec![0.5, 0.5]);
     }
 
     #[test]

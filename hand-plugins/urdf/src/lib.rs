@@ -147,6 +147,7 @@ pub fn tree_from_urdf(
             format!("robot `{}` has no joints", robot.name),
         ));
     }
+    b.collision_radii = collision_radii(&robot);
     for j in &robot.joints {
         let (line, has_limit) = joint_element(text, &j.name);
         let kind = match j.joint_type {
@@ -192,6 +193,29 @@ pub fn tree_from_urdf(
         HandError::Invalid { message, .. } => model_err(file, None, message),
         other => other,
     })
+}
+
+/// The capsule radius of each link with round collision geometry: the largest radius of its
+/// `<cylinder>`, `<capsule>` and `<sphere>` elements (boxes and meshes give none, and the
+/// contact simulation falls back to a neighbouring link's radius).
+fn collision_radii(robot: &urdf_rs::Robot) -> std::collections::BTreeMap<String, f64> {
+    robot
+        .links
+        .iter()
+        .filter_map(|l| {
+            l.collision
+                .iter()
+                .filter_map(|c| match c.geometry {
+                    urdf_rs::Geometry::Cylinder { radius, .. }
+                    | urdf_rs::Geometry::Capsule { radius, .. }
+                    | urdf_rs::Geometry::Sphere { radius } => Some(radius),
+                    _ => None,
+                })
+                .filter(|r| r.is_finite() && *r > 0.0)
+                .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.max(r))))
+                .map(|r| (l.name.clone(), r))
+        })
+        .collect()
 }
 
 /// Loads a URDF hand from a file.

@@ -70,6 +70,59 @@ pub struct Figure {
     pub title: String,
     pub segments: Vec<[Point3<f64>; 2]>,
     pub points: Vec<(String, Point3<f64>)>,
+    /// Thin grey lines drawn behind the hand: an object's wireframe ([`object_wire`]).
+    pub outline: Vec<[Point3<f64>; 2]>,
+}
+
+/// The wireframe of an object primitive: a sphere's three great circles, a cylinder's two rims
+/// and eight generators, a box's twelve edges.
+pub fn object_wire(object: &synhand_core::contact::Object) -> Vec<[Point3<f64>; 2]> {
+    use synhand_core::contact::Shape;
+    const N: usize = 32;
+    let circle = |r: f64, z: f64, plane: usize| -> Vec<[Point3<f64>; 2]> {
+        let at = |k: usize| {
+            let a = std::f64::consts::TAU * k as f64 / N as f64;
+            let (c, s) = (r * a.cos(), r * a.sin());
+            match plane {
+                0 => Point3::new(c, s, z),
+                1 => Point3::new(c, z, s),
+                _ => Point3::new(z, c, s),
+            }
+        };
+        (0..N).map(|k| [at(k), at(k + 1)]).collect()
+    };
+    let local: Vec<[Point3<f64>; 2]> = match object.shape {
+        Shape::Sphere { radius } => (0..3).flat_map(|p| circle(radius, 0.0, p)).collect(),
+        Shape::Cylinder { radius, height } => {
+            let h = 0.5 * height;
+            let mut w = circle(radius, -h, 0);
+            w.extend(circle(radius, h, 0));
+            w.extend((0..8).map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 8.0;
+                let (x, y) = (radius * a.cos(), radius * a.sin());
+                [Point3::new(x, y, -h), Point3::new(x, y, h)]
+            }));
+            w
+        }
+        Shape::Box { size } => {
+            let c = |i: usize| {
+                Point3::new(
+                    size[0] * ((i & 1) as f64 - 0.5),
+                    size[1] * (((i >> 1) & 1) as f64 - 0.5),
+                    size[2] * (((i >> 2) & 1) as f64 - 0.5),
+                )
+            };
+            (0..8)
+                .flat_map(|i| [1, 2, 4].map(|b| (i, i | b)))
+                .filter(|(i, j)| i != j)
+                .map(|(i, j)| [c(i), c(j)])
+                .collect()
+        }
+    };
+    local
+        .into_iter()
+        .map(|[a, b]| [object.pose * a, object.pose * b])
+        .collect()
 }
 
 /// The figure of `hand` at actuator values `q_a`.
@@ -90,6 +143,7 @@ pub fn figure(
             .map(|r| r.name.clone())
             .zip(pts)
             .collect(),
+        outline: Vec::new(),
     })
 }
 
@@ -112,7 +166,7 @@ fn bounds(frames: &[Figure], view: &View) -> (f64, f64, f64, f64) {
         y1 = y1.max(y);
     };
     for f in frames {
-        for s in &f.segments {
+        for s in f.segments.iter().chain(&f.outline) {
             add(&s[0]);
             add(&s[1]);
         }
@@ -172,6 +226,14 @@ pub fn contact_sheet(frames: &[Figure], view: &View, columns: usize) -> String {
             cy + 18.0,
             esc(&f.title)
         );
+        for s in &f.outline {
+            let (ax, ay) = to_px(&s[0]);
+            let (bx, by) = to_px(&s[1]);
+            let _ = writeln!(
+                o,
+                r##"<line x1="{ax:.1}" y1="{ay:.1}" x2="{bx:.1}" y2="{by:.1}" stroke="#999" stroke-width="1"/>"##
+            );
+        }
         // far segments first; shade by depth
         let mut segs: Vec<(f64, &[Point3<f64>; 2])> = f
             .segments
@@ -280,6 +342,37 @@ mod tests {
     }
 
     #[test]
+    fn object_wires_lie_on_the_surface() {
+        use synhand_core::contact::{Object, Shape};
+        let pose =
+            nalgebra::Isometry3::new(Vector3::new(0.1, 0.0, 0.2), Vector3::new(0.3, 0.0, 0.0));
+        for (shape, lines) in [
+            (Shape::Sphere { radius: 0.02 }, 96),
+            (
+                Shape::Cylinder {
+                    radius: 0.033,
+                    height: 0.115,
+                },
+                72,
+            ),
+            (
+                Shape::Box {
+                    size: [0.01, 0.02, 0.03],
+                },
+                12,
+            ),
+        ] {
+            let o = Object::new(shape, pose).unwrap();
+            let w = object_wire(&o);
+            assert_eq!(w.len(), lines, "{shape:?}");
+            for [a, b] in &w {
+                assert!(o.signed_distance(a).abs() < 1e-12, "{shape:?}");
+                assert!(o.signed_distance(b).abs() < 1e-12, "{shape:?}");
+            }
+        }
+    }
+
+    #[test]
     fn a_sheet_has_one_title_per_frame_and_every_segment() {
         let f = Figure {
             title: "a<b".into(),
@@ -288,6 +381,7 @@ mod tests {
                 [Point3::new(0.0, 0.0, 0.1), Point3::new(0.0, 0.05, 0.15)],
             ],
             points: vec![("tip".into(), Point3::new(0.0, 0.05, 0.15))],
+            outline: vec![],
         };
         let s = contact_sheet(&[f.clone(), f], &View::default(), 2);
         assert_eq!(

@@ -1,7 +1,7 @@
 //! The muscle model as a synergy source: config → pipeline on the Shadow hand, bad parameters,
 //! and a grasp program written in grasp parameters.
 
-use synhand_core::{Config, Pipeline, StepError};
+use synhand_core::{Config, HandKinematics, Pipeline, StepError};
 
 fn pipeline() -> Pipeline {
     let c = Config::load(concat!(
@@ -133,6 +133,12 @@ fn shadow_fingers_have_their_own_actuators() {
         assert!(names.iter().all(|n| n.starts_with(prefix)), "{names:?}");
         assert!(c.points.len() >= 4, "{names:?}: {} points", c.points.len());
     }
+    // Capsule radii from the URDF's collision geometry: 7 mm cylinders on the proximal and
+    // middle phalanges, the distal mesh unknown (it takes its finger's 7 mm).
+    let index = &chains[0];
+    assert_eq!(hand.actuators()[index.actuators[0]].name, "FFJ4");
+    assert_eq!(index.radii, vec![None, Some(0.007), Some(0.007), None]);
+    assert_eq!(index.capsule_radii(0.02), vec![0.007; 4]);
 }
 
 /// A 6 mm sphere where the index fingertip is halfway through closing the hand with
@@ -211,27 +217,44 @@ fn a_finger_stops_at_its_first_contact_and_the_others_close_on() {
     assert!(d > 0.0, "the index penetrates by {d}");
 }
 
+/// The muscle model on the shipped Shadow hand, built directly (as `synhand muscle grasp` does).
+fn model() -> (
+    synhand_muscle::source::MuscleSource,
+    synhand_core::KinematicTree,
+) {
+    let tree = synhand_hand_urdf::shipped("shadow", &Default::default())
+        .unwrap()
+        .unwrap();
+    let primary = synhand_muscle::PrimaryConstraints::shipped().unwrap();
+    let second = synhand_muscle::SecondLevel::shipped(&primary.muscles).unwrap();
+    let m = synhand_muscle::source::MuscleSource::new(primary, second, &tree).unwrap();
+    (m, tree)
+}
+
 /// Execution reports which digits touched against the contact scheme.
 #[test]
 fn execution_reports_the_touching_digits_against_the_contact_scheme() {
     use synhand_muscle::taxonomy::{Digit, Request, Target};
     let mut p = pipeline();
+    let (m, tree) = model();
     let target = [0.0, 1.0, 0.5, 1.0, 0.5];
     let object = sphere_in_the_index_path(&mut p);
     let start = [0.0, 1.0, 0.5, 0.0, 0.5];
-    let run = |p: &mut Pipeline, contact: Vec<Digit>| {
-        let r = Request {
+    let run = |scheme: Vec<Digit>| {
+        let mut r = Request {
             target: Target::Parameters(target),
-            contact: Some(contact),
+            contact: Some(scheme),
         }
         .resolve()
         .unwrap();
-        synhand_muscle::execution::execute(p, &start, &r, &object, 100).unwrap()
+        // Judge the scheme only: every finger takes part, as the sphere was placed for.
+        r.scheme = false;
+        synhand_muscle::execution::execute(&m, &tree, &start, &r, &object, 100).unwrap()
     };
-    let ok = run(&mut p, vec![Digit::Index]);
+    let ok = run(vec![Digit::Index]);
     assert_eq!(ok.touched, vec![Digit::Index]);
     assert!(ok.success);
-    let fail = run(&mut p, vec![Digit::Thumb, Digit::Index]);
+    let fail = run(vec![Digit::Thumb, Digit::Index]);
     assert!(!fail.success, "the thumb never reached the small sphere");
     assert_eq!(fail.expected, vec![Digit::Thumb, Digit::Index]);
     // A bad start is an error that names it.
@@ -241,7 +264,130 @@ fn execution_reports_the_touching_digits_against_the_contact_scheme() {
     }
     .resolve()
     .unwrap();
-    let e = synhand_muscle::execution::execute(&mut p, &[2.0, 0.0, 0.0, 0.0, 0.0], &r, &object, 10)
-        .unwrap_err();
+    let e =
+        synhand_muscle::execution::execute(&m, &tree, &[2.0, 0.0, 0.0, 0.0, 0.0], &r, &object, 10)
+            .unwrap_err();
     assert!(e.contains("`power` = 2"), "{e}");
+}
+
+/// The paper's §IV grasps against the 33 mm can, each in its documented pose relative to the
+/// palm (synergy-plugins/muscle/src/scene.rs): the intended digits touch and no other; the can
+/// is clear of the palm; no finger ends inside the can; every command is within the limits.
+#[test]
+fn the_papers_grasps_touch_the_can_with_the_intended_digits_only() {
+    use synhand_muscle::scene::{palm_clearance, scenes, PalmFrame};
+    use synhand_muscle::taxonomy::Digit::*;
+    let (m, tree) = model();
+    let palm = PalmFrame::of(&tree).unwrap();
+    let want = |id: &str| match id {
+        "palmar-pinch" => vec![Thumb, Index],
+        "tripod" => vec![Thumb, Index, Middle],
+        "tripod-without-index" => vec![Thumb, Middle],
+        "large-diameter" => vec![Thumb, Index, Middle, Ring, Little],
+        "fixed-hook" => vec![Index, Middle, Ring, Little],
+        other => panic!("unexpected scene {other}"),
+    };
+    let limits: Vec<[f64; 2]> = tree.actuators().iter().map(|a| a.limits).collect();
+    for sc in scenes() {
+        let can = sc.object(&palm);
+        assert!(
+            palm_clearance(&tree, &can).unwrap() >= 0.0,
+            "{}: the can cuts into the palm",
+            sc.id
+        );
+        let r = sc.run(&m, &tree).unwrap();
+        assert_eq!(r.touched, want(sc.id), "{}: touched", sc.id);
+        assert!(r.success, "{}: {:?} vs {:?}", sc.id, r.touched, r.expected);
+        for (q, l) in r.posture.iter().zip(&limits) {
+            assert!(q.is_finite() && *q >= l[0] && *q <= l[1], "{}", sc.id);
+        }
+        let chains = tree.finger_chains(&r.posture).unwrap();
+        for c in &chains {
+            let gap = can.clearance(
+                &c.points,
+                &c.capsule_radii(synhand_muscle::execution::DEFAULT_FINGER_RADIUS),
+            );
+            // A finger stops at the last sample before contact: it rests within one step of it.
+            assert!(
+                gap > -1e-9,
+                "{}: finger {} ends {gap} m inside the can",
+                sc.id,
+                c.reference_point
+            );
+        }
+    }
+}
+
+/// The outcome is not a knife edge: moving the can 5 mm along any palm axis (27 placements per
+/// scene) changes no scene's touching digits.
+#[test]
+fn the_grasps_hold_when_the_can_moves_five_millimetres() {
+    use synhand_muscle::scene::scenes;
+    let (m, tree) = model();
+    for sc in scenes() {
+        let base = sc.run(&m, &tree).unwrap();
+        for dn in [-1.0, 0.0, 1.0] {
+            for dd in [-1.0, 0.0, 1.0] {
+                for dr in [-1.0, 0.0, 1.0] {
+                    let mut moved = sc.clone();
+                    moved.centre = [
+                        sc.centre[0] + 0.005 * dn,
+                        sc.centre[1] + 0.005 * dd,
+                        sc.centre[2] + 0.005 * dr,
+                    ];
+                    let r = moved.run(&m, &tree).unwrap();
+                    assert_eq!(
+                        r.touched,
+                        base.touched,
+                        "{} moved by {:?} x 5 mm",
+                        sc.id,
+                        [dn, dd, dr]
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Fig. 3(d): the contact scheme says *which* fingers take part. With thumb + middle the index
+/// is left out and misses the can; reading the scheme as a finger count only (one finger, which
+/// the fingers parameter takes to be the index) would bring the index in and fail.
+#[test]
+fn a_contact_scheme_leaves_out_the_fingers_it_does_not_name() {
+    use synhand_muscle::scene::{scene, PalmFrame};
+    use synhand_muscle::taxonomy::Digit;
+    let (m, tree) = model();
+    let sc = scene("tripod-without-index").unwrap();
+    let with_scheme = sc.run(&m, &tree).unwrap();
+    assert_eq!(with_scheme.touched, vec![Digit::Thumb, Digit::Middle]);
+    let mut count_only = sc.request.resolve().unwrap();
+    count_only.scheme = false;
+    let palm = PalmFrame::of(&tree).unwrap();
+    let r = synhand_muscle::execution::execute(
+        &m,
+        &tree,
+        &sc.start().unwrap(),
+        &count_only,
+        &sc.object(&palm),
+        synhand_muscle::scene::SAMPLES,
+    )
+    .unwrap();
+    assert!(
+        r.touched.contains(&Digit::Index) && !r.success,
+        "{:?}",
+        r.touched
+    );
+    // And the index ends less flexed than in the plain tripod: it released the can.
+    let tripod = scene("tripod").unwrap().run(&m, &tree).unwrap();
+    let j3 = tree
+        .actuators()
+        .iter()
+        .position(|a| a.name == "FFJ3")
+        .unwrap();
+    assert!(
+        with_scheme.posture[j3] < tripod.posture[j3],
+        "FFJ3 {} vs {}",
+        with_scheme.posture[j3],
+        tripod.posture[j3]
+    );
 }

@@ -3,12 +3,17 @@
 //! ([`synhand_core::contact::close_until_contact`]); the result says which digits touched against
 //! the request's contact scheme — the feedback the paper gives to higher-level planners.
 
+use crate::source::MuscleSource;
 use crate::taxonomy::{Digit, Resolved};
 use synhand_core::contact::{close_until_contact, Object};
-use synhand_core::{HandKinematics, Pipeline};
+use synhand_core::HandKinematics;
 
-/// Capsule radius of the Shadow fingers, metres (their phalanges are about 16-20 mm thick).
-pub const SHADOW_FINGER_RADIUS: f64 = 0.009;
+/// Capsule radius for finger links without round collision geometry in the hand's model,
+/// metres. The shipped Shadow URDF gives its proximal and middle phalanges 7 mm cylinders and the
+/// thumb's hub a 10 mm sphere (used as they are, see
+/// [`FingerChain::capsule_radii`](synhand_core::FingerChain::capsule_radii)); its distal
+/// phalanges are meshes, and take their finger's middle-phalanx radius.
+pub const DEFAULT_FINGER_RADIUS: f64 = 0.009;
 
 /// What an execution did.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -20,8 +25,10 @@ pub struct GraspResult {
     pub expected: Vec<Digit>,
     /// `touched == expected`.
     pub success: bool,
-    /// The final posture (the pipeline's source-hand actuators).
+    /// The final posture (the hand's actuators).
     pub posture: Vec<f64>,
+    /// Per finger (the hand's reference points): the sample at which it stopped on contact.
+    pub stopped_at: Vec<Option<usize>>,
 }
 
 /// The digit a Shadow finger chain belongs to, from its actuators' names (TH, FF, MF, RF, LF).
@@ -37,35 +44,29 @@ pub fn shadow_digit(hand: &dyn HandKinematics, actuators: &[usize]) -> Option<Di
     })
 }
 
-/// Executes `request` from parameters `from` on the muscle pipeline (source hand: Shadow), with
-/// `samples` steps of linear interpolation, against `object`.
+/// Executes `request` from parameters `from` with `samples` steps of linear interpolation in
+/// parameter space (§IV-A), against `object` (in the hand's base frame), on `hand` driven by
+/// `model`. A request with its own contact scheme also says which fingers take part
+/// ([`SecondLevel::activations_for`](crate::SecondLevel::activations_for)), along the whole
+/// motion. Errors name a bad start or a posture the hand cannot take.
 pub fn execute(
-    pipeline: &mut Pipeline,
+    model: &MuscleSource,
+    hand: &dyn HandKinematics,
     from: &[f64; 5],
     request: &Resolved,
     object: &Object,
     samples: usize,
 ) -> Result<GraspResult, String> {
     crate::secondary::check_parameters(from).map_err(|e| format!("start: {e}"))?;
-    let hand = pipeline.source_hand().clone();
-    let n = pipeline.command_layout().len();
-    let mut cmd = vec![0.0; n];
+    let digits = request.scheme.then_some(request.contact.as_slice());
     let mut err = None;
     let to = request.parameters;
-    let closing = close_until_contact(
-        hand.as_ref(),
-        object,
-        SHADOW_FINGER_RADIUS,
-        samples,
-        |s, q| {
-            let p: [f64; 5] = std::array::from_fn(|k| from[k] + s * (to[k] - from[k]));
-            pipeline.reset();
-            match pipeline.step(&p, &mut cmd) {
-                Ok(_) => q.copy_from_slice(pipeline.source_posture()),
-                Err(e) => err = Some(e.to_string()),
-            }
-        },
-    )
+    let closing = close_until_contact(hand, object, DEFAULT_FINGER_RADIUS, samples, |s, q| {
+        let p: [f64; 5] = std::array::from_fn(|k| from[k] + s * (to[k] - from[k]));
+        if let Err(e) = model.posture_for(&p, digits, q) {
+            err.get_or_insert(e.to_string());
+        }
+    })
     .map_err(|e| e.to_string())?;
     if let Some(e) = err {
         return Err(e);
@@ -77,7 +78,7 @@ pub fn execute(
         .iter()
         .zip(&closing.touched)
         .filter(|(_, t)| **t)
-        .filter_map(|(c, _)| shadow_digit(hand.as_ref(), &c.actuators))
+        .filter_map(|(c, _)| shadow_digit(hand, &c.actuators))
         .collect();
     touched.sort();
     let mut expected = request.contact.clone();
@@ -88,5 +89,6 @@ pub fn execute(
         touched,
         expected,
         posture: closing.posture,
+        stopped_at: closing.stopped_at,
     })
 }

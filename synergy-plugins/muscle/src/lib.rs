@@ -20,7 +20,8 @@
 //!   finger stopping at its first contact with an object primitive; which digits touched against
 //!   the contact scheme.
 //!
-//! Still to come (issue 5): the paper's §IV grasps against the can as tests.
+//! - [`scene`]: the paper's §IV grasps against a can-sized cylinder, each in a documented pose
+//!   relative to the palm (`synhand muscle grasp`).
 //!
 //! ```toml
 //! [source]
@@ -33,6 +34,7 @@
 
 pub mod execution;
 pub mod primary;
+pub mod scene;
 pub mod secondary;
 pub mod source;
 pub mod taxonomy;
@@ -70,20 +72,9 @@ impl Plugin for MusclePlugin {
                     None => PrimaryConstraints::shipped(),
                 }
                 .map_err(|e| ctx.section.error("constraints", e.to_string()))?;
-                let second = match &p.functions {
-                    Some(f) => {
-                        let path = ctx.section.resolve_path(f);
-                        std::fs::read_to_string(&path)
-                            .map_err(|e| PrimaryError {
-                                file: path.clone(),
-                                line: None,
-                                message: format!("cannot read it: {e}"),
-                            })
-                            .and_then(|t| SecondLevel::parse(&t, &path, &primary.muscles))
-                    }
-                    None => SecondLevel::shipped(&primary.muscles),
-                }
-                .map_err(|e| ctx.section.error("functions", e.to_string()))?;
+                let functions = p.functions.as_ref().map(|f| ctx.section.resolve_path(f));
+                let second = SecondLevel::load(functions.as_deref(), &primary.muscles)
+                    .map_err(|e| ctx.section.error("functions", e.to_string()))?;
                 let s = source::MuscleSource::new(primary, second, ctx.hand.as_ref())
                     .map_err(|m| ctx.section.name_error(m))?;
                 Ok(Box::new(s) as Box<dyn SynergySource>)

@@ -3,8 +3,15 @@
 //! Each parameter `P` fills a 29-vector through functions `f_i(P)` kept in a data file
 //! (`data/secondary.toml`, documented there) (Eq. 5); the five combine as
 //! `m_i = (m_add_i + m_thOpp_i + m_clos_i) · m_nf_i · m_pow_i` (Eq. 6–7), clamped to [0, 1].
+//!
+//! A contact scheme can name the digits that take part ([`SecondLevel::activations_for`]): the
+//! muscles proper to one finger (the file's `[digits]` table) are then involved (`m_nf_i` = 1)
+//! when their finger is in the scheme and not at all (0) otherwise. The number-of-fingers
+//! parameter counts fingers; a scheme says which, so that "thumb and middle" (the paper's
+//! Fig. 3(d)) leaves the index out rather than the middle finger.
 
 use crate::primary::PrimaryError;
+use crate::taxonomy::Digit;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -173,6 +180,8 @@ pub struct SecondLevel {
     pub muscles: Vec<String>,
     /// `tables[k][i]`: parameter `k`'s function for muscle `i`, or `None` (0 or 1, see the file).
     pub tables: [Vec<Option<Function>>; 5],
+    /// `digit_of[i]`: the finger muscle `i` is proper to (the `[digits]` table), if any.
+    pub digit_of: Vec<Option<Digit>>,
 }
 
 /// A bad grasp-parameter vector.
@@ -212,6 +221,19 @@ impl SecondLevel {
         Self::parse(SHIPPED, Path::new(SHIPPED_PATH), muscles)
     }
 
+    /// Reads a function file for these muscles; `None`: the shipped one.
+    pub fn load(path: Option<&Path>, muscles: &[String]) -> Result<Self, PrimaryError> {
+        let Some(path) = path else {
+            return Self::shipped(muscles);
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| PrimaryError {
+            file: path.into(),
+            line: None,
+            message: format!("cannot read it: {e}"),
+        })?;
+        Self::parse(&text, path, muscles)
+    }
+
     /// Parses a function file for these muscles (the primary level's order).
     pub fn parse(text: &str, file: &Path, muscles: &[String]) -> Result<Self, PrimaryError> {
         let err = |line: Option<usize>, message: String| PrimaryError {
@@ -220,16 +242,32 @@ impl SecondLevel {
             message,
         };
         let line_of = |off: usize| text[..off.min(text.len())].matches('\n').count() + 1;
-        let raw: BTreeMap<String, BTreeMap<String, toml::Spanned<String>>> =
+        let mut raw: BTreeMap<String, BTreeMap<String, toml::Spanned<String>>> =
             toml::from_str(text)
                 .map_err(|e| err(e.span().map(|s| line_of(s.start)), e.message().to_string()))?;
         let mut tables: [Vec<Option<Function>>; 5] = Default::default();
         for t in tables.iter_mut() {
             *t = vec![None; muscles.len()];
         }
+        let mut digit_of = vec![None; muscles.len()];
+        for (muscle, d) in raw.remove("digits").unwrap_or_default() {
+            let line = Some(line_of(d.span().start));
+            let Some(i) = muscles.iter().position(|m| *m == muscle) else {
+                return Err(err(line, format!("[digits]: unknown muscle `{muscle}`")));
+            };
+            digit_of[i] = Some(Digit::from_name(d.get_ref()).ok_or_else(|| {
+                err(
+                    line,
+                    format!(
+                        "[digits] {muscle}: `{}` is not a digit; expected thumb, index, middle, ring or little",
+                        d.get_ref()
+                    ),
+                )
+            })?);
+        }
         for (table, entries) in &raw {
             let Some(k) = PARAMETERS.iter().position(|(n, _)| n == table) else {
-                return Err(err(None, format!("unknown table [{table}]; the parameters are power, fingers, opposition, closure, adduction")));
+                return Err(err(None, format!("unknown table [{table}]; the tables are the parameters power, fingers, opposition, closure, adduction, and digits")));
             };
             for (muscle, f) in entries {
                 let line = Some(line_of(f.span().start));
@@ -245,23 +283,34 @@ impl SecondLevel {
             file: file.into(),
             muscles: muscles.to_vec(),
             tables,
+            digit_of,
         })
     }
 
     /// Eq. 5–7: the 29 activations of five parameters (checked: an error names a bad one).
     pub fn activations(&self, p: &[f64], out: &mut [f64]) -> Result<(), ParameterError> {
+        self.activations_for(p, None, out)
+    }
+
+    /// Eq. 5–7 with the digits of a contact scheme: a muscle proper to one finger (`[digits]`)
+    /// is involved (`m_nf` = 1) if its finger is in `digits` and not at all (0) if not; the
+    /// other muscles follow the fingers parameter. `None`: no scheme, as [`Self::activations`].
+    pub fn activations_for(
+        &self,
+        p: &[f64],
+        digits: Option<&[Digit]>,
+        out: &mut [f64],
+    ) -> Result<(), ParameterError> {
         check_parameters(p)?;
         let f = |k: usize, i: usize, unlisted: f64| {
             self.tables[k][i].map(|f| f.eval(p[k])).unwrap_or(unlisted)
         };
         for (i, o) in out.iter_mut().enumerate().take(self.muscles.len()) {
-            let (pow, nf, opp, clos, add) = (
-                f(0, i, 1.0),
-                f(1, i, 1.0),
-                f(2, i, 0.0),
-                f(3, i, 0.0),
-                f(4, i, 0.0),
-            );
+            let nf = match (digits, self.digit_of[i]) {
+                (Some(set), Some(d)) => f64::from(u8::from(set.contains(&d))),
+                _ => f(1, i, 1.0),
+            };
+            let (pow, opp, clos, add) = (f(0, i, 1.0), f(2, i, 0.0), f(3, i, 0.0), f(4, i, 0.0));
             *o = ((add + opp + clos) * nf * pow).clamp(0.0, 1.0);
         }
         Ok(())
@@ -367,5 +416,31 @@ mod tests {
         let e = SecondLevel::parse("[closing]\nfds = \"p\"\n", Path::new("s.toml"), &muscles)
             .unwrap_err();
         assert!(e.message.contains("unknown table [closing]"), "{e}");
+        let e = SecondLevel::parse("[digits]\nfds = \"pinky\"\n", Path::new("s.toml"), &muscles)
+            .unwrap_err();
+        assert_eq!(e.line, Some(2));
+        assert!(e.message.contains("`pinky` is not a digit"), "{e}");
+    }
+
+    #[test]
+    fn a_contact_scheme_involves_the_muscles_of_the_fingers_it_names() {
+        let muscles: Vec<String> = ["fds", "l1", "l2"].iter().map(|s| s.to_string()).collect();
+        let s = SecondLevel::parse(
+            "[closure]\nfds = \"p\"\nl1 = \"p\"\nl2 = \"p\"\n[fingers]\nl2 = \"ramp(0, 0.25)\"\n[digits]\nl1 = \"index\"\nl2 = \"middle\"\n",
+            Path::new("s.toml"),
+            &muscles,
+        )
+        .unwrap();
+        let p = [0.0, 0.0, 0.0, 1.0, 0.0];
+        let mut a = [0.0; 3];
+        s.activations(&p, &mut a).unwrap();
+        assert_eq!(a, [1.0, 1.0, 0.0], "fingers = 0: the index alone");
+        s.activations_for(&p, Some(&[Digit::Thumb, Digit::Middle]), &mut a)
+            .unwrap();
+        assert_eq!(
+            a,
+            [1.0, 0.0, 1.0],
+            "thumb + middle: the middle in, the index out"
+        );
     }
 }

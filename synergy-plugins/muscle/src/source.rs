@@ -183,9 +183,29 @@ impl MuscleSource {
 
     /// Parameters → Shadow posture (stack buffers only: no allocation).
     fn posture_into(&self, p: &[f64], q: &mut [f64]) -> Result<(), SynergyError> {
+        self.posture_for(p, None, q)
+    }
+
+    /// Parameters and the digits of a contact scheme (`None`: none) → Shadow posture, clamped to
+    /// the hand's limits (see [`SecondLevel::activations_for`]). `q` has the hand's actuator
+    /// count. Allocates nothing.
+    pub fn posture_for(
+        &self,
+        p: &[f64],
+        digits: Option<&[crate::taxonomy::Digit]>,
+        q: &mut [f64],
+    ) -> Result<(), SynergyError> {
+        if q.len() != self.takes.len() {
+            return Err(SynergyError::Dimension {
+                source_name: "muscle".into(),
+                what: "posture",
+                got: q.len(),
+                expected: self.takes.len(),
+            });
+        }
         let (mut a, mut q22) = ([0.0; 29], [0.0; 22]);
         self.second
-            .activations(p, &mut a)
+            .activations_for(p, digits, &mut a)
             .map_err(|e| SynergyError::Fit {
                 source_name: "muscle".into(),
                 message: e.to_string(),

@@ -12,6 +12,9 @@
 //! | thumb opposition | thumb abducted 1, adducted 0 |
 //! | closure | 1: the target is always the closed hand; contact stops each finger (§IV-A) |
 //! | finger adduction | palm and side oppositions 1 (fingers together), pad 0.2 (spread a little, as the paper's tripod and palmar pinch) |
+//!
+//! The digits expected in contact are VF2's fingers and the thumb, except in the Fixed Hook,
+//! the one grasp of the table where the thumb takes no part (its VF1 is the palm alone).
 
 use crate::secondary::{check_parameters, ParameterError};
 
@@ -67,7 +70,7 @@ pub struct Grasp {
     pub vf2: String,
     /// power, fingers, opposition, closure, adduction.
     pub parameters: [f64; 5],
-    /// The digits expected in contact: the thumb (except for side grasps without it) and VF2.
+    /// The digits expected in contact: the thumb (except in the Fixed Hook) and VF2.
     pub contact: Vec<Digit>,
 }
 
@@ -131,7 +134,11 @@ pub fn grasps() -> Result<Vec<Grasp>, String> {
             _ => return Err(bad("opposition must be palm, pad or side")),
         };
         let fingers = vf2.iter().filter(|d| **d != Digit::Thumb).count();
-        let mut contact = vec![Digit::Thumb];
+        let mut contact = if f[1] == "Fixed Hook" {
+            vec![]
+        } else {
+            vec![Digit::Thumb]
+        };
         contact.extend(vf2.iter().copied().filter(|d| *d != Digit::Thumb));
         out.push(Grasp {
             id,
@@ -174,6 +181,10 @@ pub struct Resolved {
     pub name: String,
     pub parameters: [f64; 5],
     pub contact: Vec<Digit>,
+    /// Whether `contact` is the request's own contact scheme (which then also says which
+    /// fingers take part, [`SecondLevel::activations_for`](crate::SecondLevel::activations_for)),
+    /// rather than the grasp's default.
+    pub scheme: bool,
 }
 
 /// Why a request cannot be served.
@@ -208,6 +219,7 @@ impl Request {
                 (found.name, found.parameters, found.contact)
             }
         };
+        let scheme = self.contact.is_some();
         if let Some(c) = &self.contact {
             if c.is_empty() {
                 return Err(RequestError::EmptyContact);
@@ -222,6 +234,7 @@ impl Request {
             name,
             parameters,
             contact,
+            scheme,
         })
     }
 }

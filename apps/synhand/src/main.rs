@@ -293,6 +293,51 @@ enum MuscleCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The paper's §IV grasps (palmar pinch, tripod, tripod without the index, large diameter,
+    /// fixed hook) against a 33 mm can on Shadow: which digits touched, against the expected.
+    Scenes {
+        /// Also draw the final postures with the can (scenes.svg) here.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// `azimuth,elevation` in degrees (default: along the can's axis).
+        #[arg(long, default_value = "90,0", allow_hyphen_values = true)]
+        view: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Execute one grasp request against the can: from the open hand, linear in parameter
+    /// space, each finger stopping at its first contact.
+    Grasp {
+        /// A taxonomy grasp: id (1-33) or name ("tripod", "large diameter").
+        grasp: Option<String>,
+        /// Raw parameters instead: power,fingers,opposition,closure,adduction in [0, 1].
+        #[arg(long, allow_hyphen_values = true)]
+        parameters: Option<String>,
+        /// The contact scheme: the digits that must touch (`thumb,middle`); it also says which
+        /// fingers take part.
+        #[arg(long)]
+        contact: Option<String>,
+        /// Take a §IV scene's request and can (see `synhand muscle scenes`); flags override.
+        #[arg(long)]
+        scene: Option<String>,
+        /// The can's centre in the palm frame, millimetres: normal,distal,radial.
+        #[arg(long, allow_hyphen_values = true)]
+        at: Option<String>,
+        /// The palm axis the can's axis lies along: normal, distal or radial (default radial).
+        #[arg(long)]
+        axis: Option<String>,
+        /// Start parameters (default: the target's, with closure 0 and adduction 0).
+        #[arg(long, allow_hyphen_values = true)]
+        from: Option<String>,
+        /// Also draw the final posture with the can (scenes.svg) here.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// `azimuth,elevation` in degrees (default: along the can's axis).
+        #[arg(long, default_value = "90,0", allow_hyphen_values = true)]
+        view: String,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -1158,6 +1203,35 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Muscle {
             what: MuscleCommand::Grasps { output, view, json },
         } => synhand::muscle::grasps(&output, &view, json)?,
+        Command::Muscle {
+            what: MuscleCommand::Scenes { output, view, json },
+        } => synhand::muscle::scenes(output.as_deref(), &view, json)?,
+        Command::Muscle {
+            what:
+                MuscleCommand::Grasp {
+                    grasp,
+                    parameters,
+                    contact,
+                    scene,
+                    at,
+                    axis,
+                    from,
+                    output,
+                    view,
+                    json,
+                },
+        } => synhand::muscle::grasp(&synhand::muscle::GraspArgs {
+            grasp,
+            parameters,
+            contact,
+            scene,
+            at,
+            axis,
+            from,
+            output,
+            view,
+            json,
+        })?,
         Command::Bench { quick, json } => {
             let r = bench::run(&reg, quick)?;
             if json {

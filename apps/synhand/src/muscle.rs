@@ -133,3 +133,273 @@ pub fn grasps(output: &Path, view: &str, json_out: bool) -> Result<(), Error> {
     }
     Ok(())
 }
+
+/// The muscle model on the shipped Shadow hand, from the shipped constraint and function files.
+fn shadow_model() -> Result<
+    (
+        synhand_muscle::source::MuscleSource,
+        synhand_core::KinematicTree,
+    ),
+    Error,
+> {
+    let tree = synhand_hand_urdf::shipped("shadow", &Default::default())
+        .ok_or_else(|| Error::io("shadow", "the Shadow hand is not shipped"))??;
+    let primary = PrimaryConstraints::shipped().map_err(err)?;
+    let second = synhand_muscle::SecondLevel::shipped(&primary.muscles).map_err(err)?;
+    let m = synhand_muscle::source::MuscleSource::new(primary, second, &tree)
+        .map_err(|e| Error::io("synergy-plugins/muscle", e))?;
+    Ok((m, tree))
+}
+
+/// What `synhand muscle grasp` is asked.
+pub struct GraspArgs {
+    /// A taxonomy id or name.
+    pub grasp: Option<String>,
+    pub parameters: Option<String>,
+    /// Digits, comma-separated.
+    pub contact: Option<String>,
+    /// A §IV scene: its request and can pose, each overridable.
+    pub scene: Option<String>,
+    /// The can's centre in the palm frame, millimetres.
+    pub at: Option<String>,
+    pub axis: Option<String>,
+    /// Start parameters (default: the target's with closure 0 and adduction 0).
+    pub from: Option<String>,
+    pub output: Option<std::path::PathBuf>,
+    pub view: String,
+    pub json: bool,
+}
+
+fn numbers<const N: usize>(flag: &str, s: &str, unit: &str) -> Result<[f64; N], Error> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| {
+            Error::io(
+                flag,
+                format!("`{s}`: expected {N} comma-separated numbers{unit}"),
+            )
+        })?;
+    let n = v.len();
+    v.try_into().map_err(|_| {
+        Error::io(
+            flag,
+            format!("`{s}`: expected {N} comma-separated numbers{unit}, found {n}"),
+        )
+    })
+}
+
+/// `synhand muscle grasp`: one request executed against the can, with the touched digits.
+pub fn grasp(a: &GraspArgs) -> Result<(), Error> {
+    use synhand_muscle::scene::{Axis, Scene};
+    use synhand_muscle::taxonomy::{Digit, Request, Target};
+    let base = match &a.scene {
+        Some(id) => Some(synhand_muscle::scene::scene(id).map_err(|e| Error::io("--scene", e))?),
+        None => None,
+    };
+    let target = match (&a.grasp, &a.parameters) {
+        (Some(_), Some(_)) => {
+            return Err(Error::io(
+                "--parameters",
+                "give a grasp or --parameters, not both",
+            ))
+        }
+        (Some(g), None) => Target::Grasp(g.clone()),
+        (None, Some(p)) => Target::Parameters(numbers::<5>("--parameters", p, " in [0, 1]")?),
+        (None, None) => match &base {
+            Some(s) => s.request.target.clone(),
+            None => {
+                return Err(Error::io(
+                    "grasp",
+                    "give a grasp (a taxonomy id or name), --parameters or --scene",
+                ))
+            }
+        },
+    };
+    let contact = match &a.contact {
+        Some(c) => Some(
+            c.split(',')
+                .map(|d| {
+                    Digit::from_name(d.trim()).ok_or_else(|| {
+                        Error::io(
+                            "--contact",
+                            format!(
+                                "`{}` is not a digit: thumb, index, middle, ring or little",
+                                d.trim()
+                            ),
+                        )
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+        ),
+        None if a.grasp.is_none() && a.parameters.is_none() => {
+            base.as_ref().and_then(|s| s.request.contact.clone())
+        }
+        None => None,
+    };
+    let centre = match (&a.at, &base) {
+        (Some(s), _) => {
+            numbers::<3>("--at", s, " (normal, distal, radial; mm)")?.map(|v| v / 1000.0)
+        }
+        (None, Some(s)) => s.centre,
+        (None, None) => {
+            return Err(Error::io(
+                "--at",
+                "give the can's place: --scene ID or --at N,D,R (mm, palm frame)",
+            ))
+        }
+    };
+    let axis = match (a.axis.as_deref(), &base) {
+        (Some("normal"), _) => Axis::Normal,
+        (Some("distal"), _) => Axis::Distal,
+        (Some("radial"), _) => Axis::Radial,
+        (Some(o), _) => {
+            return Err(Error::io(
+                "--axis",
+                format!("`{o}`: expected normal, distal or radial"),
+            ))
+        }
+        (None, Some(s)) => s.axis,
+        (None, None) => Axis::Radial,
+    };
+    let scene = Scene {
+        id: base.as_ref().map_or("request", |s| s.id),
+        request: Request { target, contact },
+        centre,
+        axis,
+        why: base.as_ref().map_or("", |s| s.why),
+    };
+    let (model, tree) = shadow_model()?;
+    let request = scene
+        .request
+        .resolve()
+        .map_err(|e| Error::io("grasp", e.to_string()))?;
+    let from = match &a.from {
+        Some(f) => numbers::<5>("--from", f, " in [0, 1]")?,
+        None => scene.start().map_err(|e| Error::io("grasp", e))?,
+    };
+    let palm = synhand_muscle::scene::PalmFrame::of(&tree).map_err(|e| Error::io("shadow", e))?;
+    let can = scene.object(&palm);
+    let clearance =
+        synhand_muscle::scene::palm_clearance(&tree, &can).map_err(|e| Error::io("shadow", e))?;
+    if clearance < 0.0 {
+        return Err(Error::io(
+            "--at",
+            format!(
+                "the can cuts {:.1} mm into the palm; move it out along the normal",
+                -clearance * 1000.0
+            ),
+        ));
+    }
+    let r = synhand_muscle::execution::execute(
+        &model,
+        &tree,
+        &from,
+        &request,
+        &can,
+        synhand_muscle::scene::SAMPLES,
+    )
+    .map_err(|e| Error::io("grasp", e))?;
+    report(
+        &[(scene, r)],
+        &tree,
+        &palm,
+        a.output.as_deref(),
+        &a.view,
+        a.json,
+    )
+}
+
+/// `synhand muscle scenes`: the five §IV scenes.
+pub fn scenes(output: Option<&Path>, view: &str, json_out: bool) -> Result<(), Error> {
+    let (model, tree) = shadow_model()?;
+    let palm = synhand_muscle::scene::PalmFrame::of(&tree).map_err(|e| Error::io("shadow", e))?;
+    let mut runs = Vec::new();
+    for s in synhand_muscle::scene::scenes() {
+        let r = s.run(&model, &tree).map_err(|e| Error::io(s.id, e))?;
+        runs.push((s, r));
+    }
+    report(&runs, &tree, &palm, output, view, json_out)
+}
+
+fn report(
+    runs: &[(
+        synhand_muscle::scene::Scene,
+        synhand_muscle::execution::GraspResult,
+    )],
+    tree: &synhand_core::KinematicTree,
+    palm: &synhand_muscle::scene::PalmFrame,
+    output: Option<&Path>,
+    view: &str,
+    json_out: bool,
+) -> Result<(), Error> {
+    use synhand_core::HandKinematics;
+    let view = synhand_render::View::parse(view).map_err(|e| Error::io("--view", e))?;
+    let names: Vec<&str> = tree.actuators().iter().map(|a| a.name.as_str()).collect();
+    let mut svg_path = None;
+    if let Some(dir) = output {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        let mut frames = Vec::new();
+        for (s, r) in runs {
+            let verdict = if r.success { "ok" } else { "FAILED" };
+            let mut f = synhand_render::figure(tree, &r.posture, format!("{}: {verdict}", s.id))?;
+            f.outline = synhand_render::object_wire(&s.object(palm));
+            frames.push(f);
+        }
+        let path = dir.join("scenes.svg");
+        std::fs::write(&path, synhand_render::contact_sheet(&frames, &view, 3))
+            .map_err(|e| Error::io(&path, e))?;
+        svg_path = Some(path);
+    }
+    if json_out {
+        let v: Vec<_> = runs
+            .iter()
+            .map(|(s, r)| {
+                json!({
+                    "scene": s.id,
+                    "grasp": r.grasp,
+                    "can_centre_palm_m": s.centre,
+                    "can_axis": s.axis,
+                    "expected": r.expected,
+                    "touched": r.touched,
+                    "success": r.success,
+                    "stopped_at_sample": r.stopped_at,
+                    "samples": synhand_muscle::scene::SAMPLES,
+                    "posture_rad": names.iter().zip(&r.posture).map(|(n, q)| (n.to_string(), json!(q))).collect::<serde_json::Map<_, _>>(),
+                })
+            })
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({"runs": v, "picture": svg_path}))
+                .unwrap_or_default()
+        );
+        return Ok(());
+    }
+    let list = |d: &[synhand_muscle::taxonomy::Digit]| {
+        serde_json::to_string(d)
+            .unwrap_or_default()
+            .replace(['"', '[', ']'], "")
+    };
+    println!(
+        "{:<22} {:<16} {:<20} {:<34} {:<34} result",
+        "scene", "grasp", "can (n,d,r mm) axis", "expected", "touched"
+    );
+    for (s, r) in runs {
+        let c = s.centre.map(|v| (v * 1000.0).round());
+        println!(
+            "{:<22} {:<16} {:<20} {:<34} {:<34} {}",
+            s.id,
+            r.grasp,
+            format!("{},{},{} {:?}", c[0], c[1], c[2], s.axis).to_lowercase(),
+            list(&r.expected),
+            list(&r.touched),
+            if r.success { "ok" } else { "FAILED" }
+        );
+    }
+    if let Some(p) = svg_path {
+        println!("picture: {}", p.display());
+    }
+    Ok(())
+}

@@ -406,3 +406,70 @@ fn muscle_solve_reports_binding_constraints_and_grasps_export_33_postures() {
     let svg = std::fs::read_to_string(d.join("grasps.svg")).unwrap();
     assert!(svg.contains("14. Tripod"));
 }
+
+#[test]
+fn muscle_scenes_touch_the_can_with_the_intended_digits_and_grasp_runs_a_request() {
+    let d = tmp("scenes");
+    let out = ok(&["muscle", "scenes", "--json", "-o", d.to_str().unwrap()]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 5);
+    for r in runs {
+        assert_eq!(r["success"], true, "{r}");
+        assert_eq!(r["touched"], r["expected"]);
+    }
+    let svg = std::fs::read_to_string(d.join("scenes.svg")).unwrap();
+    assert!(svg.contains("tripod-without-index: ok") && svg.contains("stroke=\"#999\""));
+    // A request of its own: the tripod with thumb + middle at the scenes' can.
+    let out = ok(&[
+        "muscle",
+        "grasp",
+        "tripod",
+        "--contact",
+        "thumb,middle",
+        "--at",
+        "70,80,30",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        v["runs"][0]["touched"],
+        serde_json::json!(["thumb", "middle"])
+    );
+    // Bad input names its flag.
+    for (args, want) in [
+        (
+            vec![
+                "muscle",
+                "grasp",
+                "--scene",
+                "tripod",
+                "--contact",
+                "thumb,pinky",
+            ],
+            "--contact: `pinky` is not a digit",
+        ),
+        (
+            vec![
+                "muscle",
+                "grasp",
+                "--parameters",
+                "1,0,1,1",
+                "--at",
+                "70,80,30",
+            ],
+            "expected 5 comma-separated numbers",
+        ),
+        (vec!["muscle", "grasp", "tripod"], "--scene ID or --at"),
+        (vec!["muscle", "grasp", "tripod", "--at", "0,0,0"], "cuts"),
+        (
+            vec!["muscle", "grasp", "tripple", "--at", "70,80,30"],
+            "unknown grasp `tripple`",
+        ),
+    ] {
+        let o = synhand(&args);
+        assert!(!o.status.success(), "{args:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(want), "{args:?}: {e}");
+    }
+}

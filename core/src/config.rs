@@ -25,7 +25,15 @@
 //!
 //! [pipeline]
 //! rate_hz = 1000.0
+//!
+//! [object]                 # optional: what close-until-contact steps close on, in the
+//! shape = "sphere"         # target hand's base frame (see contact::ObjectSettings)
+//! radius = 0.03
+//! xyz = [0.05, 0.0, 0.1]
 //! ```
+//!
+//! `[runtime]` and `[sim]` configure `synhand run` and `synhand sim-hand`
+//! ([`RuntimeSettings`](crate::runtime::RuntimeSettings), [`SimSettings`](crate::runtime::SimSettings)).
 
 use crate::error::ConfigError;
 use serde::de::{
@@ -527,6 +535,8 @@ struct RawConfig {
     runtime: crate::runtime::RuntimeSettings,
     #[serde(default)]
     sim: crate::runtime::SimSettings,
+    #[serde(default)]
+    object: Option<crate::contact::ObjectSettings>,
 }
 
 /// A parsed config: four sections and the pipeline settings.
@@ -541,6 +551,8 @@ pub struct Config {
     pub runtime: crate::runtime::RuntimeSettings,
     /// The simulated hand of `synhand sim-hand` (`[sim]`).
     pub sim: crate::runtime::SimSettings,
+    /// The object a hand closes on (`[object]`), in the target hand's base frame.
+    pub object: Option<crate::contact::Object>,
     doc: Arc<ConfigText>,
     resolved: Arc<Mutex<BTreeMap<SectionKind, toml::Value>>>,
 }
@@ -575,7 +587,7 @@ impl Config {
             // A bad value: name the field from where it is (`[section]` header + key).
             let field = field.or_else(|| e.span().and_then(|sp| field_at(text, sp.start)));
             let hint = if msg.starts_with("unknown field") {
-                " (a config has the sections [source], [synergy], [mapping], [target], [pipeline], [runtime] and [sim])"
+                " (a config has the sections [source], [synergy], [mapping], [target], [pipeline], [runtime], [sim] and [object])"
             } else {
                 ""
             };
@@ -600,6 +612,16 @@ impl Config {
                 ));
             }
         }
+        let object = match &raw.object {
+            Some(o) => Some(o.object().map_err(|(field, message)| {
+                doc.error_at(
+                    find_field_span(text, "object", field),
+                    Some(format!("object.{field}")),
+                    message,
+                )
+            })?),
+            None => None,
+        };
         let resolved = Arc::new(Mutex::new(BTreeMap::new()));
         let section =
             |kind: SectionKind,
@@ -660,6 +682,7 @@ impl Config {
             pipeline: raw.pipeline,
             runtime: raw.runtime,
             sim: raw.sim,
+            object,
             doc,
             resolved,
         })

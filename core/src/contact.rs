@@ -16,6 +16,10 @@ use crate::error::HandError;
 use crate::hand::HandKinematics;
 use nalgebra::{Isometry3, Point3, Vector3};
 
+/// Capsule radius for finger pieces whose hand gives no round collision geometry on the whole
+/// finger, metres (a robot finger is typically 15-20 mm thick).
+pub const DEFAULT_FINGER_RADIUS: f64 = 0.009;
+
 /// Points sampled along each capsule segment.
 pub const SEGMENT_SAMPLES: usize = 33;
 
@@ -98,6 +102,102 @@ impl Object {
     }
 }
 
+/// The `[object]` section of a config: the object a hand closes on (`close-until-contact` steps),
+/// in the **target hand's base frame**, metres and radians.
+///
+/// ```toml
+/// [object]
+/// shape = "cylinder"        # sphere | cylinder | box
+/// radius = 0.033            # sphere, cylinder
+/// height = 0.115            # cylinder (its axis is its own z)
+/// # size = [0.05, 0.05, 0.1]  # box
+/// xyz = [0.05, 0.0, 0.35]   # position
+/// rpy = [0.0, 1.5708, 0.0]  # roll, pitch, yaw (URDF convention)
+/// ```
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSettings {
+    pub shape: ShapeKind,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub height: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size: Option<[f64; 3]>,
+    #[serde(default)]
+    pub xyz: [f64; 3],
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+/// The shapes an `[object]` can have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShapeKind {
+    Sphere,
+    Cylinder,
+    Box,
+}
+
+impl ObjectSettings {
+    /// The object, or the field that is wrong and why.
+    pub fn object(&self) -> Result<Object, (&'static str, String)> {
+        let need = |v: Option<f64>, field: &'static str| {
+            v.ok_or((
+                field,
+                format!("a {:?} needs `{field}` (metres)", self.shape).to_lowercase(),
+            ))
+        };
+        let refuse = |present: bool, field: &'static str| {
+            if present {
+                Err((
+                    field,
+                    format!("`{field}` does not apply to a {:?}", self.shape).to_lowercase(),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let shape = match self.shape {
+            ShapeKind::Sphere => {
+                refuse(self.height.is_some(), "height")?;
+                refuse(self.size.is_some(), "size")?;
+                Shape::Sphere {
+                    radius: need(self.radius, "radius")?,
+                }
+            }
+            ShapeKind::Cylinder => {
+                refuse(self.size.is_some(), "size")?;
+                Shape::Cylinder {
+                    radius: need(self.radius, "radius")?,
+                    height: need(self.height, "height")?,
+                }
+            }
+            ShapeKind::Box => {
+                refuse(self.radius.is_some(), "radius")?;
+                refuse(self.height.is_some(), "height")?;
+                Shape::Box {
+                    size: self.size.ok_or((
+                        "size",
+                        "a box needs `size` = [x, y, z] (metres)".to_string(),
+                    ))?,
+                }
+            }
+        };
+        let field = match self.shape {
+            ShapeKind::Box => "size",
+            _ => "radius",
+        };
+        for (f, v) in [("xyz", self.xyz), ("rpy", self.rpy)] {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err((f, format!("expected finite numbers, found {v:?}")));
+            }
+        }
+        let pose = crate::tree::pose_xyz_rpy(self.xyz, self.rpy);
+        Object::new(shape, pose).map_err(|m| (field, m))
+    }
+}
+
 /// The signed distance of a box-like shape from its per-axis excesses.
 fn box_like(excess: &[f64]) -> f64 {
     let outside: f64 = excess
@@ -126,11 +226,103 @@ pub struct Closing {
     pub penetrating_at_start: Vec<usize>,
 }
 
-/// Closes `hand` along `posture_at(s)` for `s` = 1/samples … 1, checking contact at each sample.
-/// A finger whose capsules (radii from the hand's collision geometry, `default_radius` where it
-/// has none) touch the object stops: its own actuators keep the values
-/// of the last sample before the contact for the rest of the motion, while the other fingers go
-/// on. Actuators shared by several fingers (a wrist) follow the trajectory.
+/// Stops fingers at their first contact with an object along a stream of postures: each sample
+/// goes through [`apply`](Self::apply), which puts back the held actuators of fingers already
+/// stopped and stops the fingers that now touch, at their previous sample. A finger's own
+/// actuators are held; actuators shared by several fingers (a wrist) follow the stream.
+/// Capsule radii come from the hand's collision geometry, `default_radius` where it has none.
+pub struct ContactHold<'h> {
+    hand: &'h dyn HandKinematics,
+    object: Object,
+    radii: Vec<Vec<f64>>,
+    actuators: Vec<Vec<usize>>,
+    stopped_at: Vec<Option<usize>>,
+    held: Vec<f64>,
+    prev: Vec<f64>,
+    samples: usize,
+    penetrating_at_start: Vec<usize>,
+}
+
+impl<'h> ContactHold<'h> {
+    /// Starts at posture `start` (the last posture before the stream). Fingers that already
+    /// touch there are stopped at once (see [`Self::penetrating_at_start`]).
+    pub fn new(
+        hand: &'h dyn HandKinematics,
+        object: &Object,
+        default_radius: f64,
+        start: &[f64],
+    ) -> Result<Self, HandError> {
+        let chains = hand.finger_chains(start)?;
+        let radii: Vec<Vec<f64>> = chains
+            .iter()
+            .map(|f| f.capsule_radii(default_radius))
+            .collect();
+        let penetrating_at_start: Vec<usize> = chains
+            .iter()
+            .filter(|f| object.touches(&f.points, &radii[f.reference_point]))
+            .map(|f| f.reference_point)
+            .collect();
+        let mut stopped_at = vec![None; chains.len()];
+        for &f in &penetrating_at_start {
+            stopped_at[f] = Some(0);
+        }
+        Ok(Self {
+            hand,
+            object: *object,
+            radii,
+            actuators: chains.iter().map(|f| f.actuators.clone()).collect(),
+            stopped_at,
+            held: start.to_vec(),
+            prev: start.to_vec(),
+            samples: 0,
+            penetrating_at_start,
+        })
+    }
+
+    /// Holds the stopped fingers in `q` (one sample of the stream) and stops those that touch.
+    pub fn apply(&mut self, q: &mut [f64]) -> Result<(), HandError> {
+        self.samples += 1;
+        for (f, acts) in self.actuators.iter().enumerate() {
+            if self.stopped_at[f].is_some() {
+                for &a in acts {
+                    q[a] = self.held[a];
+                }
+            }
+        }
+        let chains = self.hand.finger_chains(q)?;
+        for f in &chains {
+            let i = f.reference_point;
+            if self.stopped_at[i].is_none() && self.object.touches(&f.points, &self.radii[i]) {
+                self.stopped_at[i] = Some(self.samples);
+                for &a in &self.actuators[i] {
+                    self.held[a] = self.prev[a];
+                    q[a] = self.prev[a];
+                }
+            }
+        }
+        self.prev.copy_from_slice(q);
+        Ok(())
+    }
+
+    /// Per finger (reference point): the sample (1-based; 0: at the start) at which it stopped.
+    pub fn stopped_at(&self) -> &[Option<usize>] {
+        &self.stopped_at
+    }
+
+    /// Fingers already in contact at the start posture.
+    pub fn penetrating_at_start(&self) -> &[usize] {
+        &self.penetrating_at_start
+    }
+
+    /// The last posture put out.
+    pub fn posture(&self) -> &[f64] {
+        &self.prev
+    }
+}
+
+/// Closes `hand` along `posture_at(s)` for `s` = 1/samples … 1, checking contact at each sample
+/// ([`ContactHold`]): a finger whose capsules touch the object keeps its own actuators at the
+/// last sample before the contact for the rest of the motion, while the other fingers go on.
 pub fn close_until_contact(
     hand: &dyn HandKinematics,
     object: &Object,
@@ -139,53 +331,18 @@ pub fn close_until_contact(
     mut posture_at: impl FnMut(f64, &mut [f64]),
 ) -> Result<Closing, HandError> {
     let n = hand.n_actuators();
-    let mut prev = vec![0.0; n];
-    posture_at(0.0, &mut prev);
-    let start = hand.finger_chains(&prev)?;
-    let radii: Vec<Vec<f64>> = start
-        .iter()
-        .map(|f| f.capsule_radii(default_radius))
-        .collect();
-    let penetrating_at_start: Vec<usize> = start
-        .iter()
-        .filter(|f| object.touches(&f.points, &radii[f.reference_point]))
-        .map(|f| f.reference_point)
-        .collect();
-    let nf = start.len();
-    let mut stopped_at: Vec<Option<usize>> = vec![None; nf];
-    for &f in &penetrating_at_start {
-        stopped_at[f] = Some(0);
-    }
-    let mut held = prev.clone();
     let mut q = vec![0.0; n];
+    posture_at(0.0, &mut q);
+    let mut hold = ContactHold::new(hand, object, default_radius, &q)?;
     for k in 1..=samples.max(1) {
         posture_at(k as f64 / samples.max(1) as f64, &mut q);
-        for f in &start {
-            if stopped_at[f.reference_point].is_some() {
-                for &a in &f.actuators {
-                    q[a] = held[a];
-                }
-            }
-        }
-        let chains = hand.finger_chains(&q)?;
-        for f in &chains {
-            if stopped_at[f.reference_point].is_none()
-                && object.touches(&f.points, &radii[f.reference_point])
-            {
-                stopped_at[f.reference_point] = Some(k);
-                for &a in &f.actuators {
-                    held[a] = prev[a];
-                    q[a] = prev[a];
-                }
-            }
-        }
-        prev.copy_from_slice(&q);
+        hold.apply(&mut q)?;
     }
     Ok(Closing {
-        touched: stopped_at.iter().map(|s| s.is_some()).collect(),
-        stopped_at,
-        posture: prev,
-        penetrating_at_start,
+        touched: hold.stopped_at().iter().map(|s| s.is_some()).collect(),
+        stopped_at: hold.stopped_at().to_vec(),
+        posture: hold.posture().to_vec(),
+        penetrating_at_start: hold.penetrating_at_start().to_vec(),
     })
 }
 

@@ -66,6 +66,25 @@ pub struct Dataset {
     pub origin: &'static str,
 }
 
+/// Grasps a synergy method names in its own input space: a grasp-parameter source's taxonomy
+/// (the muscle model's 33 Feix grasps). Grasp programs look names up here for that method, so
+/// `tripod` means one grasp wherever it can be expressed.
+#[derive(Debug, Clone)]
+pub struct NamedGrasps {
+    /// The synergy method (`[synergy] method`).
+    pub method: String,
+    /// Where the names come from, for messages (`the Feix taxonomy`).
+    pub origin: String,
+    /// Name → the method's inputs.
+    pub grasps: Vec<(String, Vec<f64>)>,
+}
+
+/// The form grasp names are compared in: lower case, spaces and hyphens as underscores
+/// (`Large Diameter`, `large-diameter` and `large_diameter` are one name).
+pub fn grasp_key(name: &str) -> String {
+    name.trim().to_lowercase().replace([' ', '-'], "_")
+}
+
 /// A set of registrations.
 pub trait Plugin {
     /// Adds this plugin's hands, synergy sources, mappings and datasets.
@@ -79,6 +98,7 @@ pub struct Registry {
     synergies: BTreeMap<String, Entry<SynergyFactory>>,
     mappings: BTreeMap<String, Entry<MappingFactory>>,
     datasets: BTreeMap<String, Dataset>,
+    named_grasps: BTreeMap<String, NamedGrasps>,
     duplicates: Vec<String>,
 }
 
@@ -196,6 +216,27 @@ impl Registry {
             self.datasets.insert(dataset.name.clone(), dataset);
         }
         self
+    }
+
+    /// Registers the grasps a method names in its input space.
+    pub fn register_named_grasps(&mut self, grasps: NamedGrasps) -> &mut Self {
+        if self.named_grasps.contains_key(&grasps.method) {
+            self.duplicates
+                .push(format!("named grasps of method `{}`", grasps.method));
+        } else {
+            self.named_grasps.insert(grasps.method.clone(), grasps);
+        }
+        self
+    }
+
+    /// The grasps `method` names, if it registered any.
+    pub fn named_grasps(&self, method: &str) -> Option<&NamedGrasps> {
+        self.named_grasps.get(method)
+    }
+
+    /// Every method's named grasps.
+    pub fn all_named_grasps(&self) -> impl Iterator<Item = &NamedGrasps> {
+        self.named_grasps.values()
     }
 
     /// Names registered twice (the second registration was ignored).

@@ -8,12 +8,12 @@ use crate::taxonomy::{Digit, Resolved};
 use synhand_core::contact::{close_until_contact, Object};
 use synhand_core::HandKinematics;
 
-/// Capsule radius for finger links without round collision geometry in the hand's model,
-/// metres. The shipped Shadow URDF gives its proximal and middle phalanges 7 mm cylinders and the
-/// thumb's hub a 10 mm sphere (used as they are, see
+/// The shipped Shadow URDF gives its proximal and middle phalanges 7 mm cylinders and the thumb's
+/// hub a 10 mm sphere (used as they are, see
 /// [`FingerChain::capsule_radii`](synhand_core::FingerChain::capsule_radii)); its distal
-/// phalanges are meshes, and take their finger's middle-phalanx radius.
-pub const DEFAULT_FINGER_RADIUS: f64 = 0.009;
+/// phalanges are meshes, and take their finger's middle-phalanx radius. This default only serves
+/// a hand with no round geometry on a finger at all.
+pub use synhand_core::contact::DEFAULT_FINGER_RADIUS;
 
 /// What an execution did.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]

@@ -43,7 +43,11 @@ pub use primary::{PrimaryConstraints, PrimaryError, PrimarySolution};
 pub use secondary::{check_parameters, ParameterError, SecondLevel, PARAMETERS};
 
 use serde::{Deserialize, Serialize};
-use synhand_core::registry::{Plugin, Registry, SynergyContext};
+use synhand_core::registry::{NamedGrasps, Plugin, Registry, SynergyContext};
+
+/// The `open` grasp of grasp programs under the muscle model: a power grasp of all four fingers,
+/// thumb adducted, the hand open (closure 0) and the fingers spread (adduction 0).
+pub const OPEN: [f64; 5] = [0.0, 1.0, 0.0, 0.0, 0.0];
 use synhand_core::SynergySource;
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -80,5 +84,21 @@ impl Plugin for MusclePlugin {
                 Ok(Box::new(s) as Box<dyn SynergySource>)
             }),
         );
+        match taxonomy::grasps() {
+            Ok(g) => {
+                let mut grasps: Vec<(String, Vec<f64>)> = g
+                    .into_iter()
+                    .map(|g| (g.name, g.parameters.to_vec()))
+                    .collect();
+                grasps.push(("open".into(), OPEN.to_vec()));
+                registry.register_named_grasps(NamedGrasps {
+                    method: "muscle".into(),
+                    origin: "the Feix taxonomy's 33 grasps".into(),
+                    grasps,
+                });
+            }
+            // The table is compiled in and tested; a broken edit shows here and in its tests.
+            Err(e) => eprintln!("synhand-muscle: the taxonomy table does not parse: {e}"),
+        }
     }
 }

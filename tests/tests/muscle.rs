@@ -96,8 +96,9 @@ fn a_program_of_parameter_steps_plays_and_reaches_its_targets() {
     let mut p = pipeline();
     let reg = synhand::registry();
     let lib = synhand_program::GraspLibrary::for_pipeline(&p, &reg);
-    let segs = synhand_program::compile(&prog, &text, path, &p, &lib, &reg, &[0.0; 5]).unwrap();
-    let pb = synhand_program::play(&mut p, &segs).unwrap();
+    let segs =
+        synhand_program::compile(&prog, &text, path, &p, &lib, &reg, &[0.0; 5], None).unwrap();
+    let pb = synhand_program::play(&mut p, &segs, None).unwrap();
     assert!(
         pb.target_errors.iter().all(|e| *e < 1e-12),
         "{:?}",

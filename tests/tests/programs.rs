@@ -27,14 +27,10 @@ fn one_program_runs_on_several_hands_within_limits_and_reaches_every_target() {
     ] {
         let mut p = pipeline(cfg);
         let lib = GraspLibrary::for_pipeline(&p, &reg);
-        assert!(
-            lib.grasps.contains_key("cup")
-                && lib.grasps.contains_key("P2")
-                && lib.grasps.contains_key("open")
-        );
+        assert!(lib.get("cup").is_some() && lib.get("P2").is_some() && lib.get("open").is_some());
         let start = vec![0.0; p.source().input_dim()];
-        let segs = compile(&prog, &text, &path, &p, &lib, &reg, &start).unwrap();
-        let pb = play(&mut p, &segs).unwrap();
+        let segs = compile(&prog, &text, &path, &p, &lib, &reg, &start, None).unwrap();
+        let pb = play(&mut p, &segs, None).unwrap();
         let acts = p.target_hand().actuators().to_vec();
         for c in &pb.commands {
             for (v, a) in c.iter().zip(&acts) {
@@ -50,7 +46,7 @@ fn one_program_runs_on_several_hands_within_limits_and_reaches_every_target() {
             assert!(*e < 1e-12, "{cfg}: step {} ends {e} from its target", k + 1);
         }
         // the posture at the end of the cup step is the library's cup posture, decoded
-        let cup = &lib.grasps["cup"];
+        let cup = lib.get("cup").unwrap();
         let end = pb.step_ends[1];
         let mut q = vec![0.0; p.source_hand().n_actuators()];
         let mut z = vec![0.0; 2];
@@ -79,7 +75,7 @@ fn bad_programs_name_the_step_and_the_field() {
         };
         let err = match Program::parse(&text, &f) {
             Err(e) => e,
-            Ok(prog) => compile(&prog, &text, &f, &p, &lib, &reg, &[0.0, 0.0])
+            Ok(prog) => compile(&prog, &text, &f, &p, &lib, &reg, &[0.0, 0.0], None)
                 .err()
                 .unwrap_or_else(|| panic!("{} was accepted", f.display())),
         };
@@ -115,12 +111,157 @@ fn a_grasp_unknown_to_the_method_names_where_it_is_known() {
     let reg = synhand::registry();
     let p = pipeline("apps/synhand/configs/santello-allegro.toml");
     let lib = GraspLibrary::for_pipeline(&p, &reg);
-    let e = compile(&prog, text, f, &p, &lib, &reg, &[0.0, 0.0])
+    let e = compile(&prog, text, f, &p, &lib, &reg, &[0.0, 0.0], None)
         .unwrap_err()
         .to_string();
     assert!(
         e.contains("unknown grasp `cup` for method `santello`")
-            && e.contains("`xu-prosthetic` (dataset xu2015)"),
+            && e.contains("hand `xu-prosthetic` (dataset xu2015"),
+        "{e}"
+    );
+}
+
+/// `close-until-contact` on the shipped can config: the program closes the muscle model's tripod
+/// on the config's [object] and touches with the thumb, index and middle fingertips (the §IV
+/// tripod scene's digits); the touched fingers hold through the wait, the open step releases
+/// them without a jump, and every command is within the limits.
+#[test]
+fn a_program_closes_on_the_configs_object_holds_and_releases() {
+    let c = Config::load(repo("apps/synhand/configs/muscle-shadow-can.toml")).unwrap();
+    let object = c.object.expect("the config has an [object]");
+    let reg = synhand::registry();
+    let mut p = Pipeline::from_config(&c, &reg).unwrap();
+    let path = repo("apps/synhand/programs/muscle-close-on-can.toml");
+    let (prog, text) = Program::load(&path).unwrap();
+    let lib = GraspLibrary::for_pipeline(&p, &reg);
+    let start = vec![0.0; 5];
+    // Without the object the step cannot be compiled.
+    let e = compile(&prog, &text, &path, &p, &lib, &reg, &start, None).unwrap_err();
+    assert_eq!((e.step, e.field.as_deref()), (Some(2), Some("kind")), "{e}");
+    let segs = compile(&prog, &text, &path, &p, &lib, &reg, &start, Some(&object)).unwrap();
+    let pb = play(&mut p, &segs, Some(&object)).unwrap();
+    assert_eq!(pb.contacts.len(), 1);
+    let mut touched = pb.contacts[0].touched.clone();
+    touched.sort();
+    assert_eq!(touched, ["fftip", "mftip", "thtip"]);
+    let acts = p.target_hand().actuators().to_vec();
+    for c in &pb.commands {
+        for (v, a) in c.iter().zip(&acts) {
+            assert!(
+                v.is_finite() && *v >= a.limits[0] && *v <= a.limits[1],
+                "{}",
+                a.name
+            );
+        }
+    }
+    // Held through the wait: the index's actuators do not move in step 3.
+    let ff: Vec<usize> = (0..acts.len())
+        .filter(|&i| acts[i].name.starts_with("FF"))
+        .collect();
+    let (w0, w1) = (pb.step_ends[1], pb.step_ends[2]);
+    for &i in &ff {
+        assert_eq!(pb.commands[w0][i], pb.commands[w1][i], "{}", acts[i].name);
+    }
+    // Released smoothly: no command jumps by more than 20 mrad between 1 ms samples.
+    let jump = pb
+        .commands
+        .windows(2)
+        .flat_map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (a - b).abs()))
+        .fold(0.0, f64::max);
+    assert!(jump < 0.02, "largest step {jump} rad");
+    // And the open step ends where opening without any contact ends.
+    let mut free = Pipeline::from_config(&c, &reg).unwrap();
+    let mut cmd = vec![0.0; acts.len()];
+    free.step(lib.get("open").unwrap(), &mut cmd).unwrap();
+    for (a, b) in pb.commands.last().unwrap().iter().zip(&cmd) {
+        assert!((a - b).abs() < 1e-12);
+    }
+}
+
+/// The same kind of step under PCA on Allegro: a small sphere where the first fingertip ends the
+/// `cup` grasp stops that finger short of it while the other fingers close fully; the program
+/// never names a joint.
+#[test]
+fn close_until_contact_works_under_pca_on_another_hand() {
+    use synhand_core::contact::{Object, Shape};
+    let text = "[[step]]\nkind = \"open\"\nduration = 0.2\n\n[[step]]\nkind = \"close-until-contact\"\ngrasp = \"cup\"\nduration = 1.0\n";
+    let f = Path::new("close.toml");
+    let prog = Program::parse(text, f).unwrap();
+    let reg = synhand::registry();
+    let mut p = pipeline("apps/synhand/configs/demo.toml");
+    let lib = GraspLibrary::for_pipeline(&p, &reg);
+    let cup = lib.get("cup").unwrap().clone();
+    let hand = p.target_hand().clone();
+    let mut at_cup = vec![0.0; hand.n_actuators()];
+    p.step(&cup, &mut at_cup).unwrap();
+    let chains = hand.finger_chains(&at_cup).unwrap();
+    let tip = *chains[0].points.last().unwrap();
+    let sphere = Object::new(
+        Shape::Sphere { radius: 0.004 },
+        nalgebra::Isometry3::translation(tip.x, tip.y, tip.z),
+    )
+    .unwrap();
+    let segs = compile(&prog, text, f, &p, &lib, &reg, &[0.0, 0.0], Some(&sphere)).unwrap();
+    let pb = play(&mut p, &segs, Some(&sphere)).unwrap();
+    let c = &pb.contacts[0];
+    assert_eq!(c.touched, [hand.reference_points()[0].name.clone()]);
+    let stop = c.stopped_at[0].unwrap();
+    assert!(
+        stop > 100 && stop < 1000,
+        "stopped at sample {stop} of 1000"
+    );
+    let end = pb.commands.last().unwrap();
+    for (i, a) in hand.actuators().iter().enumerate() {
+        let v = end[i];
+        assert!(
+            v.is_finite() && v >= a.limits[0] && v <= a.limits[1],
+            "{}",
+            a.name
+        );
+        let own = chains[0].actuators.contains(&i);
+        let moved = (v - at_cup[i]).abs();
+        if !own {
+            assert!(
+                moved < 1e-12,
+                "{} of another finger ends at the cup grasp",
+                a.name
+            );
+        }
+    }
+    let short = chains[0]
+        .actuators
+        .iter()
+        .map(|&i| (end[i] - at_cup[i]).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        short > 0.05,
+        "the stopped finger ends {short} rad from the cup grasp"
+    );
+}
+
+/// Taxonomy names across methods: `tripod` is the Feix tripod under the muscle model, in any
+/// spelling; under PCA on the Xu hand (whose table names objects, not taxonomy grasps) it is an
+/// error that lists the method that can express it.
+#[test]
+fn taxonomy_grasp_names_mean_one_grasp_where_a_method_can_express_them() {
+    let reg = synhand::registry();
+    let muscle = pipeline("apps/synhand/configs/muscle-shadow.toml");
+    let lib = GraspLibrary::for_pipeline(&muscle, &reg);
+    assert_eq!(lib.get("Tripod"), Some(&vec![1.0, 0.25, 1.0, 1.0, 0.2]));
+    assert_eq!(lib.get("large-diameter"), lib.get("Large Diameter"));
+    assert_eq!(lib.grasps.len(), 34, "33 taxonomy grasps and `open`");
+    let text = "[[step]]\nkind = \"grasp\"\ngrasp = \"tripod\"\nduration = 1.0\n";
+    let f = Path::new("t.toml");
+    let prog = Program::parse(text, f).unwrap();
+    compile(&prog, text, f, &muscle, &lib, &reg, &[0.0; 5], None).unwrap();
+    let pca = pipeline("apps/synhand/configs/demo.toml");
+    let lib = GraspLibrary::for_pipeline(&pca, &reg);
+    let e = compile(&prog, text, f, &pca, &lib, &reg, &[0.0, 0.0], None).unwrap_err();
+    assert_eq!((e.step, e.field.as_deref()), (Some(1), Some("grasp")));
+    let e = e.to_string();
+    assert!(
+        e.contains("unknown grasp `tripod` for method `pca`")
+            && e.contains("method `muscle` (the Feix taxonomy's 33 grasps)"),
         "{e}"
     );
 }

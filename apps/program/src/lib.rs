@@ -26,19 +26,36 @@
 //! duration = 1.0
 //! ```
 //!
-//! Two more kinds are part of the format: `parameters` (raw grasp parameters, for sources whose
-//! input is grasp parameters, such as the muscle model) and `close-until-contact` (needs a contact
-//! model). A method that cannot express a step is an error naming the step and the field.
+//! Two more kinds: `parameters` (raw grasp parameters, for sources whose input is grasp
+//! parameters, such as the muscle model) and `close-until-contact`:
 //!
-//! **Grasp libraries** map grasp names to synergy coordinates, per hand: each posture of a
-//! posture table recorded on the source hand is encoded by the source (`z = encode(q)`) and
-//! named by its `label` and `id` columns. So `cup` means the same posture under every method
-//! with an inverse on that hand. `open` is the hand's zero posture (actuators at 0, clamped into
-//! their limits), encoded.
+//! ```toml
+//! [[step]]
+//! kind = "close-until-contact"   # move towards a grasp; each finger stops at its first contact
+//! grasp = "tripod"               # optional where the source has a `closure` input (the muscle
+//! duration = 1.0                 # model: then the current inputs with closure 1)
+//! ```
+//!
+//! The object is the config's `[object]` (in the target hand's base frame): a program stays
+//! free of any hand's geometry. Contact is checked on the target hand, the one commanded; a
+//! finger that touches keeps its actuators where they were for the rest of the program, while the
+//! others go on ([`synhand_core::contact::ContactHold`]). A method that cannot express a step is an
+//! error naming the step and the field.
+//!
+//! **Grasp libraries** map grasp names to a method's inputs. For a synergy-coordinate source,
+//! per hand: each posture of a posture table recorded on the source hand is encoded by the
+//! source (`z = encode(q)`) and named by its `label` and `id` columns, so `cup` means the same
+//! posture under every method with an inverse on that hand; `open` is the hand's zero posture
+//! (actuators at 0, clamped into their limits), encoded. For a grasp-parameter source, the grasps
+//! the method names itself ([`synhand_core::registry::NamedGrasps`]: the muscle model's 33 Feix
+//! grasps). Names compare in [`grasp_key`] form, so `Large Diameter` and `large_diameter` are one;
+//! an unknown name is an error that lists the hands and methods that do know it.
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use synhand_core::contact::{ContactHold, Object};
+pub use synhand_core::registry::grasp_key;
 use synhand_core::{InputKind, Pipeline, PostureSet, Registry, StepError};
 
 /// How a step moves from where it starts to its target.
@@ -92,7 +109,11 @@ pub enum Step {
         interpolation: Interpolation,
     },
     CloseUntilContact {
+        #[serde(default)]
+        grasp: Option<String>,
         duration: f64,
+        #[serde(default)]
+        interpolation: Interpolation,
     },
 }
 
@@ -104,7 +125,7 @@ impl Step {
             | Step::Parameters { duration, .. }
             | Step::Wait { duration }
             | Step::Open { duration, .. }
-            | Step::CloseUntilContact { duration } => *duration,
+            | Step::CloseUntilContact { duration, .. } => *duration,
         }
     }
     pub fn kind(&self) -> &'static str {
@@ -259,16 +280,30 @@ pub struct GraspLibrary {
     pub sources: Vec<String>,
 }
 
-/// Hands on which each grasp name is known (from the registered datasets), for error messages.
-pub fn grasp_hands(registry: &Registry) -> BTreeMap<String, Vec<String>> {
+/// Where each grasp name is known (keys in [`grasp_key`] form), for error messages: the hands
+/// of the registered posture tables, and the methods that name grasps themselves.
+pub fn grasp_sources(registry: &Registry) -> BTreeMap<String, Vec<String>> {
     let mut out: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    let mut add = |name: &str, who: String| {
+        let v = out.entry(grasp_key(name)).or_default();
+        if !v.contains(&who) {
+            v.push(who);
+        }
+    };
     for d in registry.datasets() {
         for n in dataset_names(d.csv) {
-            let v = out.entry(n).or_default();
-            let who = format!("`{}` (dataset {})", d.hand, d.name);
-            if !v.contains(&who) {
-                v.push(who);
-            }
+            add(
+                &n,
+                format!(
+                    "hand `{}` (dataset {}, under a method with an inverse such as pca)",
+                    d.hand, d.name
+                ),
+            );
+        }
+    }
+    for g in registry.all_named_grasps() {
+        for (n, _) in &g.grasps {
+            add(n, format!("method `{}` ({})", g.method, g.origin));
         }
     }
     out
@@ -300,11 +335,27 @@ fn dataset_names(csv: &str) -> Vec<String> {
 }
 
 impl GraspLibrary {
+    /// The inputs of a grasp, by name in any [`grasp_key`] spelling.
+    pub fn get(&self, name: &str) -> Option<&Vec<f64>> {
+        self.grasps.get(&grasp_key(name))
+    }
+
     /// Encodes every posture of every registered dataset recorded on the pipeline's source hand.
     /// Empty when the source has no inverse or no table exists for its hand.
     pub fn for_pipeline(pipe: &Pipeline, registry: &Registry) -> Self {
         let mut lib = GraspLibrary::default();
         let src = pipe.source();
+        if src.input_kind() == InputKind::GraspParameters {
+            if let Some(g) = registry.named_grasps(src.method()) {
+                for (n, p) in &g.grasps {
+                    if p.len() == src.input_dim() {
+                        lib.grasps.insert(grasp_key(n), p.clone());
+                    }
+                }
+                lib.sources.push(g.origin.clone());
+            }
+            return lib;
+        }
         if src.input_kind() != InputKind::SynergyCoordinates {
             return lib;
         }
@@ -333,9 +384,9 @@ impl GraspLibrary {
                     break;
                 }
                 ok = true;
-                lib.grasps.insert(set.labels[n].clone(), z.clone());
+                lib.grasps.insert(grasp_key(&set.labels[n]), z.clone());
                 if let Some(l) = &labels {
-                    lib.grasps.insert(l[n].clone(), z);
+                    lib.grasps.insert(grasp_key(&l[n]), z);
                 }
             }
             if ok {
@@ -356,10 +407,14 @@ pub struct Segment {
     pub to: Vec<f64>,
     pub samples: usize,
     pub interpolation: Interpolation,
+    /// A `close-until-contact` step: fingers stop at their first contact with the object.
+    pub until_contact: bool,
 }
 
-/// Turns a program into segments for `pipe`, starting from synergy coordinates `start`.
-/// Fails, naming the step and the field, on anything the configured method cannot express.
+/// Turns a program into segments for `pipe`, starting from the source's inputs `start`.
+/// `object` is the config's `[object]`, which `close-until-contact` steps need. Fails, naming the
+/// step and the field, on anything the configured method cannot express.
+#[allow(clippy::too_many_arguments)]
 pub fn compile(
     program: &Program,
     text: &str,
@@ -368,6 +423,7 @@ pub fn compile(
     library: &GraspLibrary,
     registry: &Registry,
     start: &[f64],
+    object: Option<&Object>,
 ) -> Result<Vec<Segment>, ProgramError> {
     let src = pipe.source();
     let method = src.method().to_string();
@@ -379,6 +435,43 @@ pub fn compile(
         field: Some(field.into()),
         message,
     };
+    let lookup = |i: usize, field: &str, grasp: &str| -> Result<Vec<f64>, ProgramError> {
+        if let Some(z) = library.get(grasp) {
+            return Ok(z.clone());
+        }
+        let elsewhere = grasp_sources(registry)
+            .get(&grasp_key(grasp))
+            .cloned()
+            .unwrap_or_default();
+        let hint = if elsewhere.is_empty() {
+            " No registered hand or method knows it.".to_string()
+        } else {
+            format!(" `{grasp}` is known to {}.", elsewhere.join("; "))
+        };
+        let have = if library.grasps.is_empty() {
+            format!(
+                "it has no grasp library ({:?} inputs{})",
+                src.input_kind(),
+                if src.input_kind() == InputKind::SynergyCoordinates {
+                    ", no inverse or no posture table on this hand"
+                } else {
+                    ", and it names no grasps"
+                }
+            )
+        } else {
+            format!(
+                "its library has {:?}",
+                library.grasps.keys().collect::<Vec<_>>()
+            )
+        };
+        Err(err(
+            i,
+            field,
+            format!(
+                "unknown grasp `{grasp}` for method `{method}` on hand `{hand}`: {have}.{hint}"
+            ),
+        ))
+    };
     let nz = src.input_dim();
     let mut at = start.to_vec();
     let mut out = Vec::with_capacity(program.steps.len());
@@ -386,45 +479,44 @@ pub fn compile(
     for (i, s) in program.steps.iter().enumerate() {
         let samples = (s.duration() / dt).round().max(1.0) as usize;
         let (to, interpolation, label) = match s {
-            Step::Grasp { .. } | Step::Open { .. }
-                if src.input_kind() != InputKind::SynergyCoordinates =>
-            {
-                return Err(err(i, if matches!(s, Step::Open { .. }) { "kind" } else { "grasp" }, format!("method `{method}` takes {:?} inputs, not synergy coordinates: it has no grasp library", src.input_kind())));
-            }
             Step::Grasp {
                 grasp,
                 interpolation,
                 ..
-            } => match library.grasps.get(grasp) {
-                Some(z) => (z.clone(), *interpolation, format!("grasp {grasp}")),
-                None => {
-                    let known: Vec<&String> = library.grasps.keys().collect();
-                    let elsewhere = grasp_hands(registry)
-                        .get(grasp)
-                        .cloned()
-                        .unwrap_or_default();
-                    let hint = if elsewhere.is_empty() {
-                        String::new()
-                    } else {
-                        format!(" `{grasp}` is defined on hand(s) {}: a method with an inverse there (e.g. pca) can express it.", elsewhere.join(", "))
-                    };
-                    return Err(err(
-                        i,
-                        "grasp",
-                        format!("unknown grasp `{grasp}` for method `{method}` on hand `{hand}`; its library has {known:?}.{hint}"),
-                    ));
+            } => (
+                lookup(i, "grasp", grasp)?,
+                *interpolation,
+                format!("grasp {grasp}"),
+            ),
+            Step::Open { interpolation, .. } => (
+                lookup(i, "kind", "open")?,
+                *interpolation,
+                "open".to_string(),
+            ),
+            Step::CloseUntilContact {
+                grasp,
+                interpolation,
+                ..
+            } => {
+                if object.is_none() {
+                    return Err(err(i, "kind", "`close-until-contact` needs an object to close on: add an [object] section to the config (shape, size, and pose in the target hand's base frame)".into()));
                 }
-            },
-            Step::Open { interpolation, .. } => match library.grasps.get("open") {
-                Some(z) => (z.clone(), *interpolation, "open".to_string()),
-                None => {
-                    return Err(err(
-                        i,
-                        "kind",
-                        format!("method `{method}` has no inverse, so it has no `open` grasp"),
-                    ))
+                match grasp {
+                    Some(g) => (
+                        lookup(i, "grasp", g)?,
+                        *interpolation,
+                        format!("close on {g}"),
+                    ),
+                    None => {
+                        let Some(k) = src.input_names().iter().position(|n| n == "closure") else {
+                            return Err(err(i, "grasp", format!("method `{method}` has no `closure` input: name the grasp to close towards (`grasp = \"...\"`)")));
+                        };
+                        let mut to = at.clone();
+                        to[k] = src.input_range(k).1;
+                        (to, *interpolation, "close".to_string())
+                    }
                 }
-            },
+            }
             Step::Synergy {
                 z, interpolation, ..
             } => {
@@ -468,9 +560,6 @@ pub fn compile(
                 )
             }
             Step::Wait { .. } => (at.clone(), Interpolation::Linear, "wait".into()),
-            Step::CloseUntilContact { .. } => {
-                return Err(err(i, "kind", format!("`close-until-contact` needs a contact model, which method `{method}` with this pipeline does not have")));
-            }
         };
         for (k, v) in to.iter().enumerate() {
             let (lo, hi) = src.input_range(k);
@@ -490,6 +579,7 @@ pub fn compile(
             to: to.clone(),
             samples,
             interpolation,
+            until_contact: matches!(s, Step::CloseUntilContact { .. }),
         });
         at = to;
     }
@@ -508,6 +598,20 @@ pub struct Playback {
     /// How far each step ended from its synergy target (max |z − target|).
     pub target_errors: Vec<f64>,
     pub clamped_steps: usize,
+    /// What each `close-until-contact` step touched.
+    pub contacts: Vec<StepContacts>,
+}
+
+/// The fingers of the target hand that a `close-until-contact` step stopped on the object.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepContacts {
+    /// 1-based step number.
+    pub step: usize,
+    /// Reference points (fingertips) of the fingers in contact at the step's end.
+    pub touched: Vec<String>,
+    /// Per reference point: the sample at which its finger stopped, counted from the start of
+    /// the hold (the first of consecutive `close-until-contact` steps; 0: already in contact).
+    pub stopped_at: Vec<Option<usize>>,
 }
 
 /// Calls `f` with each control step's input, in order: the segments sampled at the pipeline's
@@ -531,43 +635,120 @@ pub fn for_each_input<E>(
     Ok(())
 }
 
-/// Plays compiled segments through the pipeline offline.
-pub fn play(pipe: &mut Pipeline, segments: &[Segment]) -> Result<Playback, StepError> {
+/// Plays compiled segments through the pipeline offline. `close-until-contact` segments stop
+/// each finger of the target hand at its first contact with `object`
+/// ([`ContactHold`], capsule radii from the hand's collision geometry, else
+/// [`DEFAULT_FINGER_RADIUS`](synhand_core::contact::DEFAULT_FINGER_RADIUS)); the fingers stay
+/// held through the `wait` and `close-until-contact` steps that follow, and the next other step
+/// releases them smoothly: its commands start at the held ones and blend into its own by its
+/// interpolation, clamped to the limits.
+pub fn play(
+    pipe: &mut Pipeline,
+    segments: &[Segment],
+    object: Option<&Object>,
+) -> Result<Playback, StepError> {
     pipe.reset();
-    let mut cmd = vec![0.0; pipe.target_hand().n_actuators()];
+    let target = pipe.target_hand().clone();
+    let limits = target.actuators().to_vec();
+    let mut cmd = vec![0.0; target.n_actuators()];
     let mut pb = Playback {
         commands: vec![],
         source_postures: vec![],
         step_ends: vec![],
         target_errors: vec![],
         clamped_steps: 0,
+        contacts: vec![],
     };
-    let mut seg_now = 0;
-    let end_step = |pb: &mut Playback, pipe: &Pipeline, seg: &Segment| {
-        pb.step_ends.push(pb.commands.len() - 1);
-        let err = pipe
-            .synergy_coordinates()
-            .iter()
-            .zip(&seg.to)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        pb.target_errors.push(err);
-    };
+    let mut hold: Option<ContactHold<'_>> = None;
+    // The release of a hold: the held command, then (from the step's first sample) its offset.
+    let mut release: Option<(Vec<f64>, Option<Vec<f64>>)> = None;
+    let (mut seg_now, mut k) = (usize::MAX, 0usize);
+    let end_step =
+        |pb: &mut Playback, pipe: &Pipeline, seg: &Segment, hold: &Option<ContactHold<'_>>| {
+            pb.step_ends.push(pb.commands.len() - 1);
+            let err = pipe
+                .synergy_coordinates()
+                .iter()
+                .zip(&seg.to)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            pb.target_errors.push(err);
+            if let (true, Some(h)) = (seg.until_contact, hold) {
+                pb.contacts.push(StepContacts {
+                    step: seg.step,
+                    touched: target
+                        .reference_points()
+                        .iter()
+                        .zip(h.stopped_at())
+                        .filter(|(_, s)| s.is_some())
+                        .map(|(r, _)| r.name.clone())
+                        .collect(),
+                    stopped_at: h.stopped_at().to_vec(),
+                });
+            }
+        };
     for_each_input::<StepError>(segments, |i, u| {
         if i != seg_now {
-            end_step(&mut pb, pipe, &segments[seg_now]);
+            if seg_now != usize::MAX {
+                end_step(&mut pb, pipe, &segments[seg_now], &hold);
+            }
             seg_now = i;
+            k = 0;
         }
+        k += 1;
+        let seg = &segments[i];
         let r = pipe.step(u, &mut cmd)?;
+        if k == 1 {
+            // A new step: start, keep or release a hold.
+            if seg.until_contact {
+                if hold.is_none() {
+                    let start = pb.commands.last().unwrap_or(&cmd).clone();
+                    let o = object.ok_or_else(|| {
+                        StepError::Hand(synhand_core::HandError::Invalid {
+                            hand: target.name().to_string(),
+                            message: format!(
+                                "step {}: `close-until-contact` needs an object",
+                                seg.step
+                            ),
+                        })
+                    })?;
+                    hold = Some(ContactHold::new(
+                        target.as_ref(),
+                        o,
+                        synhand_core::contact::DEFAULT_FINGER_RADIUS,
+                        &start,
+                    )?);
+                }
+            } else if seg.kind != "wait" {
+                if let Some(h) = hold.take() {
+                    release = Some((h.posture().to_vec(), None));
+                }
+            }
+        }
+        if let Some(h) = hold.as_mut() {
+            h.apply(&mut cmd)?;
+        } else if let Some((held, offset)) = release.as_mut() {
+            if k == 1 {
+                *offset = Some(held.iter().zip(&cmd).map(|(h, c)| h - c).collect());
+            }
+            let a = seg.interpolation.blend(k as f64 / seg.samples as f64);
+            if let Some(off) = offset {
+                for (c, o) in cmd.iter_mut().zip(off.iter()) {
+                    *c += (1.0 - a) * o;
+                }
+            }
+            synhand_core::hand::clamp_to_limits(&limits, &mut cmd);
+            if k == seg.samples {
+                release = None;
+            }
+        }
         pb.clamped_steps += (r.clamped > 0) as usize;
         pb.commands.push(cmd.clone());
         pb.source_postures.push(pipe.source_posture().to_vec());
         Ok(())
     })?;
-    if let Some(seg) = segments.get(seg_now) {
-        if !pb.commands.is_empty() {
-            end_step(&mut pb, pipe, seg);
-        }
+    if seg_now != usize::MAX && !pb.commands.is_empty() {
+        end_step(&mut pb, pipe, &segments[seg_now], &hold);
     }
     Ok(pb)
 }

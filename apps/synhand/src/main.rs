@@ -1048,17 +1048,32 @@ fn run(cli: Cli) -> Result<(), Error> {
             let mut p = Pipeline::from_config(&cfg, &reg)?;
             let lib = synhand_program::GraspLibrary::for_pipeline(&p, &reg);
             let start = vec![0.0; p.source().input_dim()];
-            let segs = synhand_program::compile(&prog, &text, &program, &p, &lib, &reg, &start)
-                .map_err(|e| {
-                    Error::io(
-                        &program,
-                        e.to_string()
-                            .trim_start_matches(&format!("{}: ", program.display()))
-                            .to_string(),
-                    )
-                })?;
-            let pb = synhand_program::play(&mut p, &segs)?;
+            let segs = synhand_program::compile(
+                &prog,
+                &text,
+                &program,
+                &p,
+                &lib,
+                &reg,
+                &start,
+                cfg.object.as_ref(),
+            )
+            .map_err(|e| {
+                Error::io(
+                    &program,
+                    e.to_string()
+                        .trim_start_matches(&format!("{}: ", program.display()))
+                        .to_string(),
+                )
+            })?;
+            let pb = synhand_program::play(&mut p, &segs, cfg.object.as_ref())?;
             if online {
+                if let Some(seg) = segs.iter().find(|s| s.until_contact) {
+                    return Err(Error::io(
+                        &program,
+                        format!("step {}: `close-until-contact` plays offline only: the node streams synergy inputs and has no model of the object", seg.step),
+                    ));
+                }
                 return synhand::runtime::play_online(&cfg, &prog.name, &segs, &pb, p.dt(), wait);
             }
             let acts: Vec<String> = p
@@ -1076,11 +1091,18 @@ fn run(cli: Cli) -> Result<(), Error> {
             };
             let mut frames = Vec::new();
             for (seg, &end) in segs.iter().zip(&pb.step_ends) {
-                frames.push(synhand_render::figure(
+                let mut f = synhand_render::figure(
                     hand.as_ref(),
                     &postures[end],
                     format!("{}. {}", seg.step, seg.label),
-                )?);
+                )?;
+                // The object lives in the target hand's frame.
+                if let (Some(o), true) =
+                    (&cfg.object, std::sync::Arc::ptr_eq(&hand, p.target_hand()))
+                {
+                    f.outline = synhand_render::object_wire(o);
+                }
+                frames.push(f);
             }
             let sheet = output.join("steps.svg");
             let drawn = frames
@@ -1096,6 +1118,17 @@ fn run(cli: Cli) -> Result<(), Error> {
             println!("`{}` on `{}` via {} -> `{}`: {} steps, {} samples ({:.2} s), {} samples clamped, largest end-of-step distance to target {:.2e}",
                 prog.name, p.source_hand().name(), p.source().method(), p.target_hand().name(), segs.len(), pb.commands.len(), pb.commands.len() as f64 * p.dt(), pb.clamped_steps,
                 pb.target_errors.iter().copied().fold(0.0, f64::max));
+            for c in &pb.contacts {
+                println!(
+                    "  step {}: touched the object with {}",
+                    c.step,
+                    if c.touched.is_empty() {
+                        "nothing".to_string()
+                    } else {
+                        c.touched.join(", ")
+                    }
+                );
+            }
             println!("  commands: {}", output.join("commands.csv").display());
             if drawn {
                 println!("  pictures: {}", sheet.display());

@@ -1,0 +1,316 @@
+//! # synhand-emg-lti
+//!
+//! EMG-driven dynamic synergies after "Relating postural synergies to low-D muscular
+//! activations" (the paper in `shared/papers/emg-lti-muscular-activations-synergies.md`): an LTI
+//! model (Eq. 5) from 5 muscle synergies of 8 EMG channels to 5 kinematic synergies of a
+//! 22-sensor glove, and the output-regulation controller of Eq. 6–8.
+//!
+//! - [`filter`]: the EMG conditioning and the resampling FIR, designed in code.
+//! - [`pca`]: Eq. 1–4.
+//! - [`subspace`] (PO-MOESP) then [`pem`] (prediction error, Levenberg–Marquardt), with the order
+//!   chosen on validation data in [`identify`].
+//! - [`control`]: the continuous equivalent (exact inverse ZOH), MIMO pole placement, `G`.
+//! - [`synthetic`]: recordings from a known system, to test identification against the truth.
+//! - [`source`]: `method = "emg-lti"`, one EMG sample in, a posture out, no allocation.
+//!
+//! Identification runs at 100 Hz, not at the EMG's 1 kHz: with an 8 Hz input, subspace methods
+//! are ill-conditioned at 1 kHz (METHOD-NOTES); the source conditions EMG at 1 kHz and steps the
+//! model every tenth sample.
+//!
+//! ```toml
+//! [source]
+//! hand = "cyberglove"            # the 22 glove sensors as a joint-space hand
+//! [synergy]
+//! method = "emg-lti"
+//! model = "my-model.json"        # saved by `synhand emg-lti identify -o`
+//! # or: synthetic = { seed = 1 } # identify a seeded synthetic recording at load (order 8)
+//! ```
+//!
+//! ## Bringing real data
+//!
+//! [`io`] reads a synchronised recording as two CSV files: EMG (a `t` column in seconds, then
+//! one column per channel, raw volts or any linear unit, at a constant rate of at least 1 kHz)
+//! and glove (a `t` column, then the 22 joints in radians, at a constant rate). Ninapro's and
+//! KIN-MUS UJI's MATLAB files hold the same signals; export their `emg` and `glove` arrays with
+//! timestamps to these CSVs.
+
+pub mod control;
+pub mod filter;
+pub mod identify;
+pub mod io;
+pub mod lti;
+pub mod pca;
+pub mod pem;
+pub mod source;
+pub mod subspace;
+pub mod synthetic;
+
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use synhand_core::registry::{HandContext, Plugin, Registry, SynergyContext};
+use synhand_core::{Coupling, HandKinematics, JointInfo, JointKind, JointSpaceHand, SynergySource};
+
+pub use source::{EmgLtiModel, EmgLtiSource};
+
+/// The CyberGlove II's 22 sensors (the paper's glove), in the model's joint order.
+pub const CYBERGLOVE_JOINTS: [&str; 22] = [
+    "thumb_rotation",
+    "thumb_mcp",
+    "thumb_ip",
+    "thumb_index_abduction",
+    "index_mcp",
+    "index_pip",
+    "index_dip",
+    "middle_mcp",
+    "middle_pip",
+    "middle_dip",
+    "middle_index_abduction",
+    "ring_mcp",
+    "ring_pip",
+    "ring_dip",
+    "ring_middle_abduction",
+    "little_mcp",
+    "little_pip",
+    "little_dip",
+    "little_ring_abduction",
+    "palm_arch",
+    "wrist_flexion",
+    "wrist_abduction",
+];
+
+/// The 8 muscles the paper records.
+pub const MUSCLES: [&str; 8] = [
+    "extensor_carpi_ulnaris",
+    "extensor_carpi_radialis",
+    "flexor_carpi_ulnaris",
+    "flexor_carpi_radialis",
+    "extensor_digitorum",
+    "flexor_digitorum_superficialis",
+    "abductor_pollicis_longus",
+    "flexor_pollicis_brevis",
+];
+
+/// The glove as a joint-space hand: 22 revolute joints, each within [−π, π] (the sensors' raw
+/// range; a robot hand's limits apply after mapping).
+pub fn cyberglove_hand() -> JointSpaceHand {
+    let pi = std::f64::consts::PI;
+    let joints = CYBERGLOVE_JOINTS
+        .iter()
+        .enumerate()
+        .map(|(k, n)| JointInfo {
+            name: n.to_string(),
+            kind: JointKind::Revolute,
+            limits: [-pi, pi],
+            coupling: Coupling::direct(k),
+            mimic: false,
+        })
+        .collect();
+    JointSpaceHand::new(
+        "cyberglove",
+        CYBERGLOVE_JOINTS
+            .iter()
+            .map(|n| (n.to_string(), JointKind::Revolute))
+            .collect(),
+        joints,
+    )
+    .expect("a well-formed joint list")
+}
+
+/// Identifies a model from a synchronised recording ([`io`]): EMG of any channel count at
+/// ≥ 1 kHz, glove joints in radians; the record is split into `trials` equal parts for training,
+/// validation and test (see [`identify`]).
+pub fn identify_recording(
+    emg: &io::Record,
+    glove: &io::Record,
+    trials: usize,
+    max_order: usize,
+) -> Result<(EmgLtiModel, identify::Identified), String> {
+    if emg.names.len() < synthetic::SYNERGIES || glove.names.len() < synthetic::SYNERGIES {
+        return Err(format!(
+            "{} EMG channels and {} glove joints: the model needs at least {} of each",
+            emg.names.len(),
+            glove.names.len(),
+            synthetic::SYNERGIES
+        ));
+    }
+    let m = synthetic::envelopes_at(&emg.data, emg.rate_hz).map_err(|e| e.to_string())?;
+    let vb = pca::fit(&m, synthetic::SYNERGIES);
+    let xi = pca::project(&m, &vb);
+    let (sigma, wb) =
+        synthetic::kinematic_synergies_at(&glove.data, glove.rate_hz, xi.nrows(), None)
+            .map_err(|e| e.to_string())?;
+    let n = xi.nrows().min(sigma.nrows());
+    let (xi, sigma) = (xi.rows(0, n).into_owned(), sigma.rows(0, n).into_owned());
+    let id = identify::identify(
+        &xi,
+        &sigma,
+        trials,
+        1.0 / synthetic::MODEL_HZ,
+        max_order,
+        20,
+    )
+    .map_err(|e| e.to_string())?;
+    let model = EmgLtiModel {
+        channels: emg.names.clone(),
+        joints: glove.names.clone(),
+        emg_hz: emg.rate_hz.round(),
+        model: id.model.clone(),
+        variance_explained: [pca::explained(&m, &vb), pca::explained(&glove.data, &wb)],
+        emg_basis: vb,
+        kinematic_basis: wb,
+    };
+    model.check()?;
+    Ok((model, id))
+}
+
+/// What produced a synthetic recording.
+#[derive(Debug, Clone)]
+pub struct SyntheticTruth {
+    /// The true system, from the muscle synergies to its own output coordinates.
+    pub system: lti::Lti,
+    /// Its outputs to glove joints: `q = w σ + mean`.
+    pub glove_basis: (nalgebra::DMatrix<f64>, nalgebra::DVector<f64>),
+}
+
+impl SyntheticTruth {
+    /// The DC-gain check of METHOD-NOTES: the controller's steady input for `sigma_d`, fed to
+    /// the true plant, against the posture the model promises (`W σ_d`); the largest joint
+    /// difference, radians. Both are displacements from each one's mean posture, so the number
+    /// measures the DC-gain mismatch only.
+    pub fn dc_error(
+        &self,
+        model: &EmgLtiModel,
+        controller: &control::Controller,
+        sigma_d: &nalgebra::DVector<f64>,
+    ) -> Option<f64> {
+        let u = controller.steady_input(sigma_d);
+        let plant = &self.glove_basis.0 * self.system.dc_gain()? * u;
+        let promised = &model.kinematic_basis.0 * sigma_d;
+        Some((plant - promised).abs().max())
+    }
+}
+
+/// A seeded synthetic recording identified into a model: (model, the identification report,
+/// the truth).
+pub fn synthetic_model(
+    seed: u64,
+    order: usize,
+    trials: usize,
+) -> Result<(EmgLtiModel, identify::Identified, SyntheticTruth), String> {
+    let rec = synthetic::recording(order, trials, seed);
+    let m = synthetic::envelopes_at(&rec.emg, synthetic::EMG_HZ).map_err(|e| e.to_string())?;
+    let vb = pca::fit(&m, synthetic::SYNERGIES);
+    let xi = pca::project(&m, &vb);
+    let (sigma, wb) = synthetic::kinematic_synergies(&rec.glove, xi.nrows(), None);
+    let n = xi.nrows().min(sigma.nrows());
+    let xi = xi.rows(0, n).into_owned();
+    let id = identify::identify(&xi, &sigma, trials, 1.0 / synthetic::MODEL_HZ, 12, 20)
+        .map_err(|e| e.to_string())?;
+    let model = EmgLtiModel {
+        channels: MUSCLES.iter().map(|s| s.to_string()).collect(),
+        joints: CYBERGLOVE_JOINTS.iter().map(|s| s.to_string()).collect(),
+        emg_hz: synthetic::EMG_HZ,
+        model: id.model.clone(),
+        variance_explained: [pca::explained(&m, &vb), pca::explained(&rec.glove, &wb)],
+        emg_basis: vb,
+        kinematic_basis: wb,
+    };
+    let truth = SyntheticTruth {
+        system: rec.truth,
+        glove_basis: rec.glove_basis,
+    };
+    Ok((model, id, truth))
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Synthetic {
+    seed: u64,
+    #[serde(default = "default_order")]
+    order: usize,
+    #[serde(default = "default_trials")]
+    trials: usize,
+}
+fn default_order() -> usize {
+    8
+}
+fn default_trials() -> usize {
+    30
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EmgLtiParams {
+    #[serde(default)]
+    model: Option<String>,
+    #[serde(default)]
+    synthetic: Option<Synthetic>,
+}
+
+/// Registers the `cyberglove` hand and the `emg-lti` source.
+pub struct EmgLtiPlugin;
+
+impl Plugin for EmgLtiPlugin {
+    fn build(&self, registry: &mut Registry) {
+        registry.register_hand(
+            "cyberglove",
+            "the CyberGlove II's 22 sensors as a joint-space hand (the EMG-LTI model's glove)",
+            Box::new(|_ctx: &HandContext<'_>| {
+                Ok(Arc::new(cyberglove_hand()) as Arc<dyn HandKinematics>)
+            }),
+        );
+        registry.register_synergy(
+            "emg-lti",
+            "EMG-driven LTI synergies: 8 EMG channels -> 5 muscle synergies -> order-n model -> 5 kinematic synergies -> 22 glove joints",
+            Box::new(|ctx: &SynergyContext<'_>| {
+                let p: EmgLtiParams = ctx.section.params()?;
+                let model = match (&p.model, &p.synthetic) {
+                    (Some(f), None) => {
+                        let path = ctx.section.resolve_path(f);
+                        let text = std::fs::read_to_string(&path).map_err(|e| {
+                            ctx.section.error("model", format!("cannot read {}: {e}", path.display()))
+                        })?;
+                        serde_json::from_str::<EmgLtiModel>(&text).map_err(|e| {
+                            ctx.section.error(
+                                "model",
+                                format!("{}:{}: not an emg-lti model: {e}", path.display(), e.line()),
+                            )
+                        })?
+                    }
+                    (None, Some(s)) => {
+                        if !(1..=12).contains(&s.order) || s.trials < 5 {
+                            return Err(ctx
+                                .section
+                                .error("synthetic", "expected order in 1..=12 and trials >= 5")
+                                .into());
+                        }
+                        synthetic_model(s.seed, s.order, s.trials)
+                            .map_err(|e| ctx.section.error("synthetic", e))?
+                            .0
+                    }
+                    _ => {
+                        return Err(ctx
+                            .section
+                            .error("model", "give exactly one of `model = \"file.json\"` and `synthetic = { seed = N }`")
+                            .into())
+                    }
+                };
+                let names: Vec<&str> = ctx.hand.actuators().iter().map(|a| a.name.as_str()).collect();
+                if names != model.joints.iter().map(|s| s.as_str()).collect::<Vec<_>>() {
+                    return Err(ctx
+                        .section
+                        .name_error(format!(
+                            "the model's joints are the glove's {} ({}...), but hand `{}` has actuators {:?}: use `hand = \"cyberglove\"` in [source]",
+                            model.joints.len(),
+                            model.joints.first().map(|s| s.as_str()).unwrap_or(""),
+                            ctx.hand.name(),
+                            names
+                        ))
+                        .into());
+                }
+                let s = EmgLtiSource::new(model).map_err(|e| ctx.section.error("model", e))?;
+                Ok(Box::new(s) as Box<dyn SynergySource>)
+            }),
+        );
+    }
+}

@@ -1,0 +1,252 @@
+//! Prediction-error refinement of a model (Eq. 5) by Levenberg–Marquardt.
+//!
+//! The model has no noise model, so its one-step predictor is its simulation and the criterion
+//! is the output error `V(θ) = ½ Σ_k ‖y_k − C x_k(θ)‖²` over `θ = (A, B, C, x₀)`, every entry
+//! free. The Jacobian comes from the sensitivity equations
+//! `∂x_{k+1} = A ∂x_k + ∂A x_k + ∂B u_k`, `∂ŷ_k = C ∂x_k + ∂C x_k`, and enters only through
+//! `JᵀJ` and `Jᵀe`, accumulated over chunks of samples with faer's matrix products. Steps solve
+//! `(JᵀJ + λ diag(JᵀJ)) δ = Jᵀe` (Marquardt's scaling, which also handles the redundancy of the
+//! full parametrisation: any similarity transform gives the same outputs); λ falls by 3 on
+//! success and rises by 4 on failure. A step that makes the model unstable or non-finite is
+//! refused.
+//!
+//! Written here rather than taken from the `levenberg-marquardt` crate: that crate builds on
+//! nalgebra 0.34 (a second nalgebra next to the workspace's 0.35) and factors the full
+//! `Np × P` Jacobian by QR each iteration (100 000 × 152 for the benchmark's 20 000 samples of
+//! order 8), where these normal equations cost a `P × P` Cholesky.
+
+use crate::lti::Lti;
+use faer::Mat;
+use nalgebra::{DMatrix, DVector};
+
+/// What the refinement did.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PemReport {
+    /// Normal-equation evaluations (the last may have found no better step: converged).
+    pub iterations: usize,
+    /// `V(θ)` before and after, per sample and output.
+    pub cost_before: f64,
+    pub cost_after: f64,
+}
+
+const CHUNK: usize = 512;
+
+fn unpack(
+    theta: &DVector<f64>,
+    n: usize,
+    m: usize,
+    p: usize,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DVector<f64>) {
+    let mut o = 0;
+    let mut take = |r: usize, c: usize| {
+        let v = DMatrix::from_column_slice(r, c, &theta.as_slice()[o..o + r * c]);
+        o += r * c;
+        v
+    };
+    let a = take(n, n);
+    let b = take(n, m);
+    let c = take(p, n);
+    let x0 = DVector::from_column_slice(take(n, 1).as_slice());
+    (a, b, c, x0)
+}
+
+fn pack(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, x0: &DVector<f64>) -> DVector<f64> {
+    DVector::from_iterator(
+        a.len() + b.len() + c.len() + x0.len(),
+        a.iter()
+            .chain(b.iter())
+            .chain(c.iter())
+            .chain(x0.iter())
+            .copied(),
+    )
+}
+
+/// `V(θ)` per sample and output, `∞` for an unstable or non-finite model.
+fn cost(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    x0: &DVector<f64>,
+    u: &DMatrix<f64>,
+    y: &DMatrix<f64>,
+) -> f64 {
+    let mut x = x0.clone();
+    let mut s = 0.0;
+    for k in 0..u.nrows() {
+        let e = y.row(k).transpose() - c * &x;
+        s += e.norm_squared();
+        x = a * &x + b * u.row(k).transpose();
+        if !s.is_finite() {
+            return f64::INFINITY;
+        }
+    }
+    0.5 * s / (u.nrows() * y.ncols()) as f64
+}
+
+/// `JᵀJ` and `Jᵀe` at θ (residual `e = y − ŷ`).
+fn normal_equations(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    x0: &DVector<f64>,
+    u: &DMatrix<f64>,
+    y: &DMatrix<f64>,
+) -> (Mat<f64>, Mat<f64>) {
+    let (n, m, p) = (a.nrows(), b.ncols(), c.nrows());
+    let (na, nb, nc) = (n * n, n * m, p * n);
+    let np = na + nb + nc + n;
+    // State sensitivities to A, B and x₀ (C acts on outputs only): n × (na + nb + n).
+    let ns = na + nb + n;
+    let mut sens = DMatrix::<f64>::zeros(n, ns);
+    for j in 0..n {
+        sens[(j, na + nb + j)] = 1.0;
+    }
+    let mut x = x0.clone();
+    let mut jtj = Mat::<f64>::zeros(np, np);
+    let mut jte = Mat::<f64>::zeros(np, 1);
+    let mut jc = Mat::<f64>::zeros(CHUNK * p, np);
+    let mut ec = Mat::<f64>::zeros(CHUNK * p, 1);
+    let mut row = 0;
+    let (mut yk, mut cs, mut next) = (
+        DVector::<f64>::zeros(p),
+        DMatrix::<f64>::zeros(p, ns),
+        DMatrix::<f64>::zeros(n, ns),
+    );
+    let mut xn = DVector::<f64>::zeros(n);
+    let flush =
+        |jc: &Mat<f64>, ec: &Mat<f64>, rows: usize, jtj: &mut Mat<f64>, jte: &mut Mat<f64>| {
+            let j = jc.as_ref().subrows(0, rows);
+            let e = ec.as_ref().subrows(0, rows);
+            *jtj += j.transpose() * j;
+            *jte += j.transpose() * e;
+        };
+    for k in 0..u.nrows() {
+        yk.gemv(1.0, c, &x, 0.0);
+        cs.gemm(1.0, c, &sens, 0.0);
+        for o in 0..p {
+            let r = row + o;
+            ec[(r, 0)] = y[(k, o)] - yk[o];
+            for q in 0..na + nb {
+                jc[(r, q)] = cs[(o, q)];
+            }
+            for q in 0..n {
+                jc[(r, na + nb + nc + q)] = cs[(o, na + nb + q)];
+            }
+            // ∂ŷ_o / ∂C_{o', s} = δ(o, o') x_s; C is column-major: index s·p + o'.
+            for q in na + nb..na + nb + nc {
+                jc[(r, q)] = 0.0;
+            }
+            for s in 0..n {
+                jc[(r, na + nb + s * p + o)] = x[s];
+            }
+        }
+        row += p;
+        if row == CHUNK * p {
+            flush(&jc, &ec, row, &mut jtj, &mut jte);
+            row = 0;
+        }
+        // Sensitivities, then the state.
+        next.gemm(1.0, a, &sens, 0.0);
+        for s in 0..n {
+            for r in 0..n {
+                // A_{r s} (column-major index s·n + r)
+                next[(r, s * n + r)] += x[s];
+            }
+        }
+        for s in 0..m {
+            for r in 0..n {
+                next[(r, na + s * n + r)] += u[(k, s)];
+            }
+        }
+        std::mem::swap(&mut sens, &mut next);
+        xn.gemv(1.0, a, &x, 0.0);
+        xn.gemv(1.0, b, &u.row(k).transpose(), 1.0);
+        std::mem::swap(&mut x, &mut xn);
+    }
+    if row > 0 {
+        flush(&jc, &ec, row, &mut jtj, &mut jte);
+    }
+    (jtj, jte)
+}
+
+/// Refines `model` (with initial state `x0`) on the record `u`, `y` by at most `max_iter`
+/// Levenberg–Marquardt steps. Returns the refined model and state.
+pub fn refine(
+    model: &Lti,
+    x0: &DVector<f64>,
+    u: &DMatrix<f64>,
+    y: &DMatrix<f64>,
+    max_iter: usize,
+) -> (Lti, DVector<f64>, PemReport) {
+    let (n, m, p) = (model.order(), model.inputs(), model.outputs());
+    let mut theta = pack(&model.a, &model.b, &model.c, x0);
+    let (mut a, mut b, mut c, mut x) = unpack(&theta, n, m, p);
+    let mut v = cost(&a, &b, &c, &x, u, y);
+    let before = v;
+    let mut lambda = 1e-3;
+    let mut it = 0;
+    let mut converged = false;
+    while it < max_iter {
+        it += 1;
+        let (jtj, jte) = normal_equations(&a, &b, &c, &x, u, y);
+        let np = theta.len();
+        let mut improved = false;
+        for _ in 0..10 {
+            let h = DMatrix::from_fn(np, np, |i, j| {
+                jtj[(i, j)]
+                    + if i == j {
+                        lambda * jtj[(i, i)].max(1e-12)
+                    } else {
+                        0.0
+                    }
+            });
+            let g = DVector::from_fn(np, |i, _| jte[(i, 0)]);
+            let Some(ch) = h.cholesky() else {
+                lambda *= 4.0;
+                continue;
+            };
+            let t2 = &theta + ch.solve(&g);
+            let (a2, b2, c2, x2) = unpack(&t2, n, m, p);
+            let stable = Lti {
+                a: a2.clone(),
+                b: b2.clone(),
+                c: c2.clone(),
+                dt: model.dt,
+            }
+            .is_stable();
+            let v2 = if stable {
+                cost(&a2, &b2, &c2, &x2, u, y)
+            } else {
+                f64::INFINITY
+            };
+            if v2 < v {
+                let rel = (v - v2) / v.max(1e-300);
+                theta = t2;
+                (a, b, c, x) = (a2, b2, c2, x2);
+                v = v2;
+                lambda = (lambda / 3.0).max(1e-12);
+                improved = true;
+                converged = rel < 1e-9;
+                break;
+            }
+            lambda *= 4.0;
+        }
+        if !improved || converged {
+            break;
+        }
+    }
+    (
+        Lti {
+            a,
+            b,
+            c,
+            dt: model.dt,
+        },
+        x,
+        PemReport {
+            iterations: it,
+            cost_before: before,
+            cost_after: v,
+        },
+    )
+}

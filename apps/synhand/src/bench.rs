@@ -212,6 +212,107 @@ fn runtime_figures(quick: bool) -> Result<Vec<Figure>, Error> {
     Ok(vec![send, cycle])
 }
 
+/// Issue 7's figures: identification of Eq. 5 (order 8, 5 inputs, 5 outputs, 20 000 samples at
+/// 100 Hz: PO-MOESP then 20 prediction-error iterations), the full identification with order
+/// selection over 1..=12 (the 30-trial record), pole placement with `G`, and one streaming step.
+fn emg_figures(quick: bool) -> Result<Vec<Figure>, Error> {
+    use synhand_core::SynergySource;
+    use synhand_emg_lti::{control, identify, pem, subspace, synthetic};
+    let e = |m: String| Error::io("synhand bench (emg-lti)", m);
+    let samples = if quick { 2_000 } else { 20_000 };
+    let trials = (samples as f64 / (synthetic::TRIAL_S * synthetic::MODEL_HZ)).ceil() as usize + 1;
+    let rec = synthetic::recording(8, trials, 7);
+    let (xi, _) = synthetic::emg_synergies(&rec.emg, None);
+    let (sigma, _) = synthetic::kinematic_synergies(&rec.glove, xi.nrows(), None);
+    let (u, y) = (
+        xi.rows(0, samples).into_owned(),
+        sigma.rows(0, samples).into_owned(),
+    );
+    let pem_iterations = if quick { 3 } else { 20 };
+    let t = Instant::now();
+    let proj =
+        subspace::Projection::new(&u, &y, identify::BLOCK_ROWS).map_err(|m| e(m.to_string()))?;
+    let (m0, x0) = subspace::moesp(&proj, 8, &u, &y, 1.0 / synthetic::MODEL_HZ)
+        .map_err(|m| e(m.to_string()))?;
+    let t_sub = t.elapsed().as_secs_f64() * 1e9;
+    let (model, _, rep) = pem::refine(&m0, &x0, &u, &y, pem_iterations);
+    let t_all = t.elapsed().as_secs_f64() * 1e9;
+    let mut out = vec![
+        Figure {
+            name: format!("emg-lti identification, order 8, 5 in / 5 out, {samples} samples: PO-MOESP ({} block rows)", identify::BLOCK_ROWS),
+            median_ns: t_sub,
+            min_ns: t_sub,
+            calls_per_batch: 1,
+        },
+        Figure {
+            name: format!(
+                "emg-lti identification, order 8, 5 in / 5 out, {samples} samples: PO-MOESP + prediction error ({} LM iterations)",
+                rep.iterations
+            ),
+            median_ns: t_all,
+            min_ns: t_all,
+            calls_per_batch: 1,
+        },
+    ];
+    if !quick {
+        let rec = synthetic::recording(8, 30, 1);
+        let (xi, _) = synthetic::emg_synergies(&rec.emg, None);
+        let (sigma, _) = synthetic::kinematic_synergies(&rec.glove, xi.nrows(), None);
+        let n = xi.nrows().min(sigma.nrows());
+        let xi = xi.rows(0, n).into_owned();
+        let t = Instant::now();
+        let id = identify::identify(&xi, &sigma, 30, 1.0 / synthetic::MODEL_HZ, 12, 20)
+            .map_err(|m| e(m.to_string()))?;
+        let ns = t.elapsed().as_secs_f64() * 1e9;
+        out.push(Figure {
+            name: format!(
+                "emg-lti identification with order selection 1..=12 (30 trials, {n} samples; chose {})",
+                id.order
+            ),
+            median_ns: ns,
+            min_ns: ns,
+            calls_per_batch: 1,
+        });
+    }
+    let (ac, bc) =
+        control::to_continuous(&model.a, &model.b, model.dt).map_err(|m| e(m.to_string()))?;
+    let poles = control::default_poles(8);
+    out.push(time(
+        "emg-lti pole placement (order 8, 5 inputs) + G = -[C(A-BK)^-1 B]^-1",
+        if quick { 5 } else { 200 },
+        || {
+            let k = control::place(black_box(&ac), &bc, &poles);
+            if let Ok(k) = k {
+                let _ = black_box(control::output_gain(&ac, &bc, &model.c, &k));
+            }
+        },
+    ));
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("configs/models/emg-lti-synthetic-seed1.json"),
+    );
+    let shipped: synhand_emg_lti::EmgLtiModel = match text {
+        Ok(t) => serde_json::from_str(&t).map_err(|m| e(m.to_string()))?,
+        Err(_) => synhand_emg_lti::synthetic_model(1, 8, 30).map_err(e)?.0,
+    };
+    let mut src = synhand_emg_lti::EmgLtiSource::new(shipped).map_err(e)?;
+    let rec = synthetic::recording(8, 5, 1);
+    let (mut z, mut q) = (vec![0.0; 5], vec![0.0; 22]);
+    let mut k = 0usize;
+    let rows: Vec<[f64; 8]> = (0..rec.emg.nrows())
+        .map(|r| std::array::from_fn(|c| rec.emg[(r, c)]))
+        .collect();
+    out.push(time(
+        "emg-lti streaming step (8 raw EMG channels: band-pass, rectify, 8 Hz envelope, FIR; model step every 10th)",
+        if quick { 200 } else { 100_000 },
+        || {
+            k = (k + 1) % rows.len();
+            let _ = black_box(src.decode(black_box(&rows[k]), &mut z, &mut q));
+        },
+    ));
+    Ok(out)
+}
+
 /// Runs every benchmark.
 pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     let calls = if quick { 200 } else { 100_000 };
@@ -249,6 +350,7 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
         figures.push(pipeline_figure(name, &c, registry, calls / 10)?);
     }
     figures.extend(gplvm_figures(quick)?);
+    figures.extend(emg_figures(quick)?);
     figures.extend(runtime_figures(quick)?);
     let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
     figures.push(fk_jacobian_figure(

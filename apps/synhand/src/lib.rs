@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod demo;
+pub mod emg;
 pub mod figures;
 pub mod io;
 pub mod muscle;
@@ -26,6 +27,7 @@ pub fn registry() -> Registry {
         .add_plugin(&synhand_joint_map::JointMapPlugin)
         .add_plugin(&synhand_virtual_sphere::VirtualSpherePlugin)
         .add_plugin(&synhand_gplvm::GplvmPlugin)
-        .add_plugin(&synhand_muscle::MusclePlugin);
+        .add_plugin(&synhand_muscle::MusclePlugin)
+        .add_plugin(&synhand_emg_lti::EmgLtiPlugin);
     r
 }

@@ -256,6 +256,12 @@ enum Command {
         #[arg(long)]
         hand_id: String,
     },
+    /// The EMG-driven LTI synergy model.
+    #[command(name = "emg-lti")]
+    EmgLti {
+        #[command(subcommand)]
+        what: EmgCommand,
+    },
     /// The muscle model (Flavigné and Perdereau).
     Muscle {
         #[command(subcommand)]
@@ -266,6 +272,57 @@ enum Command {
         /// Fewer iterations (a smoke run).
         #[arg(long)]
         quick: bool,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum EmgCommand {
+    /// Write a seeded synthetic recording from a known system, in the real-data CSV format:
+    /// emg.csv (t, 8 raw channels at 1 kHz), glove.csv (t, 22 joints in radians at 90 Hz),
+    /// truth.json (the system and its glove basis).
+    Synthesize {
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 8)]
+        order: usize,
+        #[arg(long, default_value_t = 30)]
+        trials: usize,
+        /// The folder to write into (created).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Identify the model (subspace + prediction error, order chosen on validation data), report
+    /// its fit, and step the output-regulation controller.
+    Identify {
+        /// A seeded synthetic recording from a known system.
+        #[arg(long)]
+        synthetic: Option<u64>,
+        /// The synthetic system's order.
+        #[arg(long, default_value_t = 8)]
+        true_order: usize,
+        /// A real recording: EMG CSV (t, channels; >= 1 kHz).
+        #[arg(long)]
+        emg: Option<PathBuf>,
+        /// ... and glove CSV (t, joints in radians).
+        #[arg(long)]
+        glove: Option<PathBuf>,
+        /// Trials in the record (it is split by trials: 60 % train, 20 % validate, 20 % test).
+        #[arg(long, default_value_t = 30)]
+        trials: usize,
+        #[arg(long, default_value_t = 12)]
+        max_order: usize,
+        /// Closed-loop poles in rad/s, comma-separated, complex ones as -3+2j beside their
+        /// conjugates (default -4, -5, ... one per state).
+        #[arg(long, allow_hyphen_values = true)]
+        poles: Option<String>,
+        /// Write the controller's trajectory through the first test trial (t, 22 joints) as CSV.
+        #[arg(long)]
+        trajectory: Option<PathBuf>,
+        /// Save the model (JSON) for `method = "emg-lti"`, `model = "..."`.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -1230,6 +1287,41 @@ fn run(cli: Cli) -> Result<(), Error> {
             wait,
             hand_id,
         } => synhand::runtime::bench_echo(&config, wait, hand_id)?,
+        Command::EmgLti {
+            what:
+                EmgCommand::Synthesize {
+                    seed,
+                    order,
+                    trials,
+                    output,
+                },
+        } => synhand::emg::synthesize(seed, order, trials, &output)?,
+        Command::EmgLti {
+            what:
+                EmgCommand::Identify {
+                    synthetic,
+                    true_order,
+                    emg,
+                    glove,
+                    trials,
+                    max_order,
+                    poles,
+                    trajectory,
+                    output,
+                    json,
+                },
+        } => synhand::emg::identify(&synhand::emg::IdentifyArgs {
+            synthetic,
+            true_order,
+            emg,
+            glove,
+            trials,
+            max_order,
+            poles,
+            output,
+            trajectory,
+            json,
+        })?,
         Command::Muscle {
             what: MuscleCommand::Solve { constraints, json },
         } => synhand::muscle::solve(constraints.as_deref(), json)?,

@@ -13,6 +13,7 @@ pub fn geometric_hands() -> Vec<(String, Arc<dyn HandKinematics>)> {
         "shadow",
         "dclaw",
         "barrett",
+        "dexmart",
         "paradigmatic",
         "dlr-hit2",
         "modular",
@@ -71,4 +72,37 @@ pub fn jacobian_fd_error(hand: &dyn HandKinematics, q: &[f64], h: f64) -> f64 {
         }
     }
     worst
+}
+
+/// A global allocator that counts the allocations of the current thread only (tests run in
+/// parallel threads), for the tests that check a control step allocates nothing. A test binary
+/// installs it with `#[global_allocator] static GLOBAL: CountingAlloc = CountingAlloc;` and reads
+/// [`thread_allocations`].
+pub struct CountingAlloc;
+
+thread_local! {
+    static ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn bump() {
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+/// Allocations (and reallocations) made so far by this thread.
+pub fn thread_allocations() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, l: std::alloc::Layout) -> *mut u8 {
+        bump();
+        std::alloc::System.alloc(l)
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: std::alloc::Layout) {
+        std::alloc::System.dealloc(p, l)
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: std::alloc::Layout, n: usize) -> *mut u8 {
+        bump();
+        std::alloc::System.realloc(p, l, n)
+    }
 }

@@ -1,36 +1,11 @@
 //! The pipeline's contract: bad input is an error and never a command, every command is inside the
 //! target's limits, and one step allocates nothing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use synhand_core::{Config, Pipeline, StepError};
 
-/// Counts the allocations of the current thread only (tests run in parallel threads).
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-fn bump() {
-    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-}
-fn allocations() -> usize {
-    ALLOCS.with(|c| c.get())
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        bump();
-        System.alloc(l)
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        System.dealloc(p, l)
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        bump();
-        System.realloc(p, l, n)
-    }
-}
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: synhand_tests::CountingAlloc = synhand_tests::CountingAlloc;
+use synhand_tests::thread_allocations as allocations;
 
 fn pipeline(cfg: &str, name: &str) -> Pipeline {
     let c = Config::parse(cfg, name).unwrap();

@@ -14,6 +14,7 @@ use crate::lti::Lti;
 use faer::MatMut;
 use nalgebra::{DMatrix, DVector};
 use synhand_core::error::SynergyError;
+use synhand_core::synergy::check_dim;
 use synhand_core::{InputKind, SynergySource};
 
 /// A fitted EMG-driven model, as saved to JSON.
@@ -163,21 +164,9 @@ impl SynergySource for EmgLtiSource {
         z: &mut [f64],
         posture: &mut [f64],
     ) -> Result<(), SynergyError> {
-        let dims = [
-            ("input", input.len(), self.model.channels.len()),
-            ("z", z.len(), self.synergy_dim()),
-            ("posture", posture.len(), self.posture_dim()),
-        ];
-        for (what, got, expected) in dims {
-            if got != expected {
-                return Err(SynergyError::Dimension {
-                    source_name: "emg-lti".into(),
-                    what,
-                    got,
-                    expected,
-                });
-            }
-        }
+        check_dim("emg-lti", "input", input.len(), self.model.channels.len())?;
+        check_dim("emg-lti", "z", z.len(), self.synergy_dim())?;
+        check_dim("emg-lti", "posture", posture.len(), self.posture_dim())?;
         for (c, &v) in input.iter().enumerate() {
             let e = self.conditioners[c].process(v);
             self.envelope[c] = self.anti_alias[c].process(e);

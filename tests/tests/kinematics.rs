@@ -25,7 +25,7 @@ fn triple(s: Option<&str>) -> [f64; 3] {
     [v[0], v[1], v[2]]
 }
 
-/// Link origins at q = 0 (no mimic offsets in the shipped hands), chaining `<origin>`s by hand.
+/// Link origins at q = 0 (the shipped hands' mimic joints have no offsets), chaining `<origin>`s by hand.
 fn chain_origins(urdf: &str) -> HashMap<String, Vector3<f64>> {
     let doc = roxmltree::Document::parse(urdf).unwrap();
     let mut parent_of: HashMap<String, (String, Matrix3<f64>, Vector3<f64>)> = HashMap::new();
@@ -33,8 +33,12 @@ fn chain_origins(urdf: &str) -> HashMap<String, Vector3<f64>> {
         n.has_tag_name("joint") && n.parent().map(|p| p.has_tag_name("robot")).unwrap_or(false)
     }) {
         assert!(
-            j.children().all(|c| !c.has_tag_name("mimic")),
-            "shipped hands have no mimic joints"
+            j.children().filter(|c| c.has_tag_name("mimic")).all(|m| m
+                .attribute("offset")
+                .unwrap_or("0")
+                .parse::<f64>()
+                == Ok(0.0)),
+            "a mimic joint with an offset would move at q = 0"
         );
         let parent = j
             .children()

@@ -72,6 +72,12 @@ pub const SHIPPED: &[ShippedHand] = &[
         urdf: include_str!("../models/dclaw/dclaw_gripper.urdf"),
     },
     ShippedHand {
+        name: "dexmart",
+        description: "DEXMART-like hand (URDF written for synhand, 15 DoF, Eq. 1-2 ranges; distal = medial by the passive tendon)",
+        path: "hand-plugins/urdf/models/dexmart/dexmart_like.urdf",
+        urdf: include_str!("../models/dexmart/dexmart_like.urdf"),
+    },
+    ShippedHand {
         name: "barrett",
         description: "BarrettHand BH8 (URDF, 8 joints as modelled, no couplings; BSD)",
         path: "hand-plugins/urdf/models/barrett/bhand_model_glb.urdf",

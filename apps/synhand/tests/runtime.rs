@@ -329,11 +329,17 @@ fn nan_and_wrong_length_are_rejected_and_the_last_command_is_held() {
     let cmd = m.command().unwrap();
     assert_eq!(cmd.input_seq, rows.len() as u64);
     assert!(max_diff(&values(&cmd.values), &want) < 1e-9);
-    assert!(
-        node.log().contains("2 inputs rejected: not finite"),
-        "{}",
-        node.log()
-    );
+    // The node's log thread reports the rejections as they come, every 100 ms: the two NaN rows
+    // may fall in one report or two, so look for the running total.
+    let t0 = Instant::now();
+    let logged = |log: &str| {
+        log.lines()
+            .any(|l| l.contains("inputs rejected: not finite (total 2)"))
+    };
+    while !logged(&node.log()) && t0.elapsed() < Duration::from_secs(3) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(logged(&node.log()), "{}", node.log());
 }
 
 #[test]

@@ -8,7 +8,8 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 use synhand_core::{Config, Pipeline, StepError, SynergySource};
 use synhand_emg_lti::control::{default_poles, Controller};
-use synhand_emg_lti::{lti, synthetic, synthetic_model, EmgLtiModel, EmgLtiSource};
+use synhand_emg_lti::identify::Identified;
+use synhand_emg_lti::{lti, synthetic, synthetic_model, EmgLtiModel, EmgLtiSource, SyntheticTruth};
 
 #[global_allocator]
 static GLOBAL: synhand_tests::CountingAlloc = synhand_tests::CountingAlloc;
@@ -29,6 +30,14 @@ fn shipped() -> &'static (EmgLtiModel, synthetic::Recording) {
     })
 }
 
+type Fit = (EmgLtiModel, Identified, SyntheticTruth);
+
+/// The identification of seeded system `seed` (1..=3), done once for every test that needs it.
+fn fit(seed: u64) -> &'static Fit {
+    static FITS: [OnceLock<Fit>; 3] = [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+    FITS[(seed - 1) as usize].get_or_init(|| synthetic_model(seed, 8, 30).unwrap())
+}
+
 fn pipeline(config: &str) -> Pipeline {
     let c = Config::load(configs().join(config)).unwrap();
     Pipeline::from_config(&c, &synhand::registry()).unwrap()
@@ -38,7 +47,7 @@ fn pipeline(config: &str) -> Pipeline {
 fn identification_recovers_known_order_8_systems() {
     let mut recovered = 0;
     for seed in 1..=3u64 {
-        let (model, id, truth) = synthetic_model(seed, 8, 30).unwrap();
+        let (model, id, truth) = fit(seed);
         let d = lti::pole_distance(&id.model.poles(), &truth.system.poles());
         eprintln!(
             "seed {seed}: order {} (true 8); held-out correlation {:?}; largest pole distance {d:.2e}",
@@ -70,7 +79,7 @@ fn identification_recovers_known_order_8_systems() {
             "seed {seed}: at 0.1 s already within {early:.2e}"
         );
         // The DC-gain check against the true plant (METHOD-NOTES), reported.
-        let dc = truth.dc_error(&model, &ctl, &sd).unwrap();
+        let dc = truth.dc_error(model, &ctl, &sd).unwrap();
         eprintln!(
             "seed {seed}: steady input on the true plant: {dc:.2e} rad from the promised posture"
         );
@@ -84,7 +93,7 @@ fn the_shipped_model_is_the_one_its_command_makes() {
     // `synhand emg-lti identify --synthetic 1 -o ...` wrote the shipped file; identification is
     // deterministic, so the file and a fresh identification agree.
     let (shipped, _) = shipped();
-    let (fresh, _, _) = synthetic_model(1, 8, 30).unwrap();
+    let (fresh, _, _) = fit(1);
     assert_eq!(fresh.model.order(), shipped.model.order());
     let d = (&fresh.model.a - &shipped.model.a).abs().max()
         + (&fresh.model.b - &shipped.model.b).abs().max()

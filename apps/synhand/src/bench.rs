@@ -14,6 +14,8 @@ pub const SANTELLO_ALLEGRO: &str = include_str!("../configs/santello-allegro.tom
 /// Virtual-sphere configs timed by the benchmark.
 pub const VS_DLR: &str = include_str!("../configs/mapping/dlr-hit2-virtual-sphere.toml");
 pub const VS_ALLEGRO: &str = include_str!("../configs/mapping/allegro-virtual-sphere.toml");
+/// The shipped EMG-LTI model (identified from synthetic seed 1), streamed by the benchmark.
+pub const EMG_LTI_MODEL: &str = include_str!("../configs/models/emg-lti-synthetic-seed1.json");
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Figure {
@@ -287,14 +289,8 @@ fn emg_figures(quick: bool) -> Result<Vec<Figure>, Error> {
             }
         },
     ));
-    let text = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("configs/models/emg-lti-synthetic-seed1.json"),
-    );
-    let shipped: synhand_emg_lti::EmgLtiModel = match text {
-        Ok(t) => serde_json::from_str(&t).map_err(|m| e(m.to_string()))?,
-        Err(_) => synhand_emg_lti::synthetic_model(1, 8, 30).map_err(e)?.0,
-    };
+    let shipped: synhand_emg_lti::EmgLtiModel =
+        serde_json::from_str(EMG_LTI_MODEL).map_err(|m| e(m.to_string()))?;
     let mut src = synhand_emg_lti::EmgLtiSource::new(shipped).map_err(e)?;
     let rec = synthetic::recording(8, 5, 1);
     let (mut z, mut q) = (vec![0.0; 5], vec![0.0; 22]);

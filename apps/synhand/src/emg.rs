@@ -5,9 +5,7 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 use synhand_core::Error;
 use synhand_emg_lti::control::{default_poles, Controller};
-use synhand_emg_lti::{
-    identify_recording, io, lti, synthetic, synthetic_model, CYBERGLOVE_JOINTS, MUSCLES,
-};
+use synhand_emg_lti::{identify_recording, io, lti, synthetic, CYBERGLOVE_JOINTS, MUSCLES};
 
 /// `synhand emg-lti synthesize`: a seeded recording from a known system of `order`, written as
 /// `emg.csv`, `glove.csv` (the [`io`] format a real recording comes in) and `truth.json`.
@@ -51,18 +49,36 @@ pub fn synthesize(seed: u64, order: usize, trials: usize, dir: &Path) -> Result<
 }
 
 /// What `synhand emg-lti identify` is asked.
+#[derive(clap::Args)]
 pub struct IdentifyArgs {
+    /// A seeded synthetic recording from a known system.
+    #[arg(long)]
     pub synthetic: Option<u64>,
+    /// The synthetic system's order.
+    #[arg(long, default_value_t = 8)]
     pub true_order: usize,
+    /// A real recording: EMG CSV (t, channels; >= 1 kHz).
+    #[arg(long)]
     pub emg: Option<PathBuf>,
+    /// ... and glove CSV (t, joints in radians).
+    #[arg(long)]
     pub glove: Option<PathBuf>,
+    /// Trials in the record (it is split by trials: 60 % train, 20 % validate, 20 % test).
+    #[arg(long, default_value_t = 30)]
     pub trials: usize,
+    #[arg(long, default_value_t = 12)]
     pub max_order: usize,
-    /// Closed-loop poles (rad/s), real, comma-separated; default −4, −5, … per state.
+    /// Closed-loop poles in rad/s, comma-separated, complex ones as -3+2j beside their
+    /// conjugates (default -4, -5, ... one per state).
+    #[arg(long, allow_hyphen_values = true)]
     pub poles: Option<String>,
-    pub output: Option<PathBuf>,
-    /// Write the controller's trajectory (t, 22 joints) as CSV.
+    /// Write the controller's trajectory through the first test trial (t, 22 joints) as CSV.
+    #[arg(long)]
     pub trajectory: Option<PathBuf>,
+    /// Save the model (JSON) for `method = "emg-lti"`, `model = "..."`.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    #[arg(long)]
     pub json: bool,
 }
 
@@ -95,20 +111,16 @@ pub fn parse_poles(text: &str) -> Result<Vec<(f64, f64)>, String> {
 /// its first posture to `σ_d`, its last, as the paper's §III does); with a synthetic record,
 /// checks the controller's steady input against the true plant.
 pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
-    let (model, id, truth, glove, glove_hz) = match (&a.synthetic, &a.emg, &a.glove) {
+    let (emg, glove, truth) = match (&a.synthetic, &a.emg, &a.glove) {
         (Some(seed), None, None) => {
-            let (m, id, t) = synthetic_model(*seed, a.true_order, a.trials)
-                .map_err(|e| Error::io("--synthetic", e))?;
-            let glove = synthetic::recording(a.true_order, a.trials, *seed).glove;
-            (m, id, Some(t), glove, synthetic::GLOVE_HZ)
+            let rec = synthetic::recording(a.true_order, a.trials, *seed);
+            (rec.emg_record(), rec.glove_record(), Some(rec.into_truth()))
         }
-        (None, Some(e), Some(g)) => {
-            let emg = io::read(e, 900.0).map_err(|m| Error::io(e, m))?;
-            let glove = io::read(g, 1.0).map_err(|m| Error::io(g, m))?;
-            let (m, id) = identify_recording(&emg, &glove, a.trials, a.max_order)
-                .map_err(|m| Error::io(e, m))?;
-            (m, id, None, glove.data, glove.rate_hz)
-        }
+        (None, Some(e), Some(g)) => (
+            io::read(e, 900.0).map_err(|m| Error::io(e, m))?,
+            io::read(g, 1.0).map_err(|m| Error::io(g, m))?,
+            None,
+        ),
         _ => {
             return Err(Error::io(
                 "--synthetic",
@@ -116,6 +128,10 @@ pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
             ))
         }
     };
+    let source = a.emg.as_deref().unwrap_or(Path::new("--synthetic"));
+    let (model, id) = identify_recording(&emg, &glove, a.trials, a.max_order)
+        .map_err(|m| Error::io(source, m))?;
+    let (glove, glove_hz) = (glove.data, glove.rate_hz);
     let n = model.model.order();
     let poles = match &a.poles {
         Some(p) => parse_poles(p).map_err(|m| Error::io("--poles", m))?,
@@ -160,6 +176,7 @@ pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
     let plant_dc_error = truth
         .as_ref()
         .and_then(|t| t.dc_error(&model, &ctl, &sigma_d));
+    let u_ss = ctl.steady_input(&sigma_d);
     if let Some(out) = &a.output {
         let text = serde_json::to_string_pretty(&model).unwrap_or_default();
         std::fs::write(out, text).map_err(|e| Error::io(out, e))?;
@@ -177,7 +194,7 @@ pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
             "pem": id.pem,
             "pole_distance": pole_distance,
             "poles": id.model.poles(),
-            "controller": {"poles": poles, "trial": trial, "steady_state_error": err, "settle_s": settle_s, "error_at_trial_end": end_err, "joint_error_rad": joint_err, "recorded_posture_error_rad": recorded_err, "trajectory": a.trajectory, "plant_dc_error_rad": plant_dc_error, "steady_input": ctl.steady_input(&sigma_d).as_slice(), "sigma_d": sigma_d.as_slice()},
+            "controller": {"poles": poles, "trial": trial, "steady_state_error": err, "settle_s": settle_s, "error_at_trial_end": end_err, "joint_error_rad": joint_err, "recorded_posture_error_rad": recorded_err, "trajectory": a.trajectory, "plant_dc_error_rad": plant_dc_error, "steady_input": u_ss.as_slice(), "sigma_d": sigma_d.as_slice()},
             "model": a.output,
         });
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
@@ -192,8 +209,9 @@ pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
             .map(|t| format!(" (true order {})", t.system.order()))
             .unwrap_or_default()
     );
+    let k = model.emg_basis.0.ncols();
     println!(
-        "  synergies: 5 of {} EMG channels keep {:.1} % of the envelopes' variance, 5 of {} glove joints {:.1} % of the posture variance",
+        "  synergies: {k} of {} EMG channels keep {:.1} % of the envelopes' variance, {k} of {} glove joints {:.1} % of the posture variance",
         model.channels.len(),
         100.0 * model.variance_explained[0],
         model.joints.len(),
@@ -259,7 +277,6 @@ pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
             p.display()
         );
     }
-    let u_ss = ctl.steady_input(&sigma_d);
     let dc_cond = model.model.dc_gain().map(|g| {
         let sv = g.singular_values();
         sv.max() / sv.min()

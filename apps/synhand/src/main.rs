@@ -295,37 +295,7 @@ enum EmgCommand {
     },
     /// Identify the model (subspace + prediction error, order chosen on validation data), report
     /// its fit, and step the output-regulation controller.
-    Identify {
-        /// A seeded synthetic recording from a known system.
-        #[arg(long)]
-        synthetic: Option<u64>,
-        /// The synthetic system's order.
-        #[arg(long, default_value_t = 8)]
-        true_order: usize,
-        /// A real recording: EMG CSV (t, channels; >= 1 kHz).
-        #[arg(long)]
-        emg: Option<PathBuf>,
-        /// ... and glove CSV (t, joints in radians).
-        #[arg(long)]
-        glove: Option<PathBuf>,
-        /// Trials in the record (it is split by trials: 60 % train, 20 % validate, 20 % test).
-        #[arg(long, default_value_t = 30)]
-        trials: usize,
-        #[arg(long, default_value_t = 12)]
-        max_order: usize,
-        /// Closed-loop poles in rad/s, comma-separated, complex ones as -3+2j beside their
-        /// conjugates (default -4, -5, ... one per state).
-        #[arg(long, allow_hyphen_values = true)]
-        poles: Option<String>,
-        /// Write the controller's trajectory through the first test trial (t, 22 joints) as CSV.
-        #[arg(long)]
-        trajectory: Option<PathBuf>,
-        /// Save the model (JSON) for `method = "emg-lti"`, `model = "..."`.
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        #[arg(long)]
-        json: bool,
-    },
+    Identify(synhand::emg::IdentifyArgs),
 }
 
 #[derive(Subcommand)]
@@ -1297,31 +1267,8 @@ fn run(cli: Cli) -> Result<(), Error> {
                 },
         } => synhand::emg::synthesize(seed, order, trials, &output)?,
         Command::EmgLti {
-            what:
-                EmgCommand::Identify {
-                    synthetic,
-                    true_order,
-                    emg,
-                    glove,
-                    trials,
-                    max_order,
-                    poles,
-                    trajectory,
-                    output,
-                    json,
-                },
-        } => synhand::emg::identify(&synhand::emg::IdentifyArgs {
-            synthetic,
-            true_order,
-            emg,
-            glove,
-            trials,
-            max_order,
-            poles,
-            output,
-            trajectory,
-            json,
-        })?,
+            what: EmgCommand::Identify(args),
+        } => synhand::emg::identify(&args)?,
         Command::Muscle {
             what: MuscleCommand::Solve { constraints, json },
         } => synhand::muscle::solve(constraints.as_deref(), json)?,

@@ -169,7 +169,7 @@ pub struct SyntheticTruth {
     /// The true system, from the muscle synergies to its own output coordinates.
     pub system: lti::Lti,
     /// Its outputs to glove joints: `q = w σ + mean`.
-    pub glove_basis: (nalgebra::DMatrix<f64>, nalgebra::DVector<f64>),
+    pub glove_basis: pca::Basis,
 }
 
 impl SyntheticTruth {
@@ -190,36 +190,17 @@ impl SyntheticTruth {
     }
 }
 
-/// A seeded synthetic recording identified into a model: (model, the identification report,
-/// the truth).
+/// A seeded synthetic recording identified into a model, through the same
+/// [`identify_recording`] a real recording takes (orders 1..=12): (model, the identification
+/// report, the truth).
 pub fn synthetic_model(
     seed: u64,
     order: usize,
     trials: usize,
 ) -> Result<(EmgLtiModel, identify::Identified, SyntheticTruth), String> {
     let rec = synthetic::recording(order, trials, seed);
-    let m = synthetic::envelopes_at(&rec.emg, synthetic::EMG_HZ).map_err(|e| e.to_string())?;
-    let vb = pca::fit(&m, synthetic::SYNERGIES);
-    let xi = pca::project(&m, &vb);
-    let (sigma, wb) = synthetic::kinematic_synergies(&rec.glove, xi.nrows(), None);
-    let n = xi.nrows().min(sigma.nrows());
-    let xi = xi.rows(0, n).into_owned();
-    let id = identify::identify(&xi, &sigma, trials, 1.0 / synthetic::MODEL_HZ, 12, 20)
-        .map_err(|e| e.to_string())?;
-    let model = EmgLtiModel {
-        channels: MUSCLES.iter().map(|s| s.to_string()).collect(),
-        joints: CYBERGLOVE_JOINTS.iter().map(|s| s.to_string()).collect(),
-        emg_hz: synthetic::EMG_HZ,
-        model: id.model.clone(),
-        variance_explained: [pca::explained(&m, &vb), pca::explained(&rec.glove, &wb)],
-        emg_basis: vb,
-        kinematic_basis: wb,
-    };
-    let truth = SyntheticTruth {
-        system: rec.truth,
-        glove_basis: rec.glove_basis,
-    };
-    Ok((model, id, truth))
+    let (model, id) = identify_recording(&rec.emg_record(), &rec.glove_record(), trials, 12)?;
+    Ok((model, id, rec.into_truth()))
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -135,6 +135,37 @@ pub struct Recording {
     pub trials: usize,
 }
 
+impl Recording {
+    /// The raw EMG as a record of [`crate::MUSCLES`] at [`EMG_HZ`] (what [`crate::io`] reads).
+    pub fn emg_record(&self) -> crate::io::Record {
+        crate::io::Record {
+            names: crate::MUSCLES.iter().map(|s| s.to_string()).collect(),
+            rate_hz: EMG_HZ,
+            data: self.emg.clone(),
+        }
+    }
+
+    /// The glove as a record of [`crate::CYBERGLOVE_JOINTS`] at [`GLOVE_HZ`].
+    pub fn glove_record(&self) -> crate::io::Record {
+        crate::io::Record {
+            names: crate::CYBERGLOVE_JOINTS
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            rate_hz: GLOVE_HZ,
+            data: self.glove.clone(),
+        }
+    }
+
+    /// The system and glove basis behind the recording.
+    pub fn into_truth(self) -> crate::SyntheticTruth {
+        crate::SyntheticTruth {
+            system: self.truth,
+            glove_basis: self.glove_basis,
+        }
+    }
+}
+
 fn burst(t: f64, onset: f64, width: f64) -> f64 {
     if t < onset || t > onset + width {
         0.0

@@ -224,23 +224,83 @@ pub struct Closing {
     pub posture: Vec<f64>,
     /// Fingers already in contact at the first sample (the start posture penetrates the object).
     pub penetrating_at_start: Vec<usize>,
+    /// Per finger: the pieces of its [`FingerChain`](crate::hand::FingerChain) that touched, in
+    /// the order they did (piece `k` runs from `points[k]` to `points[k + 1]`; the last piece
+    /// is the fingertip's phalanx).
+    pub contact_pieces: Vec<Vec<usize>>,
+}
+
+/// What stops when a finger touches the object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StopRule {
+    /// The whole finger: every actuator of its own holds at the last sample before the contact.
+    #[default]
+    Finger,
+    /// The touching link and the ones before it (GraspIt!'s auto-grasp rule): the actuators that
+    /// move the touching piece hold; actuators further out go on, so a finger whose proximal
+    /// phalanx touches first wraps its medial and distal phalanges round the object.
+    Link,
 }
 
 /// Stops fingers at their first contact with an object along a stream of postures: each sample
-/// goes through [`apply`](Self::apply), which puts back the held actuators of fingers already
-/// stopped and stops the fingers that now touch, at their previous sample. A finger's own
-/// actuators are held; actuators shared by several fingers (a wrist) follow the stream.
-/// Capsule radii come from the hand's collision geometry, `default_radius` where it has none.
+/// goes through [`apply`](Self::apply), which puts back the held actuators and stops what now
+/// touches, at its previous sample. Under [`StopRule::Finger`] a touching finger's own actuators
+/// all hold; under [`StopRule::Link`] only those that move the touching piece. Actuators shared
+/// by several fingers (a wrist) follow the stream. Capsule radii come from the hand's collision
+/// geometry, `default_radius` where it has none.
 pub struct ContactHold<'h> {
     hand: &'h dyn HandKinematics,
     object: Object,
+    rule: StopRule,
     radii: Vec<Vec<f64>>,
     actuators: Vec<Vec<usize>>,
+    /// Per finger, per piece: the finger's own actuators that move the piece.
+    piece_actuators: Vec<Vec<Vec<usize>>>,
     stopped_at: Vec<Option<usize>>,
+    contact_pieces: Vec<Vec<usize>>,
+    is_held: Vec<bool>,
     held: Vec<f64>,
     prev: Vec<f64>,
     samples: usize,
     penetrating_at_start: Vec<usize>,
+}
+
+/// Which of each finger's own actuators move each of its pieces, found by turning each actuator
+/// a little at `start` and seeing which chain points move (so it holds for any
+/// [`HandKinematics`], built-in, URDF or loaded from a library). Piece `k` moves when point
+/// `k + 1` does.
+fn piece_actuators(
+    hand: &dyn HandKinematics,
+    start: &[f64],
+    chains: &[crate::hand::FingerChain],
+) -> Result<Vec<Vec<Vec<usize>>>, HandError> {
+    const TURN: f64 = 1e-3;
+    let limits: Vec<[f64; 2]> = hand.actuators().iter().map(|a| a.limits).collect();
+    let mut q = start.to_vec();
+    let mut out = Vec::with_capacity(chains.len());
+    for (f, chain) in chains.iter().enumerate() {
+        let pieces = chain.points.len().saturating_sub(1);
+        let mut moves = vec![Vec::new(); pieces];
+        for &a in &chain.actuators {
+            // Turn inside the range where there is room on the upper side, else downward.
+            let d = if start[a] + TURN <= limits[a][1] {
+                TURN
+            } else {
+                -TURN
+            };
+            q[a] = start[a] + d;
+            let turned = hand.finger_chains(&q)?;
+            q[a] = start[a];
+            let Some(c) = turned.get(f) else { continue };
+            for (k, m) in moves.iter_mut().enumerate() {
+                if (c.points[k + 1] - chain.points[k + 1]).norm() > 1e-9 {
+                    m.push(a);
+                }
+            }
+        }
+        out.push(moves);
+    }
+    Ok(out)
 }
 
 impl<'h> ContactHold<'h> {
@@ -251,6 +311,17 @@ impl<'h> ContactHold<'h> {
         object: &Object,
         default_radius: f64,
         start: &[f64],
+    ) -> Result<Self, HandError> {
+        Self::with_rule(hand, object, default_radius, start, StopRule::Finger)
+    }
+
+    /// As [`new`](Self::new), stopping by `rule`.
+    pub fn with_rule(
+        hand: &'h dyn HandKinematics,
+        object: &Object,
+        default_radius: f64,
+        start: &[f64],
+        rule: StopRule,
     ) -> Result<Self, HandError> {
         let chains = hand.finger_chains(start)?;
         let radii: Vec<Vec<f64>> = chains
@@ -263,15 +334,27 @@ impl<'h> ContactHold<'h> {
             .map(|f| f.reference_point)
             .collect();
         let mut stopped_at = vec![None; chains.len()];
+        let mut is_held = vec![false; start.len()];
         for &f in &penetrating_at_start {
             stopped_at[f] = Some(0);
+            for &a in &chains[f].actuators {
+                is_held[a] = true;
+            }
         }
+        let piece_actuators = match rule {
+            StopRule::Finger => Vec::new(),
+            StopRule::Link => piece_actuators(hand, start, &chains)?,
+        };
         Ok(Self {
             hand,
             object: *object,
+            rule,
             radii,
             actuators: chains.iter().map(|f| f.actuators.clone()).collect(),
+            piece_actuators,
             stopped_at,
+            contact_pieces: vec![Vec::new(); chains.len()],
+            is_held,
             held: start.to_vec(),
             prev: start.to_vec(),
             samples: 0,
@@ -280,28 +363,72 @@ impl<'h> ContactHold<'h> {
     }
 
     /// Holds the stopped fingers in `q` (one sample of the stream) and stops those that touch.
+    ///
+    /// Under [`StopRule::Link`], holding the actuators of one piece changes where the pieces
+    /// beyond it are, so the check repeats until nothing new touches (at most once per actuator).
     pub fn apply(&mut self, q: &mut [f64]) -> Result<(), HandError> {
         self.samples += 1;
-        for (f, acts) in self.actuators.iter().enumerate() {
-            if self.stopped_at[f].is_some() {
-                for &a in acts {
-                    q[a] = self.held[a];
-                }
+        for (a, v) in q.iter_mut().enumerate() {
+            if self.is_held[a] {
+                *v = self.held[a];
             }
         }
-        let chains = self.hand.finger_chains(q)?;
-        for f in &chains {
-            let i = f.reference_point;
-            if self.stopped_at[i].is_none() && self.object.touches(&f.points, &self.radii[i]) {
-                self.stopped_at[i] = Some(self.samples);
-                for &a in &self.actuators[i] {
-                    self.held[a] = self.prev[a];
-                    q[a] = self.prev[a];
+        for _ in 0..=q.len() {
+            let chains = self.hand.finger_chains(q)?;
+            let mut held_more = false;
+            for f in &chains {
+                let i = f.reference_point;
+                let r = &self.radii[i];
+                match self.rule {
+                    StopRule::Finger => {
+                        if self.stopped_at[i].is_some() || !self.object.touches(&f.points, r) {
+                            continue;
+                        }
+                        self.stopped_at[i] = Some(self.samples);
+                        self.contact_pieces[i] = touching_pieces(&self.object, &f.points, r);
+                        for j in 0..self.actuators[i].len() {
+                            self.hold(self.actuators[i][j], q);
+                        }
+                    }
+                    StopRule::Link => {
+                        for k in touching_pieces(&self.object, &f.points, r) {
+                            let acts = &self.piece_actuators[i][k];
+                            if acts.iter().all(|&a| self.is_held[a]) {
+                                continue;
+                            }
+                            self.stopped_at[i].get_or_insert(self.samples);
+                            if !self.contact_pieces[i].contains(&k) {
+                                self.contact_pieces[i].push(k);
+                            }
+                            for a in acts.clone() {
+                                held_more |= self.hold(a, q);
+                            }
+                        }
+                    }
                 }
+            }
+            if !held_more {
+                break;
             }
         }
         self.prev.copy_from_slice(q);
         Ok(())
+    }
+
+    /// Holds actuator `a` at its previous sample; `true` if it was not held yet.
+    fn hold(&mut self, a: usize, q: &mut [f64]) -> bool {
+        let new = !self.is_held[a];
+        if new {
+            self.is_held[a] = true;
+            self.held[a] = self.prev[a];
+        }
+        q[a] = self.held[a];
+        new
+    }
+
+    /// Per finger: the pieces that touched, in order.
+    pub fn contact_pieces(&self) -> &[Vec<usize>] {
+        &self.contact_pieces
     }
 
     /// Per finger (reference point): the sample (1-based; 0: at the start) at which it stopped.
@@ -328,12 +455,31 @@ pub fn close_until_contact(
     object: &Object,
     default_radius: f64,
     samples: usize,
+    posture_at: impl FnMut(f64, &mut [f64]),
+) -> Result<Closing, HandError> {
+    close_until_contact_with(
+        hand,
+        object,
+        default_radius,
+        samples,
+        StopRule::Finger,
+        posture_at,
+    )
+}
+
+/// As [`close_until_contact`], stopping by `rule`.
+pub fn close_until_contact_with(
+    hand: &dyn HandKinematics,
+    object: &Object,
+    default_radius: f64,
+    samples: usize,
+    rule: StopRule,
     mut posture_at: impl FnMut(f64, &mut [f64]),
 ) -> Result<Closing, HandError> {
     let n = hand.n_actuators();
     let mut q = vec![0.0; n];
     posture_at(0.0, &mut q);
-    let mut hold = ContactHold::new(hand, object, default_radius, &q)?;
+    let mut hold = ContactHold::with_rule(hand, object, default_radius, &q, rule)?;
     for k in 1..=samples.max(1) {
         posture_at(k as f64 / samples.max(1) as f64, &mut q);
         hold.apply(&mut q)?;
@@ -343,7 +489,19 @@ pub fn close_until_contact(
         stopped_at: hold.stopped_at().to_vec(),
         posture: hold.posture().to_vec(),
         penetrating_at_start: hold.penetrating_at_start().to_vec(),
+        contact_pieces: hold.contact_pieces().to_vec(),
     })
+}
+
+/// The pieces of a capsule chain that touch the object.
+fn touching_pieces(object: &Object, points: &[Point3<f64>], radii: &[f64]) -> Vec<usize> {
+    points
+        .windows(2)
+        .zip(radii)
+        .enumerate()
+        .filter(|(_, (w, r))| object.segment_distance(&w[0], &w[1]) - *r <= 0.0)
+        .map(|(k, _)| k)
+        .collect()
 }
 
 #[cfg(test)]

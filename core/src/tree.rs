@@ -829,6 +829,43 @@ mod tests {
     }
 
     #[test]
+    fn the_link_rule_holds_the_touching_link_and_lets_the_next_one_close() {
+        use crate::contact::{close_until_contact_with, Object, Shape, StopRule};
+        let t = planar_two_link();
+        // A ball above the first link: it meets the first link as j1 turns up.
+        let ball = Object::new(
+            Shape::Sphere { radius: 0.2 },
+            pose_xyz_rpy([0.5, 0.45, 0.0], [0.0; 3]),
+        )
+        .unwrap();
+        let close = |rule| {
+            close_until_contact_with(&t, &ball, 0.01, 200, rule, |s, q| {
+                q[0] = s;
+                q[1] = s;
+            })
+            .unwrap()
+        };
+        let finger = close(StopRule::Finger);
+        let link = close(StopRule::Link);
+        assert!(finger.touched[0] && link.touched[0]);
+        assert_eq!(finger.contact_pieces[0], vec![0]);
+        assert_eq!(link.contact_pieces[0], vec![0]);
+        // Both stop j1 at the same sample; the finger rule also stops j2 there...
+        assert_eq!(finger.posture[0], link.posture[0]);
+        assert!(
+            finger.posture[0] > 0.2 && finger.posture[0] < 0.8,
+            "{:?}",
+            finger.posture
+        );
+        assert_eq!(finger.posture[1], finger.posture[0]);
+        // ...the link rule lets j2 (which does not move the touching link) close to its limit.
+        assert_eq!(link.posture[1], 1.0);
+        // Nothing penetrates at the end.
+        let chains = t.finger_chains(&link.posture).unwrap();
+        assert!(ball.clearance(&chains[0].points, &[0.01, 0.01]) > -1e-9);
+    }
+
+    #[test]
     fn finger_pieces_take_their_links_collision_radii() {
         let mut b = KinematicTreeBuilder::new("planar");
         b.joints

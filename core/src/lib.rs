@@ -25,6 +25,7 @@ pub mod linear;
 pub mod mapping;
 pub mod pipeline;
 pub mod registry;
+pub mod rng;
 pub mod runtime;
 pub mod synergy;
 pub mod table;

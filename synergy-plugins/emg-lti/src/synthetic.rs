@@ -28,38 +28,8 @@ pub const MUSCLES: usize = 8;
 pub const JOINTS: usize = 22;
 pub const SYNERGIES: usize = 5;
 
-/// A seeded generator: SplitMix64 with Box–Muller normals.
-pub struct Rng(u64, Option<f64>);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self(seed ^ 0x9E37_79B9_7F4A_7C15, None)
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.uniform()
-    }
-    pub fn normal(&mut self) -> f64 {
-        if let Some(v) = self.1.take() {
-            return v;
-        }
-        let (u1, u2) = (self.uniform().max(1e-300), self.uniform());
-        let r = (-2.0 * u1.ln()).sqrt();
-        let t = std::f64::consts::TAU * u2;
-        self.1 = Some(r * t.sin());
-        r * t.cos()
-    }
-}
+/// The seeded generator the synthetic recordings are drawn from (core's SplitMix64).
+pub use synhand_core::rng::Rng;
 
 /// A seeded stable system of `order` at [`MODEL_HZ`]: continuous poles with real parts in
 /// [−8, −1.5] rad/s, a complex pair (damped 2–4 rad/s oscillation) for every 4 states.

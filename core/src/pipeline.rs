@@ -44,12 +44,25 @@ impl Pipeline {
     /// Builds every piece a config names, through the registry, and checks their sizes.
     pub fn from_config(config: &Config, registry: &Registry) -> Result<Self, Error> {
         let source_hand = registry.build_hand(&config.source)?;
+        let source = registry.build_synergy(&config.synergy, &source_hand)?;
+        Self::from_config_with_source(config, registry, source_hand, source)
+    }
+
+    /// As [`from_config`](Self::from_config), but with a synergy source the caller built for
+    /// `source_hand` (the config's `[source]` hand) in place of `[synergy]`'s: a method's own
+    /// tooling drives the config's mapping and target this way (the grasp net's reach-to-grasp
+    /// path steps its synergy weights through the config's pipeline).
+    pub fn from_config_with_source(
+        config: &Config,
+        registry: &Registry,
+        source_hand: Arc<dyn HandKinematics>,
+        source: Box<dyn SynergySource>,
+    ) -> Result<Self, Error> {
         let target_hand = if config.target.explicit {
             registry.build_hand(&config.target)?
         } else {
             source_hand.clone()
         };
-        let source = registry.build_synergy(&config.synergy, &source_hand)?;
         let mapping = registry.build_mapping(
             &config.mapping,
             &source_hand,

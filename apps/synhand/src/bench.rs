@@ -309,6 +309,48 @@ fn emg_figures(quick: bool) -> Result<Vec<Figure>, Error> {
     Ok(out)
 }
 
+fn grasp_net_figures(quick: bool) -> Result<Vec<Figure>, Error> {
+    use synhand_core::SynergySource;
+    use synhand_grasp_net::{generator::Generator, model, objects, train};
+    let e = |m: String| Error::io("synhand bench (grasp-net)", m);
+    let m = crate::grasp_net::load_model(None)?;
+    let hand = crate::registry().build_hand(&Section::named(SectionKind::Source, "dexmart"))?;
+    let mut out = Vec::new();
+    let mut src = synhand_grasp_net::GraspNetSource::new(m.clone()).map_err(e)?;
+    let (mut z, mut q) = (vec![0.0; 3], vec![0.0; 15]);
+    let mut k = 0usize;
+    out.push(time(
+        "grasp-net decode (min-max, 3-5-3 tanh net, c = c_bar + E alpha; 15 joints)",
+        if quick { 200 } else { 100_000 },
+        || {
+            k += 1;
+            let f = [0.03 + 0.00005 * (k % 1000) as f64, 0.2, (k % 2) as f64];
+            let _ = black_box(src.decode(black_box(&f), &mut z, &mut q));
+        },
+    ));
+    let g = Generator::new(hand.as_ref()).map_err(e)?;
+    let spec = objects::held_out_set()[6];
+    out.push(time(
+        "grasp generation: one closing of the DEXMART-like hand on a 7.6 cm cylinder (400 samples, link-wise contact stop)",
+        if quick { 1 } else { 20 },
+        || {
+            let _ = black_box(g.generate(black_box(&spec)));
+        },
+    ));
+    let grasps = model::generate(hand.as_ref(), &objects::training_set()).map_err(e)?;
+    let x: Vec<[f64; 3]> = grasps.iter().map(|g| g.spec.features()).collect();
+    let y: Vec<[f64; 3]> = grasps.iter().map(|g| m.alpha(&g.posture)).collect();
+    let settings = train::TrainSettings::default();
+    out.push(time(
+        "grasp-net training: Levenberg-Marquardt, 48 patterns (34 train), early stopping, seed 1",
+        if quick { 1 } else { 20 },
+        || {
+            let _ = black_box(train::train(black_box(&x), &y, &settings));
+        },
+    ));
+    Ok(out)
+}
+
 /// Runs every benchmark.
 pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     let calls = if quick { 200 } else { 100_000 };
@@ -347,6 +389,7 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     }
     figures.extend(gplvm_figures(quick)?);
     figures.extend(emg_figures(quick)?);
+    figures.extend(grasp_net_figures(quick)?);
     figures.extend(runtime_figures(quick)?);
     let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
     figures.push(fk_jacobian_figure(

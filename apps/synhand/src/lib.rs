@@ -7,6 +7,7 @@ pub mod bench;
 pub mod demo;
 pub mod emg;
 pub mod figures;
+pub mod grasp_net;
 pub mod io;
 pub mod muscle;
 pub mod runtime;
@@ -28,6 +29,7 @@ pub fn registry() -> Registry {
         .add_plugin(&synhand_virtual_sphere::VirtualSpherePlugin)
         .add_plugin(&synhand_gplvm::GplvmPlugin)
         .add_plugin(&synhand_muscle::MusclePlugin)
-        .add_plugin(&synhand_emg_lti::EmgLtiPlugin);
+        .add_plugin(&synhand_emg_lti::EmgLtiPlugin)
+        .add_plugin(&synhand_grasp_net::GraspNetPlugin);
     r
 }

@@ -262,6 +262,13 @@ enum Command {
         #[command(subcommand)]
         what: EmgCommand,
     },
+    /// The neural grasp net (Ficuciello et al.): generate grasps, train, evaluate, predict,
+    /// reach to grasp.
+    #[command(name = "grasp-net")]
+    GraspNet {
+        #[command(subcommand)]
+        what: GraspNetCommand,
+    },
     /// The muscle model (Flavigné and Perdereau).
     Muscle {
         #[command(subcommand)]
@@ -296,6 +303,62 @@ enum EmgCommand {
     /// Identify the model (subspace + prediction error, order chosen on validation data), report
     /// its fit, and step the output-regulation controller.
     Identify(synhand::emg::IdentifyArgs),
+}
+
+#[derive(Subcommand)]
+enum GraspNetCommand {
+    /// Close the DEXMART-like hand on every object (36 synergy grasps, 48 training grasps, 8
+    /// held-out grasps), stopping each link at contact: grasps.csv (radians, contacts) and one
+    /// SVG contact sheet per set.
+    Generate {
+        /// The folder to write into (created).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Picture view: azimuth,elevation in degrees.
+        #[arg(long, default_value = "-60,25")]
+        view: String,
+    },
+    /// Generate the grasps, compute the synergies (PCA, 3), train the 3-5-3 net by
+    /// Levenberg-Marquardt, and report the held-out errors (Eq. 3).
+    Train {
+        /// Seeds the 70/15/15 split and the Nguyen-Widrow initial weights.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Save the model as JSON.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Held-out errors (Eq. 3) of a saved model (default: the shipped one), or their spread over
+    /// training seeds 1..=N.
+    Evaluate {
+        #[arg(long, conflicts_with = "seeds")]
+        model: Option<PathBuf>,
+        #[arg(long)]
+        seeds: Option<u64>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// The net's synergy weights and posture for one object (beside the generator's grasp).
+    Predict {
+        #[arg(long)]
+        model: Option<PathBuf>,
+        #[command(flatten)]
+        object: synhand::grasp_net::ObjectArgs,
+        #[arg(long)]
+        json: bool,
+    },
+    /// The reach to grasp (c_bar -> open hand in 3 s -> grasp in 3 s, alpha linear) through a
+    /// config's pipeline onto its target hand, one sample per step at the config's rate, as CSV.
+    Reach {
+        #[arg(long, default_value = "apps/synhand/configs/grasp-net.toml")]
+        config: PathBuf,
+        #[command(flatten)]
+        object: synhand::grasp_net::ObjectArgs,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -1269,6 +1332,27 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::EmgLti {
             what: EmgCommand::Identify(args),
         } => synhand::emg::identify(&args)?,
+        Command::GraspNet { what } => match what {
+            GraspNetCommand::Generate { output, view } => {
+                synhand::grasp_net::generate(&output, &view)?
+            }
+            GraspNetCommand::Train { seed, output, json } => {
+                synhand::grasp_net::train(seed, output.as_deref(), json)?
+            }
+            GraspNetCommand::Evaluate { model, seeds, json } => {
+                synhand::grasp_net::evaluate(model.as_deref(), seeds, json)?
+            }
+            GraspNetCommand::Predict {
+                model,
+                object,
+                json,
+            } => synhand::grasp_net::predict(model.as_deref(), &object, json)?,
+            GraspNetCommand::Reach {
+                config,
+                object,
+                output,
+            } => synhand::grasp_net::reach(&config, &object, &output)?,
+        },
         Command::Muscle {
             what: MuscleCommand::Solve { constraints, json },
         } => synhand::muscle::solve(constraints.as_deref(), json)?,

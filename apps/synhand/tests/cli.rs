@@ -223,7 +223,7 @@ fn bench_quick_prints_its_figures() {
     let out = ok(&["bench", "--quick", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let figs = v["figures"].as_array().unwrap();
-    assert_eq!(figs.len(), 13);
+    assert_eq!(figs.len(), 16);
     assert!(figs.iter().all(|f| f["median_ns"].as_f64().unwrap() > 0.0));
     assert!(figs.iter().any(|f| f["name"]
         .as_str()
@@ -471,5 +471,93 @@ fn muscle_scenes_touch_the_can_with_the_intended_digits_and_grasp_runs_a_request
         assert!(!o.status.success(), "{args:?}");
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(e.contains(want), "{args:?}: {e}");
+    }
+}
+
+#[test]
+fn grasp_net_generates_trains_evaluates_predicts_and_reaches() {
+    let dir = tmp("grasp-net");
+    // generate: the posture table and one picture per set
+    let out = ok(&["grasp-net", "generate", "-o", dir.to_str().unwrap()]);
+    assert!(out.contains("training   48 grasps"), "{out}");
+    let csv = std::fs::read_to_string(dir.join("grasps.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 36 + 48 + 8);
+    assert!(csv.lines().next().unwrap().contains("thumb_base"));
+    assert!(std::fs::read_to_string(dir.join("held-out.svg"))
+        .unwrap()
+        .contains("<svg"));
+    // train: a model that evaluate and predict read back
+    let model = dir.join("net.json");
+    let out = ok(&[
+        "grasp-net",
+        "train",
+        "--seed",
+        "3",
+        "-o",
+        model.to_str().unwrap(),
+    ]);
+    assert!(
+        out.contains("Eq. 3") && out.contains("cylinder-7.64cm-precision"),
+        "{out}"
+    );
+    let out = ok(&[
+        "grasp-net",
+        "evaluate",
+        "--model",
+        model.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["objects"].as_array().unwrap().len(), 8);
+    assert!(v["mean_e_deg"].as_f64().unwrap() < 3.0);
+    let out = ok(&[
+        "grasp-net",
+        "predict",
+        "--diameter",
+        "0.05",
+        "--cylinder",
+        "--precision",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["posture_rad"].as_array().unwrap().len(), 15);
+    assert!(v["e_deg"].as_f64().unwrap() < 5.0, "{v}");
+    // outside the training sizes: a clear refusal
+    let o = synhand(&["grasp-net", "predict", "--diameter", "0.3"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("outside the sizes the net was trained on"));
+    // reach: 6 s at the config's 100 Hz onto the Shadow hand, within its limits, smooth
+    let traj = dir.join("reach.csv");
+    ok(&[
+        "grasp-net",
+        "reach",
+        "--config",
+        "apps/synhand/configs/grasp-net-shadow.toml",
+        "--diameter",
+        "0.05",
+        "--precision",
+        "-o",
+        traj.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&traj).unwrap();
+    let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(&head[..4], ["t", "alpha1", "alpha2", "alpha3"]);
+    assert!(head.contains(&"FFJ3"));
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 601);
+    assert_eq!(rows[600][0], 6.0);
+    for w in rows.windows(2) {
+        for k in 4..head.len() {
+            assert!(
+                (w[1][k] - w[0][k]).abs() < 0.05,
+                "{} jumps at t = {}",
+                head[k],
+                w[1][0]
+            );
+        }
     }
 }

@@ -469,16 +469,29 @@ pub fn predict(model_path: Option<&Path>, obj: &ObjectArgs, json_out: bool) -> R
         alpha[1],
         alpha[2]
     );
+    let hand = dexmart()?;
+    let limits: Vec<[f64; 2]> = hand.actuators().iter().map(|a| a.limits).collect();
     println!("  {:16} {:>8} {:>10}", "actuator", "net deg", "generated");
+    let mut outside = false;
     for (k, n) in m.synergies.actuators.iter().enumerate() {
         let g = generated
             .as_ref()
             .map(|g| format!("{:.1}", g.posture[k].to_degrees()))
             .unwrap_or_default();
-        println!("  {n:16} {:8.1} {g:>10}", q[k].to_degrees());
+        let out = limits
+            .get(k)
+            .is_some_and(|l| q[k] < l[0] - 1e-9 || q[k] > l[1] + 1e-9);
+        outside |= out;
+        let mark = if out { "*" } else { " " };
+        println!("  {n:16} {:8.1}{mark} {g:>10}", q[k].to_degrees());
+    }
+    if outside {
+        println!("  * outside the joint's limits: a pipeline clamps it before it reaches the hand");
     }
     if let Some(e) = e {
-        println!("  e = ||c - c_n|| / 15 = {e:.2} deg (Eq. 3)");
+        println!(
+            "  e = ||c - c_n|| / 15 = {e:.2} deg (Eq. 3, on the net's posture before clamping)"
+        );
     }
     Ok(())
 }

@@ -127,11 +127,11 @@ impl Net {
         }
         let mut w2 = [[0.0; HIDDEN]; OUTPUTS];
         let mut b2 = [0.0; OUTPUTS];
-        for k in 0..OUTPUTS {
-            for j in 0..HIDDEN {
-                w2[k][j] = rng.range(-1.0, 1.0);
+        for (row, b) in w2.iter_mut().zip(b2.iter_mut()) {
+            for w in row.iter_mut() {
+                *w = rng.range(-1.0, 1.0);
             }
-            b2[k] = rng.range(-1.0, 1.0);
+            *b = rng.range(-1.0, 1.0);
         }
         Self {
             w1,

@@ -245,6 +245,25 @@ impl Section {
         }
     }
 
+    /// Reads the JSON model file that `field` names (`path`, relative to the config), as `what`
+    /// (for the message): an error at `field` names the file, and the line for a bad document.
+    pub fn read_json_model<T: DeserializeOwned>(
+        &self,
+        field: &str,
+        path: &str,
+        what: &str,
+    ) -> Result<T, ConfigError> {
+        let path = self.resolve_path(path);
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| self.error(field, format!("cannot read {}: {e}", path.display())))?;
+        serde_json::from_str(&text).map_err(|e| {
+            self.error(
+                field,
+                format!("{}:{}: not {what}: {e}", path.display(), e.line()),
+            )
+        })
+    }
+
     /// A config error in this section at `field` (its line is looked up in the file).
     pub fn error(&self, field: &str, message: impl Into<String>) -> ConfigError {
         let key = self.alias.unwrap_or(self.kind).key();

@@ -247,16 +247,7 @@ impl Plugin for EmgLtiPlugin {
                 let p: EmgLtiParams = ctx.section.params()?;
                 let model = match (&p.model, &p.synthetic) {
                     (Some(f), None) => {
-                        let path = ctx.section.resolve_path(f);
-                        let text = std::fs::read_to_string(&path).map_err(|e| {
-                            ctx.section.error("model", format!("cannot read {}: {e}", path.display()))
-                        })?;
-                        serde_json::from_str::<EmgLtiModel>(&text).map_err(|e| {
-                            ctx.section.error(
-                                "model",
-                                format!("{}:{}: not an emg-lti model: {e}", path.display(), e.line()),
-                            )
-                        })?
+                        ctx.section.read_json_model::<EmgLtiModel>("model", f, "an emg-lti model")?
                     }
                     (None, Some(s)) => {
                         if !(1..=12).contains(&s.order) || s.trials < 5 {

@@ -88,18 +88,10 @@ impl Plugin for GraspNetPlugin {
                 let p: GraspNetParams = ctx.section.params()?;
                 let model = match (&p.model, &p.train) {
                     (Some(f), None) => {
-                        let path = ctx.section.resolve_path(f);
-                        let text = std::fs::read_to_string(&path).map_err(|e| {
-                            ctx.section.error("model", format!("cannot read {}: {e}", path.display()))
-                        })?;
-                        let m: GraspNetModel = serde_json::from_str(&text).map_err(|e| {
-                            ctx.section.error(
-                                "model",
-                                format!("{}:{}: not a grasp-net model: {e}", path.display(), e.line()),
-                            )
-                        })?;
+                        let m: GraspNetModel =
+                            ctx.section.read_json_model("model", f, "a grasp-net model")?;
                         m.check().map_err(|e| {
-                            ctx.section.error("model", format!("{}: {e}", path.display()))
+                            ctx.section.error("model", format!("{}: {e}", ctx.section.resolve_path(f).display()))
                         })?;
                         m
                     }

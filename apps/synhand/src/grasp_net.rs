@@ -234,6 +234,8 @@ pub fn train(seed: u64, output: Option<&Path>, json_out: bool) -> Result<(), Err
 pub fn evaluate(
     model_path: Option<&Path>,
     seeds: Option<u64>,
+    svg: Option<&Path>,
+    view: &str,
     json_out: bool,
 ) -> Result<(), Error> {
     let hand = dexmart()?;
@@ -245,6 +247,20 @@ pub fn evaluate(
             return Err(err("--model", "the model is not for the dexmart hand"));
         }
         let e = model::evaluate(hand.as_ref(), &m, &held).map_err(|e| err("grasp-net", e))?;
+        if let Some(path) = svg {
+            let view = synhand_render::View::parse(view).map_err(|e| err("--view", e))?;
+            let mut frames = Vec::new();
+            for (g, o) in held.iter().zip(&e.objects) {
+                for (q, who) in [(&g.posture, "generated"), (&o.net_executed_posture, "net")] {
+                    let mut f =
+                        synhand_render::figure(hand.as_ref(), q, format!("{}: {who}", o.label))?;
+                    f.outline = synhand_render::object_wire(&g.object);
+                    frames.push(f);
+                }
+            }
+            std::fs::write(path, synhand_render::contact_sheet(&frames, &view, 4))
+                .map_err(|e| Error::io(path, e))?;
+        }
         if json_out {
             println!(
                 "{}",

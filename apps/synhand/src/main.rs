@@ -337,6 +337,13 @@ enum GraspNetCommand {
         model: Option<PathBuf>,
         #[arg(long)]
         seeds: Option<u64>,
+        /// Also draw the generated and the net's executed grasps of the held-out objects, side
+        /// by side, to this SVG (the paper's Fig. 6).
+        #[arg(long, conflicts_with = "seeds")]
+        svg: Option<PathBuf>,
+        /// Picture view: azimuth,elevation in degrees.
+        #[arg(long, default_value = "-60,25")]
+        view: String,
         #[arg(long)]
         json: bool,
     },
@@ -1339,8 +1346,14 @@ fn run(cli: Cli) -> Result<(), Error> {
             GraspNetCommand::Train { seed, output, json } => {
                 synhand::grasp_net::train(seed, output.as_deref(), json)?
             }
-            GraspNetCommand::Evaluate { model, seeds, json } => {
-                synhand::grasp_net::evaluate(model.as_deref(), seeds, json)?
+            GraspNetCommand::Evaluate {
+                model,
+                seeds,
+                svg,
+                view,
+                json,
+            } => {
+                synhand::grasp_net::evaluate(model.as_deref(), seeds, svg.as_deref(), &view, json)?
             }
             GraspNetCommand::Predict {
                 model,

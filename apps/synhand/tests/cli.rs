@@ -500,13 +500,20 @@ fn grasp_net_generates_trains_evaluates_predicts_and_reaches() {
         out.contains("Eq. 3") && out.contains("cylinder-7.64cm-precision"),
         "{out}"
     );
+    let svg = dir.join("fig6.svg");
     let out = ok(&[
         "grasp-net",
         "evaluate",
         "--model",
         model.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
         "--json",
     ]);
+    // the paper's Fig. 6: each held-out object's generated grasp beside the net's
+    let pic = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(pic.matches(": net</text>").count(), 8);
+    assert_eq!(pic.matches(": generated</text>").count(), 8);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["objects"].as_array().unwrap().len(), 8);
     assert!(v["mean_e_deg"].as_f64().unwrap() < 3.0);

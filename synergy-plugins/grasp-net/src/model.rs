@@ -129,6 +129,8 @@ pub struct ObjectError {
     pub net_fingertips_only: bool,
     /// Per digit (thumb..little) in the executed net grasp: the pieces that touched.
     pub net_contacts: Vec<Vec<usize>>,
+    /// Where the executed net grasp stopped (actuator order, radians).
+    pub net_executed_posture: Vec<f64>,
 }
 
 /// The held-out evaluation of a model.
@@ -289,6 +291,7 @@ pub fn evaluate(
             net_digits_touching: touching.len(),
             net_fingertips_only: !touching.is_empty() && touching.iter().all(|d| d.fingertip_only),
             net_contacts: executed.digits.iter().map(|d| d.pieces.clone()).collect(),
+            net_executed_posture: executed.posture,
         });
     }
     let mean = objects.iter().map(|o| o.e_deg).sum::<f64>() / objects.len().max(1) as f64;

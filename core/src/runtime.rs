@@ -1,5 +1,5 @@
 //! The `[runtime]` and `[sim]` sections of a config: how `synhand run` and `synhand sim-hand`
-//! behave on the bus. The messages themselves are in [`wire`](crate::wire) (feature `ipc`).
+//! behave on the bus. The messages themselves are in the `wire` module (compiled with the `ipc` feature).
 //!
 //! ```toml
 //! [runtime]

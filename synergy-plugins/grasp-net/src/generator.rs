@@ -24,7 +24,7 @@
 //!   by all five digits.
 //!
 //! Closing runs from the open hand in [`SAMPLES`] steps under
-//! [`StopRule::Link`](synhand_core::contact::StopRule::Link): a link that touches holds the
+//! `StopRule::Link` ([`synhand_core::contact::StopRule`]): a link that touches holds the
 //! joints that move it, the joints beyond it go on, and what has not touched by the end of the
 //! closing ends at its target. Capsule radii come from the URDF's collision cylinders.
 

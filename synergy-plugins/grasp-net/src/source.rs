@@ -40,7 +40,9 @@ impl SynergySource for GraspNetSource {
         &self.input_names
     }
     /// The sizes the net was trained on (diameter and height, metres) and the flag's [0, 1]: a
-    /// small network does not extrapolate, so the pipeline refuses objects outside them.
+    /// small network does not extrapolate, so the pipeline refuses objects outside them. Inside
+    /// the box it saw only spheres (height = diameter) and 20 cm cylinders; other heights are
+    /// its interpolation between the two.
     fn input_range(&self, index: usize) -> (f64, f64) {
         let r = &self.model.net.input;
         match index {

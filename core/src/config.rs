@@ -59,6 +59,12 @@ pub struct PipelineSettings {
     /// values in the target's actuator order (radians).
     #[serde(default)]
     pub initial_target: InitialPosture,
+    /// The fastest any target actuator may move, rad/s (m/s for prismatic ones), or no bound
+    /// (the default). A step whose command would move a joint further than `max_joint_speed / rate_hz`
+    /// from the last command moves it that far and no further (from `initial_target` at the
+    /// first step); velocity-level mappings go on from the command actually sent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_joint_speed: Option<f64>,
 }
 
 /// A starting posture, by name or by value.
@@ -128,6 +134,7 @@ impl Default for PipelineSettings {
         Self {
             rate_hz: default_rate(),
             initial_target: InitialPosture::default(),
+            max_joint_speed: None,
         }
     }
 }

@@ -18,6 +18,8 @@ use std::sync::Arc;
 pub struct StepReport {
     /// How many command values were clamped to the target's limits.
     pub clamped: usize,
+    /// How many command values the joint-speed bound held back (`[pipeline] max_joint_speed`).
+    pub rate_limited: usize,
 }
 
 /// A composed pipeline. Build it from a [`Config`] with [`Pipeline::from_config`] or from parts
@@ -30,6 +32,9 @@ pub struct Pipeline {
     dt: f64,
     started: bool,
     initial_target: Vec<f64>,
+    /// The largest change of one command value in one step (`max_joint_speed · dt`), if bounded.
+    max_step: Option<f64>,
+    last_command: Vec<f64>,
     z: Vec<f64>,
     z_prev: Vec<f64>,
     z_dot: Vec<f64>,
@@ -82,6 +87,10 @@ impl Pipeline {
             config.pipeline.rate_hz,
         )?;
         p.initial_target = initial;
+        if let Some(v) = config.pipeline.max_joint_speed {
+            p.set_max_joint_speed(Some(v))
+                .map_err(|m| config.pipeline_error("max_joint_speed", m))?;
+        }
         Ok(p)
     }
 
@@ -120,7 +129,9 @@ impl Pipeline {
             mapping,
             dt: 1.0 / rate_hz,
             started: false,
+            last_command: initial_target.clone(),
             initial_target,
+            max_step: None,
             z: vec![0.0; nz],
             z_prev: vec![0.0; nz],
             z_dot: vec![0.0; nz],
@@ -186,6 +197,20 @@ impl Pipeline {
     pub fn reset(&mut self) {
         self.started = false;
         self.source.reset();
+    }
+
+    /// Bounds how fast any target actuator may move, rad/s (m/s for prismatic ones); `None`
+    /// removes the bound. Fails on a speed that is not finite and positive.
+    pub fn set_max_joint_speed(&mut self, speed: Option<f64>) -> Result<(), String> {
+        match speed {
+            Some(v) if !(v.is_finite() && v > 0.0) => Err(format!(
+                "{v}: expected a positive speed in rad/s (m/s for prismatic joints)"
+            )),
+            _ => {
+                self.max_step = speed.map(|v| v * self.dt);
+                Ok(())
+            }
+        }
     }
 
     /// One control step: checks `input`, decodes it, maps it and writes the clamped command.
@@ -269,10 +294,27 @@ impl Pipeline {
         }
         command.copy_from_slice(&self.target);
         let clamped = crate::hand::clamp_to_limits(self.target_hand.actuators(), command);
+        if !self.started {
+            self.last_command.copy_from_slice(&self.initial_target);
+        }
+        let mut rate_limited = 0;
+        if let Some(m) = self.max_step {
+            for (c, last) in command.iter_mut().zip(&self.last_command) {
+                let d = *c - last;
+                if d.abs() > m {
+                    *c = last + m.copysign(d);
+                    rate_limited += 1;
+                }
+            }
+        }
+        self.last_command.copy_from_slice(command);
         self.mapping.commanded(command);
         self.started = true;
         self.z_prev.copy_from_slice(&self.z);
         self.q_h_prev.copy_from_slice(&self.q_h);
-        Ok(StepReport { clamped })
+        Ok(StepReport {
+            clamped,
+            rate_limited,
+        })
     }
 }

@@ -133,3 +133,63 @@ fn gplvm_decode_and_synergy_matrix_allocate_nothing() {
     }
     assert_eq!(allocations() - before, 0);
 }
+
+#[test]
+fn a_joint_speed_bound_holds_every_command_back_and_never_allocates() {
+    // The demo config (1 kHz) with a 2 rad/s bound: no command moves more than 2 mrad a step,
+    // from the initial target at the first step, and a held-back joint catches up.
+    let text =
+        synhand::demo::DEMO_CONFIG.replace("[pipeline]", "[pipeline]\nmax_joint_speed = 2.0");
+    assert!(
+        text.contains("max_joint_speed"),
+        "the demo config has a [pipeline] section"
+    );
+    let mut p = pipeline(&text, "demo.toml");
+    let mut free = demo();
+    let n = p.target_hand().n_actuators();
+    let (mut cmd, mut prev, mut want) = (vec![0.0; n], p.initial_target().to_vec(), vec![0.0; n]);
+    let step_max = 2.0 * p.dt();
+    let mut limited = 0;
+    let before = allocations();
+    for i in 0..3000 {
+        // a jump at step 0 and a fast swing after
+        let z = [0.5 + 0.4 * (i as f64 * 0.05).sin(), 0.3];
+        let r = p.step(&z, &mut cmd).unwrap();
+        free.step(&z, &mut want).unwrap();
+        limited += r.rate_limited;
+        for k in 0..n {
+            assert!(
+                (cmd[k] - prev[k]).abs() <= step_max + 1e-12,
+                "step {i}, actuator {k}"
+            );
+        }
+        prev.copy_from_slice(&cmd);
+    }
+    assert_eq!(allocations() - before, 0);
+    assert!(limited > 0, "the swing is faster than 2 rad/s somewhere");
+    // Held still, the bounded pipeline reaches the free one's command.
+    for _ in 0..3000 {
+        p.step(&[0.5, 0.3], &mut cmd).unwrap();
+        free.step(&[0.5, 0.3], &mut want).unwrap();
+    }
+    for k in 0..n {
+        assert!(
+            (cmd[k] - want[k]).abs() < 1e-9,
+            "actuator {k}: {} vs {}",
+            cmd[k],
+            want[k]
+        );
+    }
+    // A bound that is not a positive speed is refused, naming the field.
+    let bad =
+        synhand::demo::DEMO_CONFIG.replace("[pipeline]", "[pipeline]\nmax_joint_speed = -1.0");
+    let c = Config::parse(&bad, "demo.toml").unwrap();
+    let e = Pipeline::from_config(&c, &synhand::registry())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("max_joint_speed") && e.contains("positive speed"),
+        "{e}"
+    );
+}

@@ -400,8 +400,8 @@ impl<'h> ContactHold<'h> {
                             if !self.contact_pieces[i].contains(&k) {
                                 self.contact_pieces[i].push(k);
                             }
-                            for a in acts.clone() {
-                                held_more |= self.hold(a, q);
+                            for j in 0..self.piece_actuators[i][k].len() {
+                                held_more |= self.hold(self.piece_actuators[i][k][j], q);
                             }
                         }
                     }

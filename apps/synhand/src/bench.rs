@@ -309,12 +309,12 @@ fn emg_figures(quick: bool) -> Result<Vec<Figure>, Error> {
     Ok(out)
 }
 
-fn grasp_net_figures(quick: bool) -> Result<Vec<Figure>, Error> {
+fn grasp_net_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error> {
     use synhand_core::SynergySource;
     use synhand_grasp_net::{generator::Generator, model, objects, train};
     let e = |m: String| Error::io("synhand bench (grasp-net)", m);
     let m = crate::grasp_net::load_model(None)?;
-    let hand = crate::registry().build_hand(&Section::named(SectionKind::Source, "dexmart"))?;
+    let hand = registry.build_hand(&Section::named(SectionKind::Source, "dexmart"))?;
     let mut out = Vec::new();
     let mut src = synhand_grasp_net::GraspNetSource::new(m.clone()).map_err(e)?;
     let (mut z, mut q) = (vec![0.0; 3], vec![0.0; 15]);
@@ -389,7 +389,7 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     }
     figures.extend(gplvm_figures(quick)?);
     figures.extend(emg_figures(quick)?);
-    figures.extend(grasp_net_figures(quick)?);
+    figures.extend(grasp_net_figures(registry, quick)?);
     figures.extend(runtime_figures(quick)?);
     let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
     figures.push(fk_jacobian_figure(

@@ -419,7 +419,7 @@ impl ObjectArgs {
 
 fn check_range(m: &GraspNetModel, f: &[f64; 3]) -> Result<(), Error> {
     for (k, n) in [(0, "--diameter"), (1, "--height")] {
-        let (lo, hi) = (m.net.input.min[k], m.net.input.max[k]);
+        let (lo, hi) = m.input_range(k);
         if f[k] < lo - 1e-12 || f[k] > hi + 1e-12 {
             return Err(err(
                 n,
@@ -441,9 +441,9 @@ pub fn predict(model_path: Option<&Path>, obj: &ObjectArgs, json_out: bool) -> R
     check_range(&m, &f)?;
     let alpha = m.net.predict(&f);
     let q = m.posture(&alpha);
+    let hand = dexmart()?;
     let generated = match obj.spec() {
         Some(spec) => {
-            let hand = dexmart()?;
             let g = synhand_grasp_net::generator::Generator::new(hand.as_ref())
                 .and_then(|g| g.generate(&spec))
                 .map_err(|e| err("generator", e))?;
@@ -485,7 +485,6 @@ pub fn predict(model_path: Option<&Path>, obj: &ObjectArgs, json_out: bool) -> R
         alpha[1],
         alpha[2]
     );
-    let hand = dexmart()?;
     let limits: Vec<[f64; 2]> = hand.actuators().iter().map(|a| a.limits).collect();
     println!("  {:16} {:>8} {:>10}", "actuator", "net deg", "generated");
     let mut outside = false;

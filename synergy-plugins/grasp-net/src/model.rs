@@ -78,14 +78,18 @@ impl GraspNetModel {
 
     /// `α = E†(c − c̄)` (Eq. 5; `E` is orthonormal, so `E† = Eᵀ`).
     pub fn alpha(&self, posture: &[f64]) -> [f64; SYNERGIES] {
-        std::array::from_fn(|k| {
-            self.synergies.basis[k]
-                .iter()
-                .zip(posture)
-                .zip(&self.synergies.mean)
-                .map(|((e, c), m)| e * (c - m))
-                .sum()
-        })
+        weights(&self.synergies, posture)
+    }
+
+    /// The range the net's input `index` may take: the sizes it was trained on (diameter and
+    /// height, metres), and [0, 1] for the precision flag. A small network does not
+    /// extrapolate, so the source and the CLI refuse objects outside them.
+    pub fn input_range(&self, index: usize) -> (f64, f64) {
+        let r = &self.net.input;
+        match index {
+            0 | 1 => (r.min[index], r.max[index]),
+            _ => (0.0, 1.0),
+        }
     }
 
     /// The net's synergy weights for an object and task.
@@ -210,46 +214,38 @@ pub fn fit_model(
     let set = posture_set(hand, synergy_grasps, "generated synergy grasps");
     let pca = synhand_pca::fit(&set, hand, synhand_pca::Centring::Mean, SYNERGIES)
         .map_err(|e| e.to_string())?;
-    let mut model = GraspNetModel {
-        method: "grasp-net".into(),
-        hand: hand.name().to_string(),
-        synergies: pca.synergies,
-        variance_ratio: pca.variance_ratio,
-        synergy_postures: synergy_grasps.len(),
-        open_posture: vec![0.0; hand.n_actuators()],
-        open_alpha: [0.0; SYNERGIES],
-        net: Net::nguyen_widrow(
-            crate::net::MinMax::fit(&[[0.0; INPUTS]]),
-            crate::net::MinMax::fit(&[[0.0; OUTPUTS]]),
-            &mut synhand_core::rng::Rng::new(0),
-        ),
-        training: TrainReport {
-            settings: *settings,
-            split: crate::train::Split {
-                train: vec![],
-                validation: vec![],
-                test: vec![],
-            },
-            epochs: 0,
-            best_epoch: 0,
-            stop: crate::train::Stop::MaxEpochs,
-            mse_train: 0.0,
-            mse_validation: 0.0,
-            mse_test: 0.0,
-            seconds: 0.0,
-        },
-    };
-    synhand_core::hand::clamp_to_limits(hand.actuators(), &mut model.open_posture);
-    model.open_alpha = model.alpha(&model.open_posture);
+    let mut open_posture = vec![0.0; hand.n_actuators()];
+    synhand_core::hand::clamp_to_limits(hand.actuators(), &mut open_posture);
     let features: Vec<[f64; INPUTS]> = training_grasps.iter().map(|g| g.spec.features()).collect();
     let targets: Vec<[f64; OUTPUTS]> = training_grasps
         .iter()
-        .map(|g| model.alpha(&g.posture))
+        .map(|g| weights(&pca.synergies, &g.posture))
         .collect();
-    let (net, report) = train(&features, &targets, settings)?;
-    model.net = net;
-    model.training = report;
-    Ok(model)
+    let (net, training) = train(&features, &targets, settings)?;
+    Ok(GraspNetModel {
+        method: "grasp-net".into(),
+        hand: hand.name().to_string(),
+        open_alpha: weights(&pca.synergies, &open_posture),
+        open_posture,
+        synergies: pca.synergies,
+        variance_ratio: pca.variance_ratio,
+        synergy_postures: synergy_grasps.len(),
+        net,
+        training,
+    })
+}
+
+/// `α = Eᵀ(c − c̄)` for an orthonormal (PCA) basis: Eq. 5, the training targets and
+/// [`GraspNetModel::alpha`].
+fn weights(s: &LinearSynergiesModel, posture: &[f64]) -> [f64; SYNERGIES] {
+    std::array::from_fn(|k| {
+        s.basis[k]
+            .iter()
+            .zip(posture)
+            .zip(&s.mean)
+            .map(|((e, c), m)| e * (c - m))
+            .sum()
+    })
 }
 
 /// Eq. 3 on each of `grasps` (the generator's postures against the net's), and the net's grasp

@@ -39,16 +39,11 @@ impl SynergySource for GraspNetSource {
     fn input_names(&self) -> &[String] {
         &self.input_names
     }
-    /// The sizes the net was trained on (diameter and height, metres) and the flag's [0, 1]: a
-    /// small network does not extrapolate, so the pipeline refuses objects outside them. Inside
-    /// the box it saw only spheres (height = diameter) and 20 cm cylinders; other heights are
-    /// its interpolation between the two.
+    /// [`GraspNetModel::input_range`]: the sizes the net was trained on and the flag's [0, 1].
+    /// Inside the box it saw only spheres (height = diameter) and 20 cm cylinders; other heights
+    /// are its interpolation between the two.
     fn input_range(&self, index: usize) -> (f64, f64) {
-        let r = &self.model.net.input;
-        match index {
-            0 | 1 => (r.min[index], r.max[index]),
-            _ => (0.0, 1.0),
-        }
+        self.model.input_range(index)
     }
     fn synergy_dim(&self) -> usize {
         SYNERGIES

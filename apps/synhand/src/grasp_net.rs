@@ -243,9 +243,7 @@ pub fn evaluate(
         model::generate(hand.as_ref(), &objects::held_out_set()).map_err(|e| err("held-out", e))?;
     let Some(n) = seeds else {
         let m = load_model(model_path)?;
-        if m.synergies.actuators.len() != hand.n_actuators() {
-            return Err(err("--model", "the model is not for the dexmart hand"));
-        }
+        synhand_grasp_net::hand_matches(&m, hand.as_ref()).map_err(|e| err("--model", e))?;
         let e = model::evaluate(hand.as_ref(), &m, &held).map_err(|e| err("grasp-net", e))?;
         if let Some(path) = svg {
             let view = synhand_render::View::parse(view).map_err(|e| err("--view", e))?;

@@ -37,7 +37,6 @@ pub use model::{evaluate, fit, Evaluation, Fit, GraspNetModel};
 pub use source::GraspNetSource;
 
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
 use synhand_core::registry::{Plugin, Registry, SynergyContext};
 use synhand_core::{HandKinematics, SynergySource};
 
@@ -59,7 +58,8 @@ struct GraspNetParams {
 /// Registers the `grasp-net` synergy source.
 pub struct GraspNetPlugin;
 
-fn hand_matches(model: &GraspNetModel, hand: &Arc<dyn HandKinematics>) -> Result<(), String> {
+/// Checks that `model` was trained on a hand with `hand`'s actuators, in its order.
+pub fn hand_matches(model: &GraspNetModel, hand: &dyn HandKinematics) -> Result<(), String> {
     let names: Vec<&str> = hand.actuators().iter().map(|a| a.name.as_str()).collect();
     if names
         != model
@@ -111,7 +111,7 @@ impl Plugin for GraspNetPlugin {
                             .into())
                     }
                 };
-                hand_matches(&model, ctx.hand).map_err(|m| ctx.section.name_error(m))?;
+                hand_matches(&model, ctx.hand.as_ref()).map_err(|m| ctx.section.name_error(m))?;
                 let s = GraspNetSource::new(model).map_err(|e| ctx.section.error("model", e))?;
                 Ok(Box::new(s) as Box<dyn SynergySource>)
             }),

@@ -629,7 +629,11 @@ impl Config {
                 ),
             ));
         }
-        for (section, check) in [("runtime", raw.runtime.check()), ("sim", raw.sim.check())] {
+        for (section, check) in [
+            ("runtime", raw.runtime.check()),
+            ("runtime.realtime", raw.runtime.realtime.check()),
+            ("sim", raw.sim.check()),
+        ] {
             if let Err((field, message)) = check {
                 return Err(doc.error_at(
                     find_field_span(text, section, field),
@@ -815,6 +819,34 @@ mod tests {
                 .starts_with("c.toml:7:1: field `synergy.bogus`: unknown field"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn realtime_table_parses_and_a_bad_priority_names_its_line() {
+        let c = Config::parse(
+            &format!("{GOOD}[runtime.realtime]\npriority = 80\ncpu = 1\nlock_memory = true\ncpu_dma_latency_us = 0\n"),
+            "c.toml",
+        )
+        .unwrap();
+        let rt = &c.runtime.realtime;
+        assert_eq!(
+            (rt.priority, rt.cpu, rt.lock_memory),
+            (Some(80), Some(1), true)
+        );
+        assert_eq!((rt.cpu_dma_latency_us, rt.required), (Some(0), false));
+        assert!(!Config::parse(GOOD, "c.toml")
+            .unwrap()
+            .runtime
+            .realtime
+            .any());
+        let e = Config::parse(
+            &format!("{GOOD}[runtime]\nwait = \"blocking\"\n[runtime.realtime]\npriority = 0\n"),
+            "c.toml",
+        )
+        .unwrap_err();
+        assert_eq!(e.line, Some(10), "{e}");
+        assert_eq!(e.field.as_deref(), Some("runtime.realtime.priority"), "{e}");
+        assert!(e.to_string().contains("from 1 to 99, found 0"), "{e}");
     }
 
     #[test]

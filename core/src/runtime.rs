@@ -16,6 +16,13 @@
 //! [runtime.services]           # optional: override any service name
 //! input = "lab/left/synergies"
 //!
+//! [runtime.realtime]           # optional (Linux): real-time tuning of the node, all off by default
+//! priority = 80                # SCHED_FIFO priority (1-99) of the control-loop thread
+//! cpu = 1                      # pin the control-loop thread to this CPU
+//! lock_memory = true           # mlockall once configured: no page faults in the loop
+//! cpu_dma_latency_us = 0       # PM QoS request held while the node runs (0: idle CPUs poll)
+//! required = false             # true: refuse to run without all of the above; false: warn
+//!
 //! [sim]                        # the simulated hand (synhand sim-hand)
 //! time_constant_s = 0.02       # first-order servo: q' = (q_cmd - q) / tau
 //! max_velocity = 4.0           # rad/s (m/s), per actuator
@@ -96,6 +103,79 @@ pub struct RuntimeSettings {
     pub status_rate_hz: f64,
     #[serde(default)]
     pub services: ServiceOverrides,
+    #[serde(default)]
+    pub realtime: RealtimeSettings,
+}
+
+/// The `[runtime.realtime]` table: how the node asks Linux for predictable timing, as a
+/// real-time controller (ros2_control's `lock_memory`, `thread_priority`, `cpu_affinity`;
+/// cyclictest's `/dev/cpu_dma_latency`) does. Every field is off by default: each needs
+/// privileges (root, or `CAP_SYS_NICE` and `CAP_IPC_LOCK`) and each costs something.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RealtimeSettings {
+    /// `SCHED_FIFO` priority (1–99) of the control-loop thread. The supervisor thread keeps the
+    /// default scheduler. With `wait = "busy-poll"` the loop then owns its core: give it one
+    /// (`cpu`) that nothing else needs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub priority: Option<u8>,
+    /// Pin the control-loop thread to this CPU (0-based, as `taskset` counts).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu: Option<usize>,
+    /// `mlockall(MCL_CURRENT | MCL_FUTURE)` once the node is configured: every page it has or
+    /// will map stays in memory, so the loop never waits on a page fault.
+    #[serde(default)]
+    pub lock_memory: bool,
+    /// Hold a PM QoS request of this many microseconds on `/dev/cpu_dma_latency` while the node
+    /// runs: idle CPUs only enter states they leave within it. 0 keeps them polling instead of
+    /// halting, which is what makes an event wake-up fast on a VM (the vCPU never leaves the
+    /// guest) at the price of idle CPUs that spin. The request applies to the whole machine and
+    /// ends when the node exits.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_dma_latency_us: Option<u32>,
+    /// `true`: refuse to run when any of the above cannot be had. `false` (default): say so on
+    /// stderr and run without it.
+    #[serde(default)]
+    pub required: bool,
+}
+
+impl RealtimeSettings {
+    /// Whether any setting asks for something.
+    pub fn any(&self) -> bool {
+        self.priority.is_some()
+            || self.cpu.is_some()
+            || self.lock_memory
+            || self.cpu_dma_latency_us.is_some()
+    }
+
+    pub(crate) fn check(&self) -> Result<(), (&'static str, String)> {
+        if let Some(p) = self.priority {
+            if !(1..=99).contains(&p) {
+                return Err((
+                    "priority",
+                    format!("expected a SCHED_FIFO priority from 1 to 99, found {p}"),
+                ));
+            }
+        }
+        if let Some(c) = self.cpu {
+            // CPU_SETSIZE: the largest CPU number a cpu_set_t holds.
+            if c >= 1024 {
+                return Err((
+                    "cpu",
+                    format!("expected a CPU number below 1024, found {c}"),
+                ));
+            }
+        }
+        if let Some(us) = self.cpu_dma_latency_us {
+            if us > i32::MAX as u32 {
+                return Err((
+                    "cpu_dma_latency_us",
+                    format!("expected at most {} microseconds, found {us}", i32::MAX),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The `[sim]` section: the simulated hand.
@@ -154,6 +234,7 @@ impl Default for RuntimeSettings {
             safe_speed: default_safe_speed(),
             status_rate_hz: default_status_rate(),
             services: ServiceOverrides::default(),
+            realtime: RealtimeSettings::default(),
         }
     }
 }

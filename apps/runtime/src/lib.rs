@@ -13,6 +13,7 @@
 //! - [`sim`]: the simulated hand: a first-order servo per actuator with speed and position limits.
 //! - [`send`]: publishes inputs from a CSV file, stdin, or a sine or ramp generator.
 //! - [`bench`]: end-to-end latency and the highest sustained step rate.
+//! - [`realtime`]: `[runtime.realtime]`: SCHED_FIFO, CPU pinning, mlockall, `/dev/cpu_dma_latency`.
 //! - [`client`]: subscribe to a hand's services from any program (tests, monitors).
 //!
 //! Messages, service names and QoS are in [`synhand_core::wire`].
@@ -20,6 +21,7 @@
 pub mod bench;
 pub mod client;
 pub mod node;
+pub mod realtime;
 pub mod rt_alloc;
 pub mod send;
 pub mod signals;

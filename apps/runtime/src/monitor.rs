@@ -79,7 +79,7 @@ pub(crate) fn spawn(
             while !shared.stop.load(r) {
                 std::thread::sleep(Duration::from_millis(100));
                 tick += 1;
-                if tick % 5 == 0 {
+                if tick.is_multiple_of(5) {
                     for name in clean_dead_nodes() {
                         shared.dead_peers.fetch_add(1, r);
                         if !quiet {

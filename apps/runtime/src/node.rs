@@ -74,6 +74,14 @@ pub struct NodeOverrides {
     pub rate_hz: Option<f64>,
     pub hand_id: Option<String>,
     pub prefix: Option<String>,
+    /// Override `[runtime.realtime] priority`.
+    pub priority: Option<u8>,
+    /// Override `[runtime.realtime] cpu`.
+    pub cpu: Option<usize>,
+    /// Set `[runtime.realtime] lock_memory`.
+    pub lock_memory: bool,
+    /// Override `[runtime.realtime] cpu_dma_latency_us`.
+    pub cpu_dma_latency_us: Option<u32>,
     /// No supervisor messages on stderr.
     pub quiet: bool,
 }
@@ -96,6 +104,11 @@ impl NodeOverrides {
         if let Some(p) = &self.prefix {
             config.runtime.prefix = p.clone();
         }
+        let rt = &mut config.runtime.realtime;
+        rt.priority = self.priority.or(rt.priority);
+        rt.cpu = self.cpu.or(rt.cpu);
+        rt.lock_memory |= self.lock_memory;
+        rt.cpu_dma_latency_us = self.cpu_dma_latency_us.or(rt.cpu_dma_latency_us);
     }
 }
 
@@ -157,6 +170,8 @@ pub struct RuntimeNode {
     shared: Arc<Shared>,
     supervisor: Option<std::thread::JoinHandle<()>>,
     quiet: bool,
+    /// `[runtime.realtime]`'s process-wide part (memory lock, PM QoS request), held until drop.
+    realtime: crate::realtime::RealtimeGuard,
 }
 
 impl RuntimeNode {
@@ -271,7 +286,7 @@ impl RuntimeNode {
         let nt = actuators.len();
         let rate = config.pipeline.rate_hz;
         let shared = Arc::new(Shared::default());
-        Ok(Self {
+        let mut node = Self {
             pipeline,
             hand_id,
             services,
@@ -312,7 +327,11 @@ impl RuntimeNode {
             shared,
             supervisor: None,
             quiet,
-        })
+            realtime: Default::default(),
+        };
+        // Last, once everything is allocated: mlockall then locks what the loop will touch.
+        node.realtime = crate::realtime::hold_process(&node.settings.realtime)?;
+        Ok(node)
     }
 
     /// The hand id this node runs under.
@@ -371,11 +390,36 @@ impl RuntimeNode {
     }
 
     /// Runs cycles until `stop()` says so (SIGINT/SIGTERM for the CLI) or `max_steps` have run.
+    /// The calling thread first takes `[runtime.realtime]`'s priority and CPU.
     pub fn run(
         &mut self,
         stop: impl Fn() -> bool,
         max_steps: Option<u64>,
     ) -> Result<(), RuntimeError> {
+        let thread = crate::realtime::enter_loop(&self.settings.realtime)?;
+        if self.settings.wait == WaitMode::BusyPoll && self.settings.realtime.priority.is_some() {
+            if let Some(w) = crate::realtime::busy_fifo_warning() {
+                eprintln!("warning: synhand run [{}]: {w}", self.hand_id);
+            }
+        }
+        if !self.quiet && self.settings.realtime.any() {
+            let all: Vec<&str> = self
+                .realtime
+                .applied()
+                .iter()
+                .chain(&thread)
+                .map(String::as_str)
+                .collect();
+            eprintln!(
+                "synhand run [{}]: real-time: {}",
+                self.hand_id,
+                if all.is_empty() {
+                    "nothing applied".to_string()
+                } else {
+                    all.join(", ")
+                }
+            );
+        }
         let _rt = crate::rt_alloc::LoopGuard::enter();
         while !stop() {
             if let Some(m) = max_steps {
@@ -435,6 +479,12 @@ impl RuntimeNode {
                     // Returns on an event (perhaps one left from an input already taken: the
                     // loop then waits again), at `wake`, or early on a signal.
                     wait_readable(self.listener_fd, wake - now);
+                    // An input: step at once and leave its event in the socket (the next wait
+                    // returns on it and takes it here), so that the receive syscall is not
+                    // between the input and its command.
+                    if self.input_sub.has_samples().unwrap_or(true) {
+                        break;
+                    }
                     let _ = l.try_wait(|_| {});
                 }
             }

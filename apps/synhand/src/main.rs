@@ -163,6 +163,18 @@ enum Command {
         /// Override `[runtime] prefix`.
         #[arg(long)]
         prefix: Option<String>,
+        /// Override `[runtime.realtime] priority`: SCHED_FIFO priority of the control loop.
+        #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
+        priority: Option<u8>,
+        /// Override `[runtime.realtime] cpu`: pin the control loop to this CPU.
+        #[arg(long)]
+        cpu: Option<usize>,
+        /// Set `[runtime.realtime] lock_memory`: mlockall once configured.
+        #[arg(long)]
+        lock_memory: bool,
+        /// Override `[runtime.realtime] cpu_dma_latency_us`: hold this PM QoS request (µs).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(0..=i32::MAX as i64))]
+        cpu_dma_latency_us: Option<u32>,
         /// No messages from the supervisor on stderr.
         #[arg(long)]
         quiet: bool,
@@ -244,6 +256,12 @@ enum Command {
         /// Only this wait mode.
         #[arg(long, value_parser = synhand::runtime::parse_wait)]
         wait: Option<synhand_core::WaitMode>,
+        /// Also measure each mode with the node real-time tuned: `cpu_dma_latency_us = 0`,
+        /// `lock_memory`, `priority = 80` (blocking mode only), pinned to the last CPU while the
+        /// benchmark keeps to CPU 0 (needs root, or CAP_SYS_NICE and CAP_IPC_LOCK; what is
+        /// refused is warned about).
+        #[arg(long)]
+        realtime: bool,
         #[arg(long)]
         json: bool,
     },
@@ -1240,6 +1258,10 @@ fn run(cli: Cli) -> Result<(), Error> {
             rate,
             hand_id,
             prefix,
+            priority,
+            cpu,
+            lock_memory,
+            cpu_dma_latency_us,
             quiet,
         } => {
             let o = synhand_runtime::node::NodeOverrides {
@@ -1248,6 +1270,10 @@ fn run(cli: Cli) -> Result<(), Error> {
                 rate_hz: rate,
                 hand_id,
                 prefix,
+                priority,
+                cpu,
+                lock_memory,
+                cpu_dma_latency_us,
                 quiet,
             };
             synhand::runtime::run_node(&config, &o)?;
@@ -1300,6 +1326,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             sweep_seconds,
             spin_before,
             wait,
+            realtime,
             json,
         } => {
             let exe = std::env::current_exe().map_err(|e| Error::io("synhand", e))?;
@@ -1319,6 +1346,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 sweep,
                 sweep_seconds,
                 spin_before_s: spin_before,
+                realtime,
             };
             synhand::runtime::bench_runtime(&o, json)?;
         }

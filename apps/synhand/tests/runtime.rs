@@ -633,3 +633,91 @@ fn a_grasp_program_plays_online_through_the_node_onto_the_simulated_hand() {
     let cmd = values(&m.command().unwrap().values);
     assert!(max_diff(&cmd, &last) < 1e-6, "{cmd:?} vs {last:?}");
 }
+
+/// A field of `/proc/<pid>/...` (e.g. `VmLck:` of `status`, `policy` of `sched`), as a number.
+fn proc_field(pid: u32, file: &str, key: &str) -> Option<i64> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/{file}")).ok()?;
+    text.lines()
+        .find(|l| l.starts_with(key))?
+        .split([':', ' ', '\t'])
+        .filter(|t| !t.is_empty())
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+#[test]
+fn a_real_time_tuned_blocking_node_runs_a_grasp_with_what_the_kernel_granted() {
+    let (_g, dir, cfg) = scenario(
+        "realtime",
+        "wait = \"blocking\"\n\n[runtime.realtime]\npriority = 10\ncpu = 0\nlock_memory = true\ncpu_dma_latency_us = 0\n",
+    );
+    let csv = dir.join("grasp.csv");
+    let rows = grasp_csv(&csv, &[0.8, 0.3], 100, 50);
+    let want = expected_command(&cfg, &rows);
+    let node = Proc::start("run", &dir, &["run", s(&cfg)]);
+    let mut m = monitor(&cfg);
+    let sender = Proc::start(
+        "send",
+        &dir,
+        &[
+            "send",
+            s(&cfg),
+            "--csv",
+            s(&csv),
+            "--rate",
+            "1000",
+            "--wait",
+            "30",
+        ],
+    );
+    let (st, log) = sender.wait(Duration::from_secs(40));
+    assert!(
+        st.map(|s| s.success()).unwrap_or(false),
+        "send: {log}\nnode: {}",
+        node.log()
+    );
+    m.wait_until(Duration::from_secs(5), |m| {
+        m.command()
+            .map(|c| max_diff(&values(&c.values), &want) < 1e-9)
+            .unwrap_or(false)
+    });
+    let cmd = values(&m.command().unwrap().values);
+    assert!(max_diff(&cmd, &want) < 1e-9, "{cmd:?} vs {want:?}");
+    // Each setting is either applied (and then visible in /proc) or warned about by name.
+    let log = node.log();
+    let line = log
+        .lines()
+        .find(|l| l.contains("real-time: "))
+        .unwrap_or_else(|| panic!("no real-time line: {log}"));
+    let pid = node.child.id();
+    for (setting, granted) in [
+        (
+            "lock_memory",
+            proc_field(pid, "status", "VmLck:").map(|kb| kb > 0),
+        ),
+        // The loop runs on the main thread: SCHED_FIFO is policy 1.
+        (
+            "priority = 10",
+            proc_field(pid, "sched", "policy").map(|p| p == 1),
+        ),
+        ("cpu_dma_latency_us = 0", None),
+        ("cpu = 0", None),
+    ] {
+        if line.contains(setting) {
+            assert_ne!(
+                granted,
+                Some(false),
+                "{setting} said applied, /proc disagrees: {line}"
+            );
+        } else {
+            assert!(
+                log.contains(&format!("warning: [runtime.realtime] {setting}")),
+                "{setting} neither applied nor warned about: {log}"
+            );
+        }
+    }
+    node.signal(libc::SIGTERM);
+    let (st, log) = node.wait(Duration::from_secs(5));
+    assert_eq!(st.and_then(|s| s.code()), Some(0), "{log}");
+}

@@ -36,6 +36,32 @@ pub struct BenchOptions {
     pub sweep_seconds: f64,
     /// Also measure blocking mode with this `spin_before_s` (0: don't).
     pub spin_before_s: f64,
+    /// Also measure each mode with the node started with [`realtime_flags`].
+    pub realtime: bool,
+}
+
+/// The real-time tuning `--realtime` measures the node with, as `synhand run` flags: the PM
+/// QoS request that keeps idle CPUs polling, locked memory, SCHED_FIFO at 80 in blocking mode
+/// (not in busy-poll mode, where the kernel's real-time throttling would stall the never-sleeping
+/// loop; see [`busy_fifo_warning`](crate::realtime::busy_fifo_warning)) and, with two CPUs or
+/// more, the node pinned to the last CPU (the benchmark pins itself to CPU 0 meanwhile).
+pub fn realtime_flags(mode: WaitMode) -> Vec<String> {
+    let mut f: Vec<String> = ["--cpu-dma-latency-us", "0", "--lock-memory"]
+        .map(String::from)
+        .into();
+    if mode == WaitMode::Blocking {
+        f.extend(["--priority".to_string(), "80".to_string()]);
+    }
+    if let Some(cpu) = node_cpu() {
+        f.extend(["--cpu".to_string(), cpu.to_string()]);
+    }
+    f
+}
+
+/// The CPU `--realtime` pins the node to: the last one, where there are two or more.
+fn node_cpu() -> Option<usize> {
+    let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (n >= 2).then(|| n - 1)
 }
 
 /// Latency figures of one wait mode.
@@ -46,6 +72,8 @@ pub struct Latency {
     pub mode: WaitMode,
     /// The node's `spin_before_s`, µs (blocking mode; 0: plain blocking).
     pub spin_before_us: f64,
+    /// The node ran with [`realtime_flags`].
+    pub realtime: bool,
     pub rate_hz: f64,
     pub sent: u64,
     pub answered: u64,
@@ -61,6 +89,8 @@ pub struct Latency {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rate {
     pub mode: WaitMode,
+    /// The node ran with [`realtime_flags`].
+    pub realtime: bool,
     pub rate_hz: f64,
     pub sent: u64,
     /// Answered at all (within 50 ms).
@@ -79,11 +109,11 @@ pub struct BenchReport {
 }
 
 impl BenchReport {
-    /// The highest sustained rate of a mode (0 if none).
-    pub fn max_rate(&self, mode: WaitMode) -> f64 {
+    /// The highest sustained rate of a mode, plain or real-time tuned (0 if none).
+    pub fn max_rate(&self, mode: WaitMode, realtime: bool) -> f64 {
         self.rates
             .iter()
-            .filter(|r| r.mode == mode && r.sustained)
+            .filter(|r| r.mode == mode && r.realtime == realtime && r.sustained)
             .map(|r| r.rate_hz)
             .fold(0.0, f64::max)
     }
@@ -96,19 +126,21 @@ impl BenchReport {
         serde_json::json!({
             "latency": self.latency.iter().map(|l| serde_json::json!({
                 "process": if l.echo { "iceoryx2 echo" } else { "synhand node" },
-                "mode": m(l.mode), "spin_before_us": l.spin_before_us,
+                "mode": m(l.mode), "spin_before_us": l.spin_before_us, "realtime": l.realtime,
                 "rate_hz": l.rate_hz, "sent": l.sent, "answered": l.answered,
                 "p50_us": l.p50_us, "p99_us": l.p99_us, "max_us": l.max_us,
                 "to_node_p50_us": l.to_node_p50_us, "to_node_p99_us": l.to_node_p99_us,
             })).collect::<Vec<_>>(),
             "rates": self.rates.iter().map(|r| serde_json::json!({
-                "mode": m(r.mode), "rate_hz": r.rate_hz, "sent": r.sent, "answered": r.answered,
+                "mode": m(r.mode), "realtime": r.realtime, "rate_hz": r.rate_hz, "sent": r.sent, "answered": r.answered,
                 "on_time": r.on_time,
                 "p99_us": r.p99_us, "sustained": r.sustained,
             })).collect::<Vec<_>>(),
             "max_sustained_hz": {
-                "busy-poll": self.max_rate(WaitMode::BusyPoll),
-                "blocking": self.max_rate(WaitMode::Blocking),
+                "busy-poll": self.max_rate(WaitMode::BusyPoll, false),
+                "blocking": self.max_rate(WaitMode::Blocking, false),
+                "busy-poll, real-time tuned": self.max_rate(WaitMode::BusyPoll, true),
+                "blocking, real-time tuned": self.max_rate(WaitMode::Blocking, true),
             }
         })
     }
@@ -122,21 +154,6 @@ impl Drop for NodeProcess {
         unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
         let _ = self.0.wait();
     }
-}
-
-fn spawn_node(
-    opts: &BenchOptions,
-    mode: WaitMode,
-    rate: f64,
-    hand_id: &str,
-) -> Result<NodeProcess, RuntimeError> {
-    spawn(
-        opts,
-        "run",
-        mode,
-        hand_id,
-        &["--quiet", "--rate", &rate.to_string()],
-    )
 }
 
 fn spawn(
@@ -281,16 +298,21 @@ pub fn run(
             WaitMode::Blocking => "blocking",
         };
         let mut config = base.clone();
-        // The bare echo, the node, and in blocking mode the node with `spin_before_s`.
-        let mut variants = vec![(true, 0.0), (false, 0.0)];
+        // The bare echo, the node, in blocking mode the node with `spin_before_s`, and with
+        // `--realtime` the node real-time tuned: (echo, spin_before_s, real-time).
+        let mut variants = vec![(true, 0.0, false), (false, 0.0, false)];
         if mode == WaitMode::Blocking && opts.spin_before_s > 0.0 {
-            variants.push((false, opts.spin_before_s));
+            variants.push((false, opts.spin_before_s, false));
         }
-        for (vi, (echo, spin)) in variants.into_iter().enumerate() {
-            let what = match (echo, spin > 0.0) {
-                (true, _) => "iceoryx2 echo".to_string(),
-                (false, false) => "synhand node".to_string(),
-                (false, true) => format!("synhand node, spinning {} us before", spin * 1e6),
+        if opts.realtime {
+            variants.push((false, 0.0, true));
+        }
+        for (vi, (echo, spin, realtime)) in variants.into_iter().enumerate() {
+            let what = match (echo, spin > 0.0, realtime) {
+                (true, _, _) => "iceoryx2 echo".to_string(),
+                (false, _, true) => "synhand node, real-time tuned".to_string(),
+                (false, false, false) => "synhand node".to_string(),
+                (false, true, false) => format!("synhand node, spinning {} us before", spin * 1e6),
             };
             progress(&format!(
                 "{name}: latency of the {what}, {} s at {} Hz",
@@ -301,20 +323,18 @@ pub fn run(
             let _node = if echo {
                 spawn(opts, "bench-echo", mode, &hand_id, &[])?
             } else {
-                spawn(
-                    opts,
-                    "run",
-                    mode,
-                    &hand_id,
-                    &[
-                        "--quiet",
-                        "--rate",
-                        &opts.rate_hz.to_string(),
-                        "--spin-before",
-                        &spin.to_string(),
-                    ],
-                )?
+                let rate = opts.rate_hz.to_string();
+                let spin = spin.to_string();
+                let rt = realtime_flags(mode);
+                let mut flags = vec!["--quiet", "--rate", &rate, "--spin-before", &spin];
+                if realtime {
+                    flags.extend(rt.iter().map(String::as_str));
+                }
+                spawn(opts, "run", mode, &hand_id, &flags)?
             };
+            // Beside a pinned node, the benchmark keeps to CPU 0; afterwards it may run anywhere.
+            let _pin =
+                (realtime && node_cpu().is_some()).then(|| crate::realtime::PinnedThread::to(0));
             let mut pp = ping_pong(&config, opts.rate_hz, opts.seconds, 0.5)?;
             pp.latency.sort_by(|a, b| a.total_cmp(b));
             pp.to_node.sort_by(|a, b| a.total_cmp(b));
@@ -323,6 +343,7 @@ pub fn run(
                 echo,
                 mode,
                 spin_before_us: spin * 1e6,
+                realtime,
                 rate_hz: opts.rate_hz,
                 sent: pp.sent,
                 answered: lat.len() as u64,
@@ -333,25 +354,45 @@ pub fn run(
                 to_node_p99_us: percentile(&pp.to_node, 99.0),
             });
         }
-        for (ri, &rate) in opts.sweep.iter().enumerate() {
-            progress(&format!("{name}: {rate} Hz for {} s", opts.sweep_seconds));
-            let hand_id = format!("bench-{}-{mi}-{ri}", std::process::id());
-            let mut config = base.clone();
-            config.runtime.hand_id = Some(hand_id.clone());
-            let _node = spawn_node(opts, mode, rate, &hand_id)?;
-            let mut pp = ping_pong(&config, rate, opts.sweep_seconds, 0.2)?;
-            pp.latency.sort_by(|a, b| a.total_cmp(b));
-            report.rates.push(Rate {
-                mode,
-                rate_hz: rate,
-                sent: pp.sent,
-                answered: pp.latency.len() as u64,
-                on_time: pp.on_time,
-                p99_us: percentile(&pp.latency, 99.0),
-                sustained: pp.sent > 0
-                    && pp.latency.len() as f64 >= 0.999 * pp.sent as f64
-                    && percentile(&pp.latency, 99.0) < 1e6 / rate,
-            });
+        let tunings: &[bool] = if opts.realtime {
+            &[false, true]
+        } else {
+            &[false]
+        };
+        for &realtime in tunings {
+            let rt = realtime_flags(mode);
+            for (ri, &rate) in opts.sweep.iter().enumerate() {
+                let tuned = if realtime { ", real-time tuned" } else { "" };
+                progress(&format!(
+                    "{name}{tuned}: {rate} Hz for {} s",
+                    opts.sweep_seconds
+                ));
+                let hand_id = format!("bench-{}-{mi}-{ri}-{}", std::process::id(), realtime as u8);
+                let mut config = base.clone();
+                config.runtime.hand_id = Some(hand_id.clone());
+                let rate_s = rate.to_string();
+                let mut flags = vec!["--quiet", "--rate", &rate_s];
+                if realtime {
+                    flags.extend(rt.iter().map(String::as_str));
+                }
+                let _node = spawn(opts, "run", mode, &hand_id, &flags)?;
+                let _pin = (realtime && node_cpu().is_some())
+                    .then(|| crate::realtime::PinnedThread::to(0));
+                let mut pp = ping_pong(&config, rate, opts.sweep_seconds, 0.2)?;
+                pp.latency.sort_by(|a, b| a.total_cmp(b));
+                report.rates.push(Rate {
+                    mode,
+                    realtime,
+                    rate_hz: rate,
+                    sent: pp.sent,
+                    answered: pp.latency.len() as u64,
+                    on_time: pp.on_time,
+                    p99_us: percentile(&pp.latency, 99.0),
+                    sustained: pp.sent > 0
+                        && pp.latency.len() as f64 >= 0.999 * pp.sent as f64
+                        && percentile(&pp.latency, 99.0) < 1e6 / rate,
+                });
+            }
         }
     }
     Ok(report)
@@ -381,6 +422,9 @@ pub fn echo(config: &Config, mode: WaitMode, stop: impl Fn() -> bool) -> Result<
         &Layout::new(&hand_id, &["echo"]),
         wire::COMMAND_QOS,
     )?;
+    // The same real-time settings as the node it stands beside.
+    let _realtime = crate::realtime::hold_process(&config.runtime.realtime)?;
+    crate::realtime::enter_loop(&config.runtime.realtime)?;
     let mut out = Command::default();
     while !stop() {
         if let Some(l) = &listener {

@@ -341,15 +341,30 @@ pub fn bench_runtime(opts: &BenchOptions, json: bool) -> Result<(), Error> {
             .unwrap_or(0),
         opts.config.display()
     );
+    if opts.realtime {
+        for m in &opts.modes {
+            println!(
+                "real-time tuned node, {m:?}: synhand run {}",
+                synhand_runtime::bench::realtime_flags(*m).join(" ")
+            );
+        }
+    }
+    let rt = Config::load(&opts.config)
+        .map(|c| c.runtime.realtime)
+        .unwrap_or_default();
+    if rt.any() {
+        println!("the config's [runtime.realtime] (every process): {rt:?}");
+    }
     println!("end-to-end latency, input publish -> command receipt (the iceoryx2 echo answers with no pipeline: the transport alone):");
     for l in &r.latency {
         println!(
             "  {:<10} {:<18} {:>6} Hz  {:>6} inputs ({} answered)  p50 {:>7.1} us  p99 {:>7.1} us  max {:>8.1} us  (input -> node step: p50 {:.1} us, p99 {:.1} us)",
             format!("{:?}", l.mode),
-            match (l.echo, l.spin_before_us > 0.0) {
-                (true, _) => "iceoryx2 echo".to_string(),
-                (false, false) => "synhand node".to_string(),
-                (false, true) => format!("node, spin {:.0} us", l.spin_before_us),
+            match (l.echo, l.spin_before_us > 0.0, l.realtime) {
+                (true, _, _) => "iceoryx2 echo".to_string(),
+                (false, _, true) => "node, real-time".to_string(),
+                (false, false, false) => "synhand node".to_string(),
+                (false, true, false) => format!("node, spin {:.0} us", l.spin_before_us),
             },
             l.rate_hz, l.sent, l.answered, l.p50_us, l.p99_us, l.max_us,
             l.to_node_p50_us, l.to_node_p99_us
@@ -358,8 +373,8 @@ pub fn bench_runtime(opts: &BenchOptions, json: bool) -> Result<(), Error> {
     println!("step rate (sustained: >= 99.9 % of inputs answered, p99 latency below one period):");
     for x in &r.rates {
         println!(
-            "  {:<10} {:>7} Hz  {:>6} inputs, {:>6} answered, {:>6} within a period  p99 {:>7.1} us  {}",
-            format!("{:?}", x.mode),
+            "  {:<14} {:>7} Hz  {:>6} inputs, {:>6} answered, {:>6} within a period  p99 {:>7.1} us  {}",
+            format!("{:?}{}", x.mode, if x.realtime { ", rt" } else { "" }),
             x.rate_hz,
             x.sent,
             x.answered,
@@ -373,7 +388,18 @@ pub fn bench_runtime(opts: &BenchOptions, json: bool) -> Result<(), Error> {
         );
     }
     for m in &opts.modes {
-        println!("  highest sustained rate, {:?}: {} Hz", m, r.max_rate(*m));
+        println!(
+            "  highest sustained rate, {:?}: {} Hz",
+            m,
+            r.max_rate(*m, false)
+        );
+        if opts.realtime {
+            println!(
+                "  highest sustained rate, {:?}, real-time tuned: {} Hz",
+                m,
+                r.max_rate(*m, true)
+            );
+        }
     }
     Ok(())
 }

@@ -158,6 +158,24 @@ fn expected_command(cfg: &Path, rows: &[Vec<f64>]) -> Vec<f64> {
     cmd
 }
 
+/// `synhand send` of a CSV at 1 kHz, waiting up to 30 s for the node.
+fn send_csv(dir: &Path, cfg: &Path, csv: &Path) -> Proc {
+    Proc::start(
+        "send",
+        dir,
+        &[
+            "send",
+            s(cfg),
+            "--csv",
+            s(csv),
+            "--rate",
+            "1000",
+            "--wait",
+            "30",
+        ],
+    )
+}
+
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
     a.iter()
@@ -185,20 +203,7 @@ fn node_sim_hand_and_sender_run_a_grasp() {
         let p = Pipeline::from_config(&c, &synhand::registry()).unwrap();
         p.command_layout().iter().map(|a| a.limits).collect()
     };
-    let mut sender = Proc::start(
-        "send",
-        &dir,
-        &[
-            "send",
-            s(&cfg),
-            "--csv",
-            s(&csv),
-            "--rate",
-            "1000",
-            "--wait",
-            "30",
-        ],
-    );
+    let mut sender = send_csv(&dir, &cfg, &csv);
     // Every command seen is finite and inside the limits; the hand ends at the mapped posture.
     let mut seen = 0usize;
     let mut bad = None;
@@ -657,20 +662,7 @@ fn a_real_time_tuned_blocking_node_runs_a_grasp_with_what_the_kernel_granted() {
     let want = expected_command(&cfg, &rows);
     let node = Proc::start("run", &dir, &["run", s(&cfg)]);
     let mut m = monitor(&cfg);
-    let sender = Proc::start(
-        "send",
-        &dir,
-        &[
-            "send",
-            s(&cfg),
-            "--csv",
-            s(&csv),
-            "--rate",
-            "1000",
-            "--wait",
-            "30",
-        ],
-    );
+    let sender = send_csv(&dir, &cfg, &csv);
     let (st, log) = sender.wait(Duration::from_secs(40));
     assert!(
         st.map(|s| s.success()).unwrap_or(false),

@@ -148,7 +148,16 @@ pub fn lock_memory() -> std::io::Result<()> {
         Ok(())
     } else {
         let e = std::io::Error::last_os_error();
-        Err(std::io::Error::new(e.kind(), format!("mlockall: {e}")))
+        let hint = match e.raw_os_error() {
+            Some(libc::ENOMEM) | Some(libc::EPERM) => {
+                " (the memory-lock limit, `ulimit -l`, is below what the process maps, and it lacks CAP_IPC_LOCK)"
+            }
+            _ => "",
+        };
+        Err(std::io::Error::new(
+            e.kind(),
+            format!("mlockall: {e}{hint}"),
+        ))
     }
 }
 

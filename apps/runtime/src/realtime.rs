@@ -172,9 +172,14 @@ pub fn fifo_priority(priority: u8) -> std::io::Result<()> {
         Ok(())
     } else {
         let e = std::io::Error::from_raw_os_error(r);
+        let hint = if r == libc::EPERM {
+            format!(" (needs CAP_SYS_NICE, or `ulimit -r` of at least {priority})")
+        } else {
+            String::new()
+        };
         Err(std::io::Error::new(
             e.kind(),
-            format!("pthread_setschedparam: {e}"),
+            format!("pthread_setschedparam: {e}{hint}"),
         ))
     }
 }

@@ -12,7 +12,7 @@
 //!   allocates and locks nothing.
 //! - [`sim`]: the simulated hand: a first-order servo per actuator with speed and position limits.
 //! - [`send`]: publishes inputs from a CSV file, stdin, or a sine or ramp generator.
-//! - [`bench`]: end-to-end latency and the highest sustained step rate.
+//! - [`bench`](mod@bench): end-to-end latency and the highest sustained step rate.
 //! - [`realtime`]: `[runtime.realtime]`: SCHED_FIFO, CPU pinning, mlockall, `/dev/cpu_dma_latency`.
 //! - [`client`]: subscribe to a hand's services from any program (tests, monitors).
 //!

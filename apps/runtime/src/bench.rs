@@ -106,6 +106,8 @@ pub struct Rate {
 pub struct BenchReport {
     pub latency: Vec<Latency>,
     pub rates: Vec<Rate>,
+    /// The config's own `[runtime.realtime]`, which every process of every row applies.
+    pub config_realtime: synhand_core::RealtimeSettings,
 }
 
 impl BenchReport {
@@ -178,6 +180,42 @@ fn spawn(
         .spawn()
         .map_err(|e| RuntimeError::Other(format!("cannot start {}: {e}", opts.exe.display())))?;
     Ok(NodeProcess(child))
+}
+
+/// A peer under test: the echo, or a node, `synhand run --quiet --rate <rate>` (and
+/// `--spin-before` when given), with `realtime` started with [`realtime_flags`] and, beside a
+/// pinned node, the benchmark kept to CPU 0 until this is dropped.
+struct NodeUnderTest {
+    _pin: Option<crate::realtime::PinnedThread>,
+    _node: NodeProcess,
+}
+
+fn spawn_node(
+    opts: &BenchOptions,
+    mode: WaitMode,
+    hand_id: &str,
+    rate: f64,
+    spin_before_s: Option<f64>,
+    realtime: bool,
+) -> Result<NodeUnderTest, RuntimeError> {
+    let mut flags = vec![
+        "--quiet".to_string(),
+        "--rate".to_string(),
+        rate.to_string(),
+    ];
+    if let Some(spin) = spin_before_s {
+        flags.extend(["--spin-before".to_string(), spin.to_string()]);
+    }
+    if realtime {
+        flags.extend(realtime_flags(mode));
+    }
+    let flags: Vec<&str> = flags.iter().map(String::as_str).collect();
+    let node = spawn(opts, "run", mode, hand_id, &flags)?;
+    let pin = (realtime && node_cpu().is_some()).then(|| crate::realtime::PinnedThread::to(0));
+    Ok(NodeUnderTest {
+        _pin: pin,
+        _node: node,
+    })
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -291,7 +329,10 @@ pub fn run(
     mut progress: impl FnMut(&str),
 ) -> Result<BenchReport, RuntimeError> {
     let base = Config::load(&opts.config)?;
-    let mut report = BenchReport::default();
+    let mut report = BenchReport {
+        config_realtime: base.runtime.realtime.clone(),
+        ..Default::default()
+    };
     for (mi, &mode) in opts.modes.iter().enumerate() {
         let name = match mode {
             WaitMode::BusyPoll => "busy-poll",
@@ -320,21 +361,14 @@ pub fn run(
             ));
             let hand_id = format!("bench-{}-{mi}-v{vi}", std::process::id());
             config.runtime.hand_id = Some(hand_id.clone());
-            let _node = if echo {
-                spawn(opts, "bench-echo", mode, &hand_id, &[])?
-            } else {
-                let rate = opts.rate_hz.to_string();
-                let spin = spin.to_string();
-                let rt = realtime_flags(mode);
-                let mut flags = vec!["--quiet", "--rate", &rate, "--spin-before", &spin];
-                if realtime {
-                    flags.extend(rt.iter().map(String::as_str));
+            let _peer = if echo {
+                NodeUnderTest {
+                    _pin: None,
+                    _node: spawn(opts, "bench-echo", mode, &hand_id, &[])?,
                 }
-                spawn(opts, "run", mode, &hand_id, &flags)?
+            } else {
+                spawn_node(opts, mode, &hand_id, opts.rate_hz, Some(spin), realtime)?
             };
-            // Beside a pinned node, the benchmark keeps to CPU 0; afterwards it may run anywhere.
-            let _pin =
-                (realtime && node_cpu().is_some()).then(|| crate::realtime::PinnedThread::to(0));
             let mut pp = ping_pong(&config, opts.rate_hz, opts.seconds, 0.5)?;
             pp.latency.sort_by(|a, b| a.total_cmp(b));
             pp.to_node.sort_by(|a, b| a.total_cmp(b));
@@ -360,7 +394,6 @@ pub fn run(
             &[false]
         };
         for &realtime in tunings {
-            let rt = realtime_flags(mode);
             for (ri, &rate) in opts.sweep.iter().enumerate() {
                 let tuned = if realtime { ", real-time tuned" } else { "" };
                 progress(&format!(
@@ -370,14 +403,7 @@ pub fn run(
                 let hand_id = format!("bench-{}-{mi}-{ri}-{}", std::process::id(), realtime as u8);
                 let mut config = base.clone();
                 config.runtime.hand_id = Some(hand_id.clone());
-                let rate_s = rate.to_string();
-                let mut flags = vec!["--quiet", "--rate", &rate_s];
-                if realtime {
-                    flags.extend(rt.iter().map(String::as_str));
-                }
-                let _node = spawn(opts, "run", mode, &hand_id, &flags)?;
-                let _pin = (realtime && node_cpu().is_some())
-                    .then(|| crate::realtime::PinnedThread::to(0));
+                let _node = spawn_node(opts, mode, &hand_id, rate, None, realtime)?;
                 let mut pp = ping_pong(&config, rate, opts.sweep_seconds, 0.2)?;
                 pp.latency.sort_by(|a, b| a.total_cmp(b));
                 report.rates.push(Rate {

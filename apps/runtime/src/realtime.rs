@@ -63,15 +63,13 @@ fn outcome(
 pub fn hold_process(settings: &RealtimeSettings) -> Result<RealtimeGuard, RuntimeError> {
     let mut guard = RealtimeGuard::default();
     if let Some(us) = settings.cpu_dma_latency_us {
-        let mut file = None;
-        let r = hold_cpu_dma_latency(us).map(|f| file = Some(f));
+        let r = hold_cpu_dma_latency(us).map(|f| guard.pm_qos = Some(f));
         outcome(
             settings,
             format!("cpu_dma_latency_us = {us}"),
             r,
             &mut guard.applied,
         )?;
-        guard.pm_qos = file;
     }
     if settings.lock_memory {
         outcome(
@@ -192,24 +190,44 @@ pub fn pin_to_cpu(cpu: usize) -> std::io::Result<()> {
             format!("CPU {cpu} is beyond CPU_SETSIZE"),
         ));
     }
-    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET stays within it (checked above);
-    // pid 0 is the calling thread.
-    let r = unsafe {
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET stays within it (checked above).
+    let set = unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
         libc::CPU_SET(cpu, &mut set);
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+        set
     };
-    if r == 0 {
-        Ok(())
-    } else {
-        let e = std::io::Error::last_os_error();
+    set_affinity(&set).map_err(|e| {
         let online = std::thread::available_parallelism().map_or(0, |n| n.get());
-        Err(std::io::Error::new(
+        std::io::Error::new(
             e.kind(),
             format!(
                 "sched_setaffinity to CPU {cpu} ({online} CPUs available to this process): {e}"
             ),
-        ))
+        )
+    })
+}
+
+/// The calling thread's CPU mask.
+fn affinity() -> std::io::Result<libc::cpu_set_t> {
+    // SAFETY: a zeroed cpu_set_t is a valid set for the kernel to fill; pid 0 is the calling
+    // thread.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) == 0 {
+            Ok(set)
+        } else {
+            Err(std::io::Error::last_os_error())
+        }
+    }
+}
+
+/// Sets the calling thread's CPU mask.
+fn set_affinity(set: &libc::cpu_set_t) -> std::io::Result<()> {
+    // SAFETY: `set` is a whole cpu_set_t; pid 0 is the calling thread.
+    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), set) } == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
     }
 }
 
@@ -220,13 +238,7 @@ pub struct PinnedThread(Option<libc::cpu_set_t>);
 impl PinnedThread {
     /// Pins the calling thread to `cpu`; does nothing when the kernel refuses.
     pub fn to(cpu: usize) -> Self {
-        // SAFETY: a zeroed cpu_set_t is a valid (empty) set for the kernel to fill; pid 0 is
-        // the calling thread.
-        let before = unsafe {
-            let mut set: libc::cpu_set_t = std::mem::zeroed();
-            let r = libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set);
-            (r == 0).then_some(set)
-        };
+        let before = affinity().ok();
         match pin_to_cpu(cpu) {
             Ok(()) => Self(before),
             Err(_) => Self(None),
@@ -237,8 +249,7 @@ impl PinnedThread {
 impl Drop for PinnedThread {
     fn drop(&mut self) {
         if let Some(set) = &self.0 {
-            // SAFETY: `set` is the mask the kernel gave for this thread.
-            unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), set) };
+            let _ = set_affinity(set);
         }
     }
 }
@@ -248,11 +259,10 @@ mod tests {
     use super::*;
 
     fn policy_and_cpus() -> (i32, Vec<usize>) {
-        // SAFETY: plain queries of the calling thread into a zeroed set.
+        let set = affinity().unwrap();
+        // SAFETY: plain queries of the calling thread and of a whole set.
         unsafe {
             let policy = libc::sched_getscheduler(0);
-            let mut set: libc::cpu_set_t = std::mem::zeroed();
-            libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set);
             let cpus = (0..64).filter(|&c| libc::CPU_ISSET(c, &set)).collect();
             (policy, cpus)
         }

@@ -349,11 +349,11 @@ pub fn bench_runtime(opts: &BenchOptions, json: bool) -> Result<(), Error> {
             );
         }
     }
-    let rt = Config::load(&opts.config)
-        .map(|c| c.runtime.realtime)
-        .unwrap_or_default();
-    if rt.any() {
-        println!("the config's [runtime.realtime] (every process): {rt:?}");
+    if r.config_realtime.any() {
+        println!(
+            "the config's [runtime.realtime] (every process): {:?}",
+            r.config_realtime
+        );
     }
     println!("end-to-end latency, input publish -> command receipt (the iceoryx2 echo answers with no pipeline: the transport alone):");
     for l in &r.latency {

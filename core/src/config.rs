@@ -563,6 +563,8 @@ struct RawConfig {
     sim: crate::runtime::SimSettings,
     #[serde(default)]
     object: Option<crate::contact::ObjectSettings>,
+    #[serde(default)]
+    grasp: crate::grasp::GraspSettings,
 }
 
 /// A parsed config: four sections and the pipeline settings.
@@ -579,6 +581,10 @@ pub struct Config {
     pub sim: crate::runtime::SimSettings,
     /// The object a hand closes on (`[object]`), in the target hand's base frame.
     pub object: Option<crate::contact::Object>,
+    /// The object's mass, friction and contact stiffness (`[object]`).
+    pub object_properties: crate::grasp::ObjectProperties,
+    /// How grasps are judged and squeezed (`[grasp]`).
+    pub grasp: crate::grasp::GraspSettings,
     doc: Arc<ConfigText>,
     resolved: Arc<Mutex<BTreeMap<SectionKind, toml::Value>>>,
 }
@@ -613,7 +619,7 @@ impl Config {
             // A bad value: name the field from where it is (`[section]` header + key).
             let field = field.or_else(|| e.span().and_then(|sp| field_at(text, sp.start)));
             let hint = if msg.starts_with("unknown field") {
-                " (a config has the sections [source], [synergy], [mapping], [target], [pipeline], [runtime], [sim] and [object])"
+                " (a config has the sections [source], [synergy], [mapping], [target], [pipeline], [runtime], [sim], [object] and [grasp])"
             } else {
                 ""
             };
@@ -633,6 +639,7 @@ impl Config {
             ("runtime", raw.runtime.check()),
             ("runtime.realtime", raw.runtime.realtime.check()),
             ("sim", raw.sim.check()),
+            ("grasp", raw.grasp.check()),
         ] {
             if let Err((field, message)) = check {
                 return Err(doc.error_at(
@@ -642,15 +649,19 @@ impl Config {
                 ));
             }
         }
-        let object = match &raw.object {
-            Some(o) => Some(o.object().map_err(|(field, message)| {
-                doc.error_at(
-                    find_field_span(text, "object", field),
-                    Some(format!("object.{field}")),
-                    message,
-                )
-            })?),
-            None => None,
+        let object_error = |(field, message): (&'static str, String)| {
+            doc.error_at(
+                find_field_span(text, "object", field),
+                Some(format!("object.{field}")),
+                message,
+            )
+        };
+        let (object, object_properties) = match &raw.object {
+            Some(o) => (
+                Some(o.object().map_err(object_error)?),
+                o.properties().map_err(object_error)?,
+            ),
+            None => (None, Default::default()),
         };
         let resolved = Arc::new(Mutex::new(BTreeMap::new()));
         let section =
@@ -713,6 +724,8 @@ impl Config {
             runtime: raw.runtime,
             sim: raw.sim,
             object,
+            object_properties,
+            grasp: raw.grasp,
             doc,
             resolved,
         })

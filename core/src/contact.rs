@@ -73,6 +73,83 @@ impl Object {
         }
     }
 
+    /// The point of the surface nearest to `p` and the surface's outward unit normal there, in
+    /// the base frame (exact for the three shapes; for a point inside, the nearest face's point).
+    /// `None` only for a point exactly on a sphere's centre or a cylinder's axis inside it,
+    /// where no nearest point is unique.
+    pub fn surface_point(&self, p: &Point3<f64>) -> Option<(Point3<f64>, Vector3<f64>)> {
+        let l = self.pose.inverse_transform_point(p);
+        let (q, n) = match self.shape {
+            Shape::Sphere { radius } => {
+                let d = l.coords.norm();
+                if d < 1e-12 {
+                    return None;
+                }
+                let n = l.coords / d;
+                (Point3::from(n * radius), n)
+            }
+            Shape::Cylinder { radius, height } => {
+                let h = 0.5 * height;
+                let rho = (l.x * l.x + l.y * l.y).sqrt();
+                let radial = if rho > 1e-12 {
+                    Vector3::new(l.x / rho, l.y / rho, 0.0)
+                } else {
+                    Vector3::zeros()
+                };
+                let sz = if l.z >= 0.0 { 1.0 } else { -1.0 };
+                let inside = rho <= radius && l.z.abs() <= h;
+                if inside {
+                    // The nearer of the side and the cap.
+                    if radius - rho < h - l.z.abs() {
+                        if rho <= 1e-12 {
+                            return None;
+                        }
+                        (
+                            Point3::new(radial.x * radius, radial.y * radius, l.z),
+                            radial,
+                        )
+                    } else {
+                        (Point3::new(l.x, l.y, sz * h), Vector3::new(0.0, 0.0, sz))
+                    }
+                } else {
+                    let rc = rho.min(radius);
+                    let zc = l.z.clamp(-h, h);
+                    let q = Point3::new(radial.x * rc, radial.y * rc, zc);
+                    let d = l - q;
+                    let dn = d.norm();
+                    if dn < 1e-15 {
+                        return None;
+                    }
+                    (q, d / dn)
+                }
+            }
+            Shape::Box { size } => {
+                let h = Vector3::new(0.5 * size[0], 0.5 * size[1], 0.5 * size[2]);
+                let inside = (0..3).all(|k| l[k].abs() <= h[k]);
+                if inside {
+                    let k = (0..3)
+                        .min_by(|&a, &b| (h[a] - l[a].abs()).total_cmp(&(h[b] - l[b].abs())))
+                        .unwrap();
+                    let mut q = l;
+                    let s = if l[k] >= 0.0 { 1.0 } else { -1.0 };
+                    q[k] = s * h[k];
+                    let mut n = Vector3::zeros();
+                    n[k] = s;
+                    (q, n)
+                } else {
+                    let q = Point3::new(
+                        l.x.clamp(-h.x, h.x),
+                        l.y.clamp(-h.y, h.y),
+                        l.z.clamp(-h.z, h.z),
+                    );
+                    let d = l - q;
+                    (q, d / d.norm())
+                }
+            }
+        };
+        Some((self.pose * q, self.pose.rotation * n))
+    }
+
     /// The smallest signed distance from the segment `a`–`b` to the surface (sampled, see the
     /// module docs).
     pub fn segment_distance(&self, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
@@ -113,7 +190,12 @@ impl Object {
 /// # size = [0.05, 0.05, 0.1]  # box
 /// xyz = [0.05, 0.0, 0.35]   # position
 /// rpy = [0.0, 1.5708, 0.0]  # roll, pitch, yaw (URDF convention)
+/// mass = 0.2                # optional, kg: close-until-contact steps then squeeze
+/// friction = 0.5            # optional: Coulomb μ between fingers and object
+/// stiffness = 1000.0        # optional: contact stiffness, N/m
 /// ```
+///
+/// The physical properties are read into [`ObjectProperties`](crate::grasp::ObjectProperties).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectSettings {
@@ -128,6 +210,12 @@ pub struct ObjectSettings {
     pub xyz: [f64; 3],
     #[serde(default)]
     pub rpy: [f64; 3],
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f64>,
 }
 
 /// The shapes an `[object]` can have.
@@ -140,6 +228,17 @@ pub enum ShapeKind {
 }
 
 impl ObjectSettings {
+    /// The object's mass, friction and contact stiffness, checked.
+    pub fn properties(&self) -> Result<crate::grasp::ObjectProperties, (&'static str, String)> {
+        let p = crate::grasp::ObjectProperties {
+            mass: self.mass,
+            friction: self.friction,
+            stiffness: self.stiffness,
+        };
+        p.check()?;
+        Ok(p)
+    }
+
     /// The object, or the field that is wrong and why.
     pub fn object(&self) -> Result<Object, (&'static str, String)> {
         let need = |v: Option<f64>, field: &'static str| {

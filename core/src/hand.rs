@@ -80,6 +80,11 @@ pub struct ActuatorInfo {
     pub kind: JointKind,
     /// The range in which *every* joint it drives stays within its limits.
     pub limits: [f64; 2],
+    /// The largest force the actuator may exert (N·m for angular actuators, N for prismatic
+    /// ones): the URDF `<limit effort>` of the joint that owns it, where the model gives one.
+    /// Grasp analysis keeps joint torques within it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effort: Option<f64>,
 }
 
 /// A point on the hand whose position the kinematics reports: a fingertip by default, or any link
@@ -104,6 +109,9 @@ pub struct FingerChain {
     /// Per piece `points[k]`–`points[k + 1]`: the capsule radius of the links it spans, from the
     /// hand's collision geometry where the model has one (metres).
     pub radii: Vec<Option<f64>>,
+    /// Per piece: the link the piece is part of (the child of the joint at its start), for
+    /// [`HandKinematics::link_kinematics`]; empty where the hand names no links.
+    pub links: Vec<String>,
 }
 
 impl FingerChain {
@@ -172,6 +180,31 @@ pub trait HandKinematics: Send + Sync {
     /// loops.
     fn finger_chains(&self, _q_a: &[f64]) -> Result<Vec<FingerChain>, HandError> {
         Ok(Vec::new())
+    }
+
+    /// The names of the hand's links (rigid bodies), for contacts placed on them; empty for
+    /// hands known only through their reference points or joints.
+    fn link_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// The pose of link `link` in the base frame at `q_a`, and the spatial Jacobian of that link
+    /// frame in actuator space (`6 × n_actuators`): rows 0–2 the velocity of the link frame's
+    /// origin, rows 3–5 the link's angular velocity, both in the base frame. The velocity of a
+    /// point `p` fixed to the link is then `J_v − [p − o]× J_ω`. Hands without link kinematics
+    /// say so. Allocates nothing in [`KinematicTree`]'s implementation beyond the path walk.
+    fn link_kinematics(
+        &self,
+        _q_a: &[f64],
+        link: &str,
+        _jacobian: faer::MatMut<'_, f64>,
+    ) -> Result<nalgebra::Isometry3<f64>, HandError> {
+        Err(HandError::Invalid {
+            hand: self.name().to_string(),
+            message: format!(
+                "it gives no link kinematics, so nothing can be placed on link `{link}` (URDF, DH and built-in tree hands do)"
+            ),
+        })
     }
 
     /// Number of actuators.
@@ -370,7 +403,12 @@ impl JointSpaceHand {
             actuators: actuators
                 .into_iter()
                 .zip(lims)
-                .map(|((name, kind), limits)| ActuatorInfo { name, kind, limits })
+                .map(|((name, kind), limits)| ActuatorInfo {
+                    name,
+                    kind,
+                    limits,
+                    effort: None,
+                })
                 .collect(),
             joints,
         })

@@ -19,6 +19,7 @@
 pub mod config;
 pub mod contact;
 pub mod error;
+pub mod grasp;
 pub mod hand;
 pub mod linalg;
 pub mod linear;

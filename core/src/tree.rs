@@ -72,6 +72,9 @@ pub struct KinematicTreeBuilder {
     /// capsules and spheres); used by [`HandKinematics::finger_chains`]. Links not named here
     /// have none.
     pub collision_radii: BTreeMap<String, f64>,
+    /// Effort limits of joints (URDF `<limit effort>`, N·m or N), by joint name; an actuator
+    /// takes the effort of the joint that owns it ([`ActuatorInfo::effort`]).
+    pub efforts: BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -140,6 +143,7 @@ impl KinematicTreeBuilder {
             joints: Vec::new(),
             reference_points: None,
             collision_radii: BTreeMap::new(),
+            efforts: BTreeMap::new(),
         }
     }
 
@@ -372,7 +376,16 @@ impl KinematicTreeBuilder {
         let actuators: Vec<ActuatorInfo> = actuator_names
             .into_iter()
             .zip(lims)
-            .map(|((name, kind), limits)| ActuatorInfo { name, kind, limits })
+            .map(|((name, kind), limits)| ActuatorInfo {
+                effort: self
+                    .efforts
+                    .get(&name)
+                    .copied()
+                    .filter(|e| e.is_finite() && *e > 0.0),
+                name,
+                kind,
+                limits,
+            })
             .collect();
 
         let mut tree = KinematicTree {
@@ -667,6 +680,83 @@ impl HandKinematics for KinematicTree {
         Ok(())
     }
 
+    fn link_names(&self) -> Vec<String> {
+        self.links.iter().map(|l| l.name.clone()).collect()
+    }
+
+    /// One walk from the root to the link: each movable joint on the way adds
+    /// `k_j · [z_j × (o_L − o_j); z_j]` (revolute) or `k_j · [z_j; 0]` (prismatic) to the column
+    /// of its actuator, `o_L` the link frame's origin.
+    fn link_kinematics(
+        &self,
+        q_a: &[f64],
+        link: &str,
+        mut jac: faer::MatMut<'_, f64>,
+    ) -> Result<Isometry3<f64>, HandError> {
+        check_len(
+            &self.name,
+            "actuator vector",
+            q_a.len(),
+            self.actuators.len(),
+        )?;
+        check_len(&self.name, "link Jacobian rows", jac.nrows(), 6)?;
+        check_len(
+            &self.name,
+            "link Jacobian columns",
+            jac.ncols(),
+            self.actuators.len(),
+        )?;
+        let li = self.link_index(link).ok_or_else(|| {
+            let known: Vec<&str> = self.links.iter().map(|l| l.name.as_str()).collect();
+            invalid(
+                &self.name,
+                format!("it has no link `{link}`; its links are {known:?}"),
+            )
+        })?;
+        let mut chain = Vec::new();
+        let mut cur = li;
+        while let Some(pj) = self.links[cur].parent_joint {
+            chain.push(pj);
+            cur = self.link_index(&self.tree_joints[pj].parent).unwrap();
+        }
+        chain.reverse();
+        // Pass 1: the pose, with each movable joint's world axis and origin.
+        let mut t = self.base;
+        let mut axes: Vec<(Vector3<f64>, Vector3<f64>, JointKind, Coupling)> = Vec::new();
+        for &tj in &chain {
+            let j = &self.tree_joints[tj];
+            t *= j.origin;
+            if let Some(mi) = self.movable_index[tj] {
+                let info = &self.joints[mi];
+                let axis = Unit::new_normalize(j.axis);
+                axes.push((
+                    t.rotation * axis.into_inner(),
+                    t.translation.vector,
+                    info.kind,
+                    info.coupling,
+                ));
+                t *= joint_motion(
+                    info.kind,
+                    &axis,
+                    info.coupling.apply(q_a[info.coupling.actuator]),
+                );
+            }
+        }
+        jac.fill(0.0);
+        let o = t.translation.vector;
+        for (z, oj, kind, c) in axes {
+            let (lin, ang) = match kind {
+                JointKind::Prismatic => (z, Vector3::zeros()),
+                _ => (z.cross(&(o - oj)), z),
+            };
+            for r in 0..3 {
+                jac[(r, c.actuator)] += c.multiplier * lin[r];
+                jac[(3 + r, c.actuator)] += c.multiplier * ang[r];
+            }
+        }
+        Ok(t)
+    }
+
     fn skeleton(&self, q_a: &[f64]) -> Result<Vec<[Point3<f64>; 2]>, HandError> {
         let poses = self.link_poses(q_a)?;
         let mut segs = Vec::new();
@@ -701,6 +791,7 @@ impl HandKinematics for KinematicTree {
             let mut t = self.base;
             let mut points = Vec::new();
             let mut radii: Vec<Option<f64>> = Vec::new();
+            let mut links: Vec<String> = Vec::new();
             let mut actuators = Vec::new();
             for s in &path.segments {
                 t *= s.pre;
@@ -711,6 +802,7 @@ impl HandKinematics for KinematicTree {
                     }
                     points.push(Point3::from(t.translation.vector));
                     radii.push(None);
+                    links.push(self.links[s.links[0]].name.clone());
                 }
                 // The links this joint moves belong to the piece that starts at the last point.
                 if let Some(r) = radii.last_mut() {
@@ -726,12 +818,14 @@ impl HandKinematics for KinematicTree {
             points.push(t * (path.tail * path.offset));
             if points.len() == 1 {
                 radii.clear();
+                links.clear();
             }
             out.push(crate::hand::FingerChain {
                 reference_point: i,
                 actuators,
                 points,
                 radii,
+                links,
             });
         }
         Ok(out)

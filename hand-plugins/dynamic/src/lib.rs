@@ -265,7 +265,12 @@ impl DynamicHand {
             self.actuators = act_kinds
                 .into_iter()
                 .zip(lims)
-                .map(|((name, kind), limits)| ActuatorInfo { name, kind, limits })
+                .map(|((name, kind), limits)| ActuatorInfo {
+                    name,
+                    kind,
+                    limits,
+                    effort: None,
+                })
                 .collect();
             for i in 0..nr {
                 let mut r = abi::ReferencePoint {

@@ -184,6 +184,9 @@ pub fn tree_from_urdf(
             multiplier: m.multiplier.unwrap_or(1.0),
             offset: m.offset.unwrap_or(0.0),
         });
+        if kind != TreeJointKind::Fixed && has_limit && j.limit.effort > 0.0 {
+            b.efforts.insert(j.name.clone(), j.limit.effort);
+        }
         b.joints.push(TreeJoint {
             name: j.name.clone(),
             kind,

@@ -29,6 +29,9 @@ pub struct GraspResult {
     pub posture: Vec<f64>,
     /// Per finger (the hand's reference points): the sample at which it stopped on contact.
     pub stopped_at: Vec<Option<usize>>,
+    /// Per finger: the pieces of its chain that touched (see
+    /// [`Closing::contact_pieces`](synhand_core::contact::Closing::contact_pieces)).
+    pub contact_pieces: Vec<Vec<usize>>,
 }
 
 /// The digit a Shadow finger chain belongs to, from its actuators' names (TH, FF, MF, RF, LF).
@@ -90,5 +93,6 @@ pub fn execute(
         expected,
         posture: closing.posture,
         stopped_at: closing.stopped_at,
+        contact_pieces: closing.contact_pieces,
     })
 }

@@ -1,0 +1,396 @@
+//! # synhand-grasp
+//!
+//! Grasps judged by mechanics, not only by posture (SynGrasp's analysis; HANDS.DVI §4):
+//!
+//! - [`contacts`]: contact points, normals, links and models, from a contact-stopped closing
+//!   or from a file;
+//! - [`matrices`]: the grasp matrix `G` and the hand Jacobian `J`;
+//! - [`quality`]: force closure, Ferrari–Canny ε (L1 and L∞, by Qhull), σ_min(G), isotropy,
+//!   the manipulability ellipsoid of `J S`;
+//! - [`quasistatic`]: the compliance model with soft synergies in closed form, the
+//!   controllable internal forces, the contact energy (HANDS.DVI Eq. 19);
+//! - [`squeeze`]: the least-effort squeeze that makes a contact posture hold an object against
+//!   its weight in every direction, or the verdict that none exists;
+//! - [`analyze`]: all of it for one grasp, as one report.
+//!
+//! SI units: metres, radians, newtons, N·m. Everything is in the hand's base frame; object
+//! displacements are twists `[Δx, Δy, Δz, Δθx, Δθy, Δθz]` about the object centre.
+
+pub mod contacts;
+pub mod linalg;
+pub mod matrices;
+pub mod quality;
+pub mod quasistatic;
+pub mod squeeze;
+
+use faer::Mat;
+use nalgebra::Point3;
+use serde::Serialize;
+use synhand_core::grasp::{GraspSettings, ObjectProperties};
+use synhand_core::{HandError, HandKinematics};
+
+pub use contacts::{Contact, ContactFile};
+pub use quasistatic::{QuasiStatic, Response, Stiffness};
+pub use squeeze::{Squeeze, SqueezeProblem};
+
+/// What went wrong in an analysis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GraspError {
+    /// A bad input, naming its field.
+    #[error("field `{field}`: {message}")]
+    Input { field: String, message: String },
+    #[error(transparent)]
+    Hand(#[from] HandError),
+    /// The contacts leave the object a free motion.
+    #[error("{0}")]
+    Unrestrained(String),
+    #[error("{0}")]
+    Solver(String),
+}
+
+impl GraspError {
+    pub fn input(field: impl Into<String>, message: impl Into<String>) -> Self {
+        GraspError::Input {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// One grasp to analyse: the hand at a posture, its contacts, the object centre and the
+/// synergy matrix the hand is driven through.
+pub struct Grasp<'a> {
+    pub hand: &'a dyn HandKinematics,
+    /// The contact posture (actuators).
+    pub q: Vec<f64>,
+    pub contacts: Vec<Contact>,
+    pub centre: Point3<f64>,
+    /// `S` (n_actuators × n_z): `S_h` of the source, the mapped `S_r`, or the identity for a
+    /// joint-space squeeze.
+    pub synergies: Mat<f64>,
+    /// What the columns of `S` are (for reports).
+    pub synergy_names: Vec<String>,
+}
+
+/// The per-actuator values the analysis needs, from `[grasp]` and the hand.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HandStiffness {
+    pub joint_stiffness: Vec<f64>,
+    pub efforts: Vec<Option<f64>>,
+}
+
+impl HandStiffness {
+    /// `[grasp] joint_stiffness` per actuator, and the effort limits (`[grasp] effort`, else the
+    /// hand's own).
+    pub fn resolve(hand: &dyn HandKinematics, s: &GraspSettings) -> Result<Self, GraspError> {
+        let names: Vec<&str> = hand.actuators().iter().map(|a| a.name.as_str()).collect();
+        let k = s
+            .joint_stiffness
+            .resolve(&names)
+            .map_err(|m| GraspError::input("grasp.joint_stiffness", m))?;
+        let joint_stiffness = k
+            .iter()
+            .zip(&names)
+            .map(|(v, n)| {
+                v.ok_or_else(|| {
+                    GraspError::input(
+                        "grasp.joint_stiffness",
+                        format!("no stiffness for actuator `{n}`: give a `default`"),
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let given = match &s.effort {
+            Some(e) => e
+                .resolve(&names)
+                .map_err(|m| GraspError::input("grasp.effort", m))?,
+            None => vec![None; names.len()],
+        };
+        let efforts = given
+            .iter()
+            .zip(hand.actuators())
+            .map(|(g, a)| g.or(a.effort))
+            .collect();
+        Ok(Self {
+            joint_stiffness,
+            efforts,
+        })
+    }
+}
+
+/// What to compute beyond the matrices and quality.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Options {
+    /// A synergy reference change to report the quasi-static response to.
+    pub dz_r: Option<Vec<f64>>,
+    /// An external wrench on the object for the same response.
+    pub wrench: Option<[f64; 6]>,
+    /// Compute the squeeze for the object's weight (needs a mass).
+    pub squeeze: bool,
+    /// Compute ε for the L∞ grasp wrench space too (a Minkowski sum: slower).
+    pub linf: bool,
+}
+
+/// Ranks and subspaces.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Ranks {
+    pub rank_g: usize,
+    pub rank_j: usize,
+    pub rank_js: usize,
+    /// `dim ker G = n_l − rank G`.
+    pub internal_forces: usize,
+    /// The internal forces the synergies control, `rank E` (absent where the model has no
+    /// solution).
+    pub controllable_internal_forces: Option<usize>,
+    /// Rigid-body motions the hand can impose through its synergies without deforming any
+    /// contact (SynGrasp's `SGrbMotions`): the null space of `[J S, −Gᵀ]`; each given as its
+    /// object twist.
+    pub rigid_body_motions: Vec<[f64; 6]>,
+}
+
+/// The quality measures.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Quality {
+    pub force_closure: bool,
+    pub epsilon_l1: quality::Epsilon,
+    pub epsilon_linf: Option<quality::Epsilon>,
+    pub sigma_min_g: f64,
+    pub sigma_max_g: f64,
+    /// `σ_min / σ_max` of `G`.
+    pub isotropy: f64,
+    pub js_ellipsoid: quality::Ellipsoid,
+    pub cones: quality::ConeSettings,
+}
+
+/// One analysis.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Analysis {
+    pub hand: String,
+    pub posture: Vec<f64>,
+    pub centre: [f64; 3],
+    pub contacts: Vec<Contact>,
+    pub synergies: Vec<String>,
+    /// `G`, rows.
+    pub g: Vec<Vec<f64>>,
+    /// `J`, rows.
+    pub j: Vec<Vec<f64>>,
+    pub ranks: Ranks,
+    pub quality: Quality,
+    pub stiffness: HandStiffness,
+    /// The contact stiffness, N/m.
+    pub contact_stiffness: f64,
+    /// Why the quasi-static model has no solution, when it has none.
+    pub quasistatic_error: Option<String>,
+    /// The response to [`Options::dz_r`] / [`Options::wrench`].
+    pub response: Option<Response>,
+    /// Per synergy, the contact energy a unit reference change on it stores (Eq. 19), J.
+    pub synergy_energy: Vec<f64>,
+    /// The object motion per unit reference of each synergy (`∂Δu/∂Δz_r`, columns).
+    pub object_motion: Vec<[f64; 6]>,
+    pub squeeze: Option<Squeeze>,
+}
+
+/// The gap vector of the quasi-static model: each contact's normal times its gap, on its force
+/// components (frictionless: the gap itself).
+pub fn gap_vector(contacts: &[Contact]) -> Vec<f64> {
+    let mut g = vec![0.0; matrices::force_components(contacts)];
+    for (c, r) in contacts.iter().zip(matrices::blocks(contacts)) {
+        match c.model {
+            synhand_core::grasp::ContactModel::Frictionless => g[r.start] = c.gap,
+            _ => {
+                for a in 0..3 {
+                    g[r.start + a] = c.gap * c.normal[a];
+                }
+            }
+        }
+    }
+    g
+}
+
+/// Analyses one grasp.
+pub fn analyze(
+    grasp: &Grasp<'_>,
+    settings: &GraspSettings,
+    object: &ObjectProperties,
+    options: &Options,
+) -> Result<Analysis, GraspError> {
+    let hand = grasp.hand;
+    if grasp.contacts.is_empty() {
+        return Err(GraspError::input(
+            "contacts",
+            "no contacts: nothing to analyse",
+        ));
+    }
+    let na = hand.n_actuators();
+    if grasp.q.len() != na || grasp.q.iter().any(|v| !v.is_finite()) {
+        return Err(GraspError::input(
+            "posture",
+            format!("expected {na} finite actuator values, found {:?}", grasp.q),
+        ));
+    }
+    let s = grasp.synergies.as_ref();
+    if s.nrows() != na {
+        return Err(GraspError::Solver(format!(
+            "the synergy matrix has {} rows, the hand {na} actuators",
+            s.nrows()
+        )));
+    }
+    let g = matrices::grasp_matrix(&grasp.contacts, &grasp.centre);
+    let j = matrices::hand_jacobian(hand, &grasp.q, &grasp.contacts)?;
+    let js = &j * s;
+    let nz = s.ncols();
+    // Rigid-body motions: null space of [J S, −Gᵀ].
+    let nl = g.ncols();
+    let mut jsg = Mat::zeros(nl, nz + 6);
+    for r in 0..nl {
+        for c in 0..nz {
+            jsg[(r, c)] = js[(r, c)];
+        }
+        for c in 0..6 {
+            jsg[(r, nz + c)] = -g[(c, r)];
+        }
+    }
+    let rb = linalg::null_space(jsg.as_ref());
+    let rigid_body_motions = (0..rb.ncols())
+        .map(|k| {
+            let mut t = [0.0; 6];
+            for (i, v) in t.iter_mut().enumerate() {
+                *v = rb[(nz + i, k)];
+            }
+            t
+        })
+        .collect();
+    let rank_g = linalg::rank(g.as_ref());
+    let friction = object.friction_or_default();
+    let cones = quality::ConeSettings {
+        friction,
+        edges: settings.cone_edges,
+        torsional_friction: settings.torsional_friction,
+        torque_scale: settings
+            .torque_scale
+            .unwrap_or_else(|| quality::default_torque_scale(&grasp.contacts, &grasp.centre)),
+    };
+    let wrenches = quality::primitive_wrenches(&grasp.contacts, &grasp.centre, &cones);
+    let epsilon_l1 = quality::epsilon_l1(&wrenches)?;
+    let epsilon_linf = if options.linf {
+        quality::epsilon_linf(&wrenches)?
+    } else {
+        None
+    };
+    let (smin, smax) = quality::grasp_matrix_singular_values(g.as_ref());
+    let quality = Quality {
+        force_closure: epsilon_l1.value > 1e-9,
+        epsilon_l1,
+        epsilon_linf,
+        sigma_min_g: smin,
+        sigma_max_g: smax,
+        isotropy: if smax > 0.0 { smin / smax } else { 0.0 },
+        js_ellipsoid: quality::ellipsoid(js.as_ref()),
+        cones,
+    };
+    let stiffness = HandStiffness::resolve(hand, settings)?;
+    let kc_value = object.stiffness_or_default();
+    let kc =
+        quasistatic::contact_stiffness(&grasp.contacts, kc_value, settings.torsional_stiffness);
+    let gap = gap_vector(&grasp.contacts);
+    let qs = QuasiStatic::new(
+        g.as_ref(),
+        j.as_ref(),
+        s,
+        Stiffness {
+            contact: kc,
+            joint: stiffness.joint_stiffness.clone(),
+            synergy: settings.synergy_stiffness.map(|k| vec![k; nz]),
+        },
+    );
+    let mut out = Analysis {
+        hand: hand.name().to_string(),
+        posture: grasp.q.clone(),
+        centre: grasp.centre.coords.into(),
+        contacts: grasp.contacts.clone(),
+        synergies: grasp.synergy_names.clone(),
+        g: linalg::rows(g.as_ref()),
+        j: linalg::rows(j.as_ref()),
+        ranks: Ranks {
+            rank_g,
+            rank_j: linalg::rank(j.as_ref()),
+            rank_js: linalg::rank(js.as_ref()),
+            internal_forces: nl - rank_g,
+            controllable_internal_forces: None,
+            rigid_body_motions,
+        },
+        quality,
+        stiffness,
+        contact_stiffness: kc_value,
+        quasistatic_error: None,
+        response: None,
+        synergy_energy: vec![],
+        object_motion: vec![],
+        squeeze: None,
+    };
+    let qs = match qs {
+        Ok(q) => q,
+        Err(e @ GraspError::Unrestrained(_)) => {
+            out.quasistatic_error = Some(e.to_string());
+            if options.squeeze {
+                out.squeeze = Some(Squeeze {
+                    holds: false,
+                    reason: Some(format!("{e}: this grasp cannot hold an object")),
+                    dz_r: vec![],
+                    dq_r: vec![],
+                    effort_ratio: None,
+                    friction_margin: 0.0,
+                    cases: vec![],
+                });
+            }
+            return Ok(out);
+        }
+        Err(e) => return Err(e),
+    };
+    out.ranks.controllable_internal_forces = Some(qs.controllable_internal_forces().ncols());
+    let zero_gap = vec![0.0; nl];
+    let mut e = vec![0.0; nz];
+    for k in 0..nz {
+        e[k] = 1.0;
+        out.synergy_energy
+            .push(qs.solve(&e, &[0.0; 6], &zero_gap).contact_energy);
+        e[k] = 0.0;
+    }
+    let um = qs.object_motion_map();
+    out.object_motion = (0..nz)
+        .map(|k| std::array::from_fn(|i| um[(i, k)]))
+        .collect();
+    if options.dz_r.is_some() || options.wrench.is_some() {
+        let dz = options.dz_r.clone().unwrap_or_else(|| vec![0.0; nz]);
+        if dz.len() != nz || dz.iter().any(|v| !v.is_finite()) {
+            return Err(GraspError::input(
+                "dz",
+                format!(
+                    "expected {nz} finite synergy reference changes ({:?}), found {dz:?}",
+                    grasp.synergy_names
+                ),
+            ));
+        }
+        let w = options.wrench.unwrap_or([0.0; 6]);
+        if w.iter().any(|v| !v.is_finite()) {
+            return Err(GraspError::input("wrench", "expected six finite numbers"));
+        }
+        out.response = Some(qs.solve(&dz, &w, &gap));
+    }
+    if options.squeeze {
+        let mass = object.mass.ok_or_else(|| {
+            GraspError::input("object.mass", "the squeeze needs the object's mass (kg)")
+        })?;
+        let problem = SqueezeProblem {
+            wrenches: squeeze::weight_wrenches(mass, settings.gravity, settings.safety_factor),
+            friction,
+            friction_margin: settings.friction_margin,
+            min_normal_force: settings.min_normal_force,
+            torsional_friction: settings.torsional_friction,
+            cone_edges: settings.cone_edges,
+            efforts: out.stiffness.efforts.clone(),
+        };
+        out.squeeze = Some(squeeze::squeeze(&qs, &grasp.contacts, &gap, &problem)?);
+    }
+    Ok(out)
+}

@@ -525,6 +525,22 @@ impl<'h> ContactHold<'h> {
         new
     }
 
+    /// Moves the held actuators' values by `delta` (per actuator; ignored for the others): a
+    /// squeeze beyond the contact posture, which the hold then keeps.
+    pub fn offset_held(&mut self, delta: &[f64]) {
+        for (a, d) in delta.iter().enumerate().take(self.held.len()) {
+            if self.is_held[a] {
+                self.held[a] += d;
+                self.prev[a] = self.held[a];
+            }
+        }
+    }
+
+    /// Whether actuator `a` is held.
+    pub fn is_held(&self, a: usize) -> bool {
+        self.is_held.get(a).copied().unwrap_or(false)
+    }
+
     /// Per finger: the pieces that touched, in order.
     pub fn contact_pieces(&self) -> &[Vec<usize>] {
         &self.contact_pieces

@@ -27,6 +27,7 @@
 //! min_normal_force = 0.05      # N, every contact force at least this along its normal
 //! gravity = 9.81               # m/s²
 //! squeeze = true               # default: true when [object] has a mass
+//! squeeze_through = "synergies"  # or "joints": the contact fingers' joints one by one
 //! ```
 
 use serde::{Deserialize, Serialize};
@@ -105,6 +106,19 @@ impl ContactModel {
     }
 }
 
+/// What a squeeze is commanded through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SqueezeSpace {
+    /// The source's synergies (`Δq_r = S Δz_r`), where the target is the source hand; the
+    /// target's joints otherwise.
+    #[default]
+    Synergies,
+    /// The joints of the fingers in contact, each on its own (what a fully actuated position
+    /// controller can command).
+    Joints,
+}
+
 /// A value for every actuator, or a default with per-actuator exceptions.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -180,6 +194,9 @@ pub struct GraspSettings {
     /// Whether `close-until-contact` steps squeeze; default: when `[object]` has a mass.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub squeeze: Option<bool>,
+    /// What the squeeze is commanded through.
+    #[serde(default)]
+    pub squeeze_through: SqueezeSpace,
     /// Duration of the squeeze after the closing, seconds.
     #[serde(default = "default_squeeze_duration")]
     pub squeeze_duration: f64,
@@ -232,6 +249,7 @@ impl Default for GraspSettings {
             min_normal_force: default_min_normal_force(),
             gravity: default_gravity(),
             squeeze: None,
+            squeeze_through: SqueezeSpace::default(),
             squeeze_duration: default_squeeze_duration(),
             torque_scale: None,
         }

@@ -394,3 +394,211 @@ pub fn analyze(
     }
     Ok(out)
 }
+
+/// The synergy matrix a squeeze on `pipe`'s target hand is commanded through, with its column
+/// names and what they are (`"synergies"` or `"joints"`), at the pipeline's current synergy
+/// coordinates. Where the target is the source hand (the `identity` mapping), it is the
+/// source's `S_h = ∂q_h/∂z`; otherwise the mapping's `S_r` is not available in closed form and
+/// the squeeze is commanded on the target's joints (`S = I`). Rows of actuators that `moves`
+/// marks false (the fingers out of contact) are zero: a squeeze moves only the fingers that
+/// touch.
+pub fn pipeline_synergies(
+    pipe: &synhand_core::Pipeline,
+    moves: &[bool],
+    through: synhand_core::grasp::SqueezeSpace,
+) -> Result<(Mat<f64>, Vec<String>, &'static str), GraspError> {
+    let target = pipe.target_hand();
+    let na = target.n_actuators();
+    if through == synhand_core::grasp::SqueezeSpace::Synergies
+        && pipe.mapping().method() == "identity"
+        && pipe.source().posture_dim() == na
+    {
+        let src = pipe.source();
+        let nz = src.synergy_dim();
+        let mut s = Mat::zeros(na, nz);
+        src.synergy_matrix(pipe.synergy_coordinates(), s.as_mut())
+            .map_err(|e| GraspError::Solver(format!("the synergy matrix: {e}")))?;
+        for (r, m) in moves.iter().enumerate() {
+            if !m {
+                for c in 0..nz {
+                    s[(r, c)] = 0.0;
+                }
+            }
+        }
+        let names = if src.input_dim() == nz
+            && matches!(
+                src.input_kind(),
+                synhand_core::InputKind::SynergyCoordinates
+                    | synhand_core::InputKind::GraspParameters
+            ) {
+            src.input_names().to_vec()
+        } else {
+            (1..=nz).map(|k| format!("z{k}")).collect()
+        };
+        Ok((s, names, "synergies"))
+    } else {
+        let (s, names) = joint_synergies(target.as_ref(), moves);
+        Ok((s, names, "joints"))
+    }
+}
+
+/// `S` for a joint-space squeeze: one column per actuator that `moves` marks.
+pub fn joint_synergies(hand: &dyn HandKinematics, moves: &[bool]) -> (Mat<f64>, Vec<String>) {
+    let na = hand.n_actuators();
+    let cols: Vec<usize> = (0..na).filter(|a| moves[*a]).collect();
+    let s = Mat::from_fn(na, cols.len(), |r, c| if cols[c] == r { 1.0 } else { 0.0 });
+    let names = cols
+        .iter()
+        .map(|&a| hand.actuators()[a].name.clone())
+        .collect();
+    (s, names)
+}
+
+/// The actuators of the fingers that have a contact (a finger's own actuators).
+pub fn contact_actuators(
+    hand: &dyn HandKinematics,
+    q: &[f64],
+    pieces: &[Vec<usize>],
+) -> Result<Vec<bool>, GraspError> {
+    let mut m = vec![false; hand.n_actuators()];
+    for (f, chain) in hand.finger_chains(q)?.iter().enumerate() {
+        if pieces.get(f).is_some_and(|p| !p.is_empty()) {
+            for &a in &chain.actuators {
+                m[a] = true;
+            }
+        }
+    }
+    Ok(m)
+}
+
+/// A short account of an analysis for reports: quality and the squeeze.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub contacts: usize,
+    pub links: Vec<String>,
+    pub force_closure: bool,
+    pub epsilon_l1: f64,
+    pub sigma_min_g: f64,
+    pub isotropy: f64,
+    /// `"synergies"` or `"joints"`: what the squeeze is commanded through.
+    pub squeeze_space: String,
+    pub squeeze: Option<SqueezeSummary>,
+}
+
+/// The squeeze, in short.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SqueezeSummary {
+    pub holds: bool,
+    pub reason: Option<String>,
+    pub effort_ratio: Option<f64>,
+    pub friction_margin: f64,
+    /// The smallest and largest normal force over contacts and wrenches, N.
+    pub normal_force: [f64; 2],
+    /// The largest `‖G λ + w‖` over the wrenches.
+    pub balance_residual: f64,
+    pub dq_r: Vec<f64>,
+    /// Actuators the commanded squeeze had to be clamped on (limits).
+    pub clamped: usize,
+}
+
+impl Summary {
+    pub fn of(a: &Analysis, space: &str) -> Self {
+        let squeeze = a.squeeze.as_ref().map(|s| {
+            let mut nf = [f64::INFINITY, f64::NEG_INFINITY];
+            let mut res = 0.0f64;
+            for c in &s.cases {
+                res = res.max(c.balance_residual);
+                for f in &c.contacts {
+                    nf[0] = nf[0].min(f.normal);
+                    nf[1] = nf[1].max(f.normal);
+                }
+            }
+            SqueezeSummary {
+                holds: s.holds,
+                reason: s.reason.clone(),
+                effort_ratio: s.effort_ratio,
+                friction_margin: s.friction_margin,
+                normal_force: if s.cases.is_empty() { [0.0; 2] } else { nf },
+                balance_residual: res,
+                dq_r: s.dq_r.clone(),
+                clamped: 0,
+            }
+        });
+        Summary {
+            contacts: a.contacts.len(),
+            links: a.contacts.iter().map(|c| c.link.clone()).collect(),
+            force_closure: a.quality.force_closure,
+            epsilon_l1: a.quality.epsilon_l1.value,
+            sigma_min_g: a.quality.sigma_min_g,
+            isotropy: a.quality.isotropy,
+            squeeze_space: space.to_string(),
+            squeeze,
+        }
+    }
+}
+
+/// Analyses the grasp `pipe`'s target hand makes on `object` at posture `q`, where `pieces`
+/// touched (per finger), with the squeeze commanded through [`pipeline_synergies`].
+pub fn analyze_on_pipeline(
+    pipe: &synhand_core::Pipeline,
+    q: &[f64],
+    object: &synhand_core::contact::Object,
+    pieces: &[Vec<usize>],
+    settings: &GraspSettings,
+    properties: &ObjectProperties,
+    options: &Options,
+) -> Result<(Analysis, &'static str), GraspError> {
+    let hand = pipe.target_hand().as_ref();
+    let moves = contact_actuators(hand, q, pieces)?;
+    let (s, names, space) = pipeline_synergies(pipe, &moves, settings.squeeze_through)?;
+    let a = analyze_closing(
+        hand, q, object, pieces, s, names, settings, properties, options,
+    )?;
+    Ok((a, space))
+}
+
+/// Analyses the grasp `hand` makes on `object` at posture `q`, where `pieces` touched (per
+/// finger), driven through the synergy matrix `s` (its rows of actuators that move no contact
+/// should be zero: see [`contact_actuators`]).
+#[allow(clippy::too_many_arguments)]
+pub fn analyze_closing(
+    hand: &dyn HandKinematics,
+    q: &[f64],
+    object: &synhand_core::contact::Object,
+    pieces: &[Vec<usize>],
+    s: Mat<f64>,
+    names: Vec<String>,
+    settings: &GraspSettings,
+    properties: &ObjectProperties,
+    options: &Options,
+) -> Result<Analysis, GraspError> {
+    let contacts = contacts::contacts_from_closing(
+        hand,
+        q,
+        object,
+        pieces,
+        synhand_core::contact::DEFAULT_FINGER_RADIUS,
+        settings.contact_model,
+    )?;
+    let grasp = Grasp {
+        hand,
+        q: q.to_vec(),
+        contacts,
+        centre: Point3::from(object.pose.translation.vector),
+        synergies: s,
+        synergy_names: names,
+    };
+    analyze(&grasp, settings, properties, options)
+}
+
+/// `S` with the rows of actuators that `moves` marks false set to zero.
+pub fn masked(mut s: Mat<f64>, moves: &[bool]) -> Mat<f64> {
+    for (r, m) in moves.iter().enumerate() {
+        if !m {
+            for c in 0..s.ncols() {
+                s[(r, c)] = 0.0;
+            }
+        }
+    }
+    s
+}

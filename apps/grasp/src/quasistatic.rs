@@ -102,6 +102,12 @@ impl QuasiStatic {
                 stiffness.joint.len()
             )));
         }
+        let rank_g = linalg::rank(g);
+        if rank_g < 6 {
+            return Err(GraspError::Unrestrained(format!(
+                "the contacts do not restrain the object (rank G = {rank_g} < 6): it has a motion that no contact resists"
+            )));
+        }
         let kc = stiffness.contact.as_ref();
         let gk = g * kc;
         let gkgt = &gk * g.transpose();

@@ -152,16 +152,25 @@ pub fn squeeze(
                extra: Option<(microlp::Variable, f64)>,
                op: ComparisonOp,
                rhs: f64| {
+        // Entries that are rounding residue are dropped, and each row is scaled to a largest
+        // coefficient of 1 (the simplex wants coefficients within about 1e6 of each other).
+        let big = a
+            .iter()
+            .chain(extra.iter().map(|e| &e.1))
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        if big <= 1e-10 {
+            return;
+        }
         let mut expr: Vec<(microlp::Variable, f64)> = x
             .iter()
             .zip(a)
-            .filter(|(_, v)| **v != 0.0)
-            .map(|(v, c)| (*v, *c))
+            .filter(|(_, v)| v.abs() > 1e-9 * big)
+            .map(|(v, c)| (*v, *c / big))
             .collect();
-        if let Some(e) = extra {
-            expr.push(e);
+        if let Some((v, c)) = extra {
+            expr.push((v, c / big));
         }
-        lp.add_constraint(expr.as_slice(), op, rhs);
+        lp.add_constraint(expr.as_slice(), op, rhs / big);
     };
     let mut normal_rows: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
     for w in &p.wrenches {
@@ -234,7 +243,7 @@ pub fn squeeze(
         for (a, lim) in p.efforts.iter().enumerate().take(nq) {
             let Some(lim) = lim else { continue };
             let ra: Vec<f64> = (0..nz).map(|c| jte[(a, c)]).collect();
-            if ra.iter().all(|v| *v == 0.0) && tau0[a] == 0.0 {
+            if ra.iter().all(|v| v.abs() <= 1e-10) && tau0[a].abs() <= 1e-10 {
                 continue;
             }
             add(&mut lp, &ra, Some((t, -lim)), ComparisonOp::Le, -tau0[a]);
@@ -278,7 +287,11 @@ pub fn squeeze(
                 p.wrenches.len()
             )))
         }
-        Err(e) => return Err(GraspError::Solver(format!("the squeeze LP failed: {e}"))),
+        Err(e) => {
+            return Ok(none(format!(
+                "the squeeze LP failed numerically ({e}): no verdict for this grasp"
+            )))
+        }
     };
     let dz_r: Vec<f64> = x.iter().map(|v| sol[*v]).collect();
     let dq_r = linalg::mul_vec(qs.s.as_ref(), &dz_r);

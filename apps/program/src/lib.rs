@@ -605,6 +605,9 @@ pub struct Playback {
 /// The fingers of the target hand that a `close-until-contact` step stopped on the object.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StepContacts {
+    /// The grasp's quality and squeeze at the step's end, where grasp analysis ran
+    /// ([`play_with_grasp`]); `Err` says why it could not.
+    pub grasp: Option<Result<synhand_grasp::Summary, String>>,
     /// 1-based step number.
     pub step: usize,
     /// Reference points (fingertips) of the fingers in contact at the step's end.
@@ -612,6 +615,10 @@ pub struct StepContacts {
     /// Per reference point: the sample at which its finger stopped, counted from the start of
     /// the hold (the first of consecutive `close-until-contact` steps; 0: already in contact).
     pub stopped_at: Vec<Option<usize>>,
+    /// Per finger: the pieces of its chain that touched.
+    pub contact_pieces: Vec<Vec<usize>>,
+    /// The contact posture the hold reached, before any squeeze (target actuators).
+    pub contact_posture: Vec<f64>,
 }
 
 /// Calls `f` with each control step's input, in order: the segments sampled at the pipeline's
@@ -647,6 +654,45 @@ pub fn play(
     segments: &[Segment],
     object: Option<&Object>,
 ) -> Result<Playback, StepError> {
+    play_with_grasp(pipe, segments, object, None)
+}
+
+/// How `close-until-contact` steps judge and squeeze their grasps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grasping {
+    pub settings: synhand_core::grasp::GraspSettings,
+    pub properties: synhand_core::grasp::ObjectProperties,
+}
+
+impl Grasping {
+    /// From a config's `[grasp]` and `[object]`.
+    pub fn of(config: &synhand_core::Config) -> Self {
+        Self {
+            settings: config.grasp.clone(),
+            properties: config.object_properties,
+        }
+    }
+
+    /// Whether steps squeeze: `[grasp] squeeze`, by default when the object has a mass.
+    pub fn squeezes(&self) -> bool {
+        self.settings
+            .squeeze
+            .unwrap_or(self.properties.mass.is_some())
+    }
+}
+
+/// As [`play`], and with `grasping`, every `close-until-contact` step (the last of consecutive
+/// ones) is analysed at its end ([`synhand_grasp::analyze_on_pipeline`]: force closure, ε,
+/// σ_min(G)) and, where [`Grasping::squeezes`], squeezed: the least-effort squeeze
+/// ([`synhand_grasp::squeeze`]) is added to the held actuators over
+/// `[grasp] squeeze_duration` more samples (min-jerk, clamped to the limits), and the hold keeps
+/// it. A grasp that cannot hold is not squeezed; its report says why.
+pub fn play_with_grasp(
+    pipe: &mut Pipeline,
+    segments: &[Segment],
+    object: Option<&Object>,
+    grasping: Option<&Grasping>,
+) -> Result<Playback, StepError> {
     pipe.reset();
     let target = pipe.target_hand().clone();
     let limits = target.actuators().to_vec();
@@ -660,37 +706,55 @@ pub fn play(
         contacts: vec![],
     };
     let mut hold: Option<ContactHold<'_>> = None;
+    let mut pending_grasp: Option<Result<synhand_grasp::Summary, String>> = None;
+    let mut contact_posture: Option<Vec<f64>> = None;
     // The release of a hold: the held command, then (from the step's first sample) its offset.
     let mut release: Option<(Vec<f64>, Option<Vec<f64>>)> = None;
     let (mut seg_now, mut k) = (usize::MAX, 0usize);
-    let end_step =
-        |pb: &mut Playback, pipe: &Pipeline, seg: &Segment, hold: &Option<ContactHold<'_>>| {
-            pb.step_ends.push(pb.commands.len() - 1);
-            let err = pipe
-                .synergy_coordinates()
-                .iter()
-                .zip(&seg.to)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            pb.target_errors.push(err);
-            if let (true, Some(h)) = (seg.until_contact, hold) {
-                pb.contacts.push(StepContacts {
-                    step: seg.step,
-                    touched: target
-                        .reference_points()
-                        .iter()
-                        .zip(h.stopped_at())
-                        .filter(|(_, s)| s.is_some())
-                        .map(|(r, _)| r.name.clone())
-                        .collect(),
-                    stopped_at: h.stopped_at().to_vec(),
-                });
-            }
-        };
+    let end_step = |pb: &mut Playback,
+                    pipe: &Pipeline,
+                    seg: &Segment,
+                    hold: &Option<ContactHold<'_>>,
+                    grasp: Option<Result<synhand_grasp::Summary, String>>,
+                    contact_posture: Option<Vec<f64>>| {
+        pb.step_ends.push(pb.commands.len() - 1);
+        let err = pipe
+            .synergy_coordinates()
+            .iter()
+            .zip(&seg.to)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        pb.target_errors.push(err);
+        if let (true, Some(h)) = (seg.until_contact, hold) {
+            pb.contacts.push(StepContacts {
+                grasp,
+                step: seg.step,
+                touched: target
+                    .reference_points()
+                    .iter()
+                    .zip(h.stopped_at())
+                    .filter(|(_, s)| s.is_some())
+                    .map(|(r, _)| r.name.clone())
+                    .collect(),
+                stopped_at: h.stopped_at().to_vec(),
+                contact_pieces: h.contact_pieces().to_vec(),
+                contact_posture: contact_posture
+                    .clone()
+                    .unwrap_or_else(|| h.posture().to_vec()),
+            });
+        }
+    };
     for_each_input::<StepError>(segments, |i, u| {
         if i != seg_now {
             if seg_now != usize::MAX {
-                end_step(&mut pb, pipe, &segments[seg_now], &hold);
+                end_step(
+                    &mut pb,
+                    pipe,
+                    &segments[seg_now],
+                    &hold,
+                    pending_grasp.take(),
+                    contact_posture.take(),
+                );
             }
             seg_now = i;
             k = 0;
@@ -745,10 +809,85 @@ pub fn play(
         pb.clamped_steps += (r.clamped > 0) as usize;
         pb.commands.push(cmd.clone());
         pb.source_postures.push(pipe.source_posture().to_vec());
+        let last_of_closing = seg.until_contact
+            && k == seg.samples
+            && !segments.get(i + 1).is_some_and(|n| n.until_contact);
+        if let (true, Some(g), Some(h), Some(o)) =
+            (last_of_closing, grasping, hold.as_mut(), object)
+        {
+            contact_posture = Some(h.posture().to_vec());
+            pending_grasp = Some(squeeze_step(pipe, &mut pb, h, o, g, &limits, seg));
+        }
         Ok(())
     })?;
     if seg_now != usize::MAX && !pb.commands.is_empty() {
-        end_step(&mut pb, pipe, &segments[seg_now], &hold);
+        end_step(
+            &mut pb,
+            pipe,
+            &segments[seg_now],
+            &hold,
+            pending_grasp.take(),
+            contact_posture.take(),
+        );
     }
     Ok(pb)
+}
+
+/// Analyses the grasp a hold ends with and, where it squeezes and the grasp can hold, commands
+/// the squeeze (see [`play_with_grasp`]).
+fn squeeze_step(
+    pipe: &Pipeline,
+    pb: &mut Playback,
+    hold: &mut ContactHold<'_>,
+    object: &Object,
+    g: &Grasping,
+    limits: &[synhand_core::ActuatorInfo],
+    seg: &Segment,
+) -> Result<synhand_grasp::Summary, String> {
+    let q = hold.posture().to_vec();
+    let squeeze = g.squeezes();
+    let options = synhand_grasp::Options {
+        squeeze,
+        ..Default::default()
+    };
+    let (a, space) = synhand_grasp::analyze_on_pipeline(
+        pipe,
+        &q,
+        object,
+        hold.contact_pieces(),
+        &g.settings,
+        &g.properties,
+        &options,
+    )
+    .map_err(|e| format!("step {}: {e}", seg.step))?;
+    let mut summary = synhand_grasp::Summary::of(&a, space);
+    let Some(s) = a.squeeze.as_ref().filter(|s| s.holds) else {
+        return Ok(summary);
+    };
+    // Only held actuators take the squeeze (the others follow the stream).
+    let dq: Vec<f64> = s
+        .dq_r
+        .iter()
+        .enumerate()
+        .map(|(k, d)| if hold.is_held(k) { *d } else { 0.0 })
+        .collect();
+    let mut target = q.clone();
+    for (t, d) in target.iter_mut().zip(&dq) {
+        *t += d;
+    }
+    let clamped = synhand_core::hand::clamp_to_limits(limits, &mut target);
+    let applied: Vec<f64> = target.iter().zip(&q).map(|(t, q)| t - q).collect();
+    let n = (g.settings.squeeze_duration / pipe.dt()).round().max(1.0) as usize;
+    let source = pipe.source_posture().to_vec();
+    for j in 1..=n {
+        let a = Interpolation::MinJerk.blend(j as f64 / n as f64);
+        let c: Vec<f64> = q.iter().zip(&applied).map(|(q, d)| q + a * d).collect();
+        pb.commands.push(c);
+        pb.source_postures.push(source.clone());
+    }
+    hold.offset_held(&applied);
+    if let Some(sq) = summary.squeeze.as_mut() {
+        sq.clamped = clamped;
+    }
+    Ok(summary)
 }

@@ -12,7 +12,7 @@ use synhand_grasp_net::train::TrainSettings;
 /// The model shipped with the configs (`synhand grasp-net train --seed 1`).
 pub const SHIPPED_MODEL: &str = include_str!("../configs/models/grasp-net-seed1.json");
 
-fn dexmart() -> Result<std::sync::Arc<dyn HandKinematics>, Error> {
+pub(crate) fn dexmart() -> Result<std::sync::Arc<dyn HandKinematics>, Error> {
     crate::registry().build_hand(&Section::named(SectionKind::Source, "dexmart"))
 }
 

@@ -7,6 +7,7 @@ pub mod bench;
 pub mod demo;
 pub mod emg;
 pub mod figures;
+pub mod grasp;
 pub mod grasp_net;
 pub mod io;
 pub mod muscle;

@@ -292,6 +292,12 @@ enum Command {
         #[command(subcommand)]
         what: MuscleCommand,
     },
+    /// Grasps judged by mechanics: contacts, grasp matrix, force closure, ε, the quasi-static
+    /// model and the squeeze (SynGrasp's analysis; HANDS.DVI §4).
+    Grasp {
+        #[command(subcommand)]
+        what: synhand::grasp::GraspCommand,
+    },
     /// Time the hot paths (build with --release).
     Bench {
         /// Fewer iterations (a smoke run).
@@ -1367,6 +1373,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::EmgLti {
             what: EmgCommand::Identify(args),
         } => synhand::emg::identify(&args)?,
+        Command::Grasp { what } => synhand::grasp::run(what)?,
         Command::GraspNet { what } => match what {
             GraspNetCommand::Generate { output, view } => {
                 synhand::grasp_net::generate(&output, &view)?

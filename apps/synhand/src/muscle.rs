@@ -135,7 +135,7 @@ pub fn grasps(output: &Path, view: &str, json_out: bool) -> Result<(), Error> {
 }
 
 /// The muscle model on the shipped Shadow hand, from the shipped constraint and function files.
-fn shadow_model() -> Result<
+pub(crate) fn shadow_model() -> Result<
     (
         synhand_muscle::source::MuscleSource,
         synhand_core::KinematicTree,

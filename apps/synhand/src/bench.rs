@@ -351,6 +351,101 @@ fn grasp_net_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Er
     Ok(out)
 }
 
+/// Grasp analysis on the paradigmatic hand holding a cube at its five fingertips (hard
+/// fingers, 8-edge cones, its 20 joints as references, 1 N·m effort limits).
+fn grasp_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error> {
+    use synhand_core::grasp::{GraspSettings, ObjectProperties, PerActuator};
+    let e = |m: synhand_grasp::GraspError| Error::io("synhand bench (grasp)", m.to_string());
+    let hand = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
+    let na = hand.n_actuators();
+    let q: Vec<f64> = hand
+        .actuators()
+        .iter()
+        .map(|a| (0.5 * (a.limits[0] + a.limits[1])).clamp(-0.5, 0.5))
+        .collect();
+    let (contacts, centre) = crate::grasp::fingertip_contacts(hand.as_ref(), &q)?;
+    let settings = GraspSettings {
+        effort: Some(PerActuator::All(1.0)),
+        ..Default::default()
+    };
+    let props = ObjectProperties {
+        mass: Some(0.2),
+        ..Default::default()
+    };
+    let grasp = synhand_grasp::Grasp {
+        hand: hand.as_ref(),
+        q: q.clone(),
+        contacts: contacts.clone(),
+        centre,
+        synergies: faer::Mat::identity(na, na),
+        synergy_names: vec![],
+    };
+    let mut out = Vec::new();
+    let opts = synhand_grasp::Options::default();
+    out.push(time(
+        "grasp analysis: 5 hard-finger contacts on the paradigmatic hand (G, J, ranks, force closure and L1 epsilon with 8-edge cones by Qhull, the quasi-static maps)",
+        if quick { 2 } else { 200 },
+        || {
+            let _ = black_box(synhand_grasp::analyze(black_box(&grasp), &settings, &props, &opts));
+        },
+    ));
+    let cones = synhand_grasp::quality::ConeSettings {
+        friction: 0.5,
+        edges: 8,
+        torsional_friction: 0.005,
+        torque_scale: synhand_grasp::quality::default_torque_scale(&contacts, &centre),
+    };
+    out.push(time(
+        "grasp quality alone: force closure and L1 epsilon, 5 contacts x 8 edges (Qhull, 6-D)",
+        if quick { 2 } else { 200 },
+        || {
+            let w = synhand_grasp::quality::primitive_wrenches(&contacts, &centre, &cones);
+            let _ = black_box(synhand_grasp::quality::epsilon_l1(black_box(&w)));
+        },
+    ));
+    let g = synhand_grasp::matrices::grasp_matrix(&contacts, &centre);
+    let j = synhand_grasp::matrices::hand_jacobian(hand.as_ref(), &q, &contacts).map_err(e)?;
+    let qs = synhand_grasp::QuasiStatic::new(
+        g.as_ref(),
+        j.as_ref(),
+        faer::Mat::<f64>::identity(na, na).as_ref(),
+        synhand_grasp::Stiffness {
+            contact: synhand_grasp::quasistatic::contact_stiffness(&contacts, 1000.0, 0.01),
+            joint: vec![2.0; na],
+            synergy: None,
+        },
+    )
+    .map_err(e)?;
+    let dz = vec![0.01; na];
+    let gap = vec![0.0; g.ncols()];
+    out.push(time(
+        "quasi-static solve: one reference change and wrench (5 contacts, 20 joints; maps precomputed)",
+        if quick { 20 } else { 20_000 },
+        || {
+            let _ = black_box(qs.solve(black_box(&dz), &[0.1, 0.0, -1.0, 0.0, 0.0, 0.0], &gap));
+        },
+    ));
+    let problem = synhand_grasp::SqueezeProblem {
+        wrenches: synhand_grasp::squeeze::weight_wrenches(0.2, 9.81, 2.0),
+        friction: 0.5,
+        friction_margin: 0.2,
+        min_normal_force: 0.05,
+        torsional_friction: 0.005,
+        cone_edges: 8,
+        efforts: vec![Some(1.0); na],
+    };
+    out.push(time(
+        "squeeze LP: 5 contacts, 6 external wrenches, 20 joint references, effort limits (microlp)",
+        if quick { 2 } else { 200 },
+        || {
+            let _ = black_box(synhand_grasp::squeeze::squeeze(
+                &qs, &contacts, &gap, &problem,
+            ));
+        },
+    ));
+    Ok(out)
+}
+
 /// Runs every benchmark.
 pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     let calls = if quick { 200 } else { 100_000 };
@@ -390,6 +485,7 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     figures.extend(gplvm_figures(quick)?);
     figures.extend(emg_figures(quick)?);
     figures.extend(grasp_net_figures(registry, quick)?);
+    figures.extend(grasp_figures(registry, quick)?);
     figures.extend(runtime_figures(quick)?);
     let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
     figures.push(fk_jacobian_figure(

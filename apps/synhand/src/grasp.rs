@@ -626,7 +626,7 @@ pub const EXPERIMENT_HUMAN_MM: f64 = 5.9;
 /// centre of the smallest sphere enclosing them (HANDS.DVI's virtual object, whose centre §4.1
 /// tracks): a grasp of a cube by the fingertips (the first-order model sees the contact points
 /// and normals only).
-fn fingertip_contacts(
+pub fn fingertip_contacts(
     hand: &dyn HandKinematics,
     q: &[f64],
 ) -> Result<(Vec<Contact>, Point3<f64>), Error> {

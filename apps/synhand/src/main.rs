@@ -1187,7 +1187,13 @@ fn run(cli: Cli) -> Result<(), Error> {
                         .to_string(),
                 )
             })?;
-            let pb = synhand_program::play(&mut p, &segs, cfg.object.as_ref())?;
+            let grasping = synhand_program::Grasping::of(&cfg);
+            let pb = synhand_program::play_with_grasp(
+                &mut p,
+                &segs,
+                cfg.object.as_ref(),
+                Some(&grasping),
+            )?;
             if online {
                 if let Some(seg) = segs.iter().find(|s| s.until_contact) {
                     return Err(Error::io(
@@ -1249,6 +1255,30 @@ fn run(cli: Cli) -> Result<(), Error> {
                         c.touched.join(", ")
                     }
                 );
+                match &c.grasp {
+                    Some(Ok(g)) => {
+                        println!(
+                            "    grasp: {} contacts, force closure {}, ε {:.3}, σ_min(G) {:.3}",
+                            g.contacts,
+                            if g.force_closure { "yes" } else { "no" },
+                            g.epsilon_l1,
+                            g.sigma_min_g
+                        );
+                        if let Some(s) = &g.squeeze {
+                            if s.holds {
+                                println!("    squeeze through the {}: holds; normal forces {:.2}..{:.2} N, effort {}, friction margin {:.2}{}", g.squeeze_space, s.normal_force[0], s.normal_force[1], s.effort_ratio.map(|r| format!("{:.0}% of the limit", 100.0 * r)).unwrap_or_else(|| "unbounded".into()), s.friction_margin, if s.clamped > 0 { format!(" ({} actuators clamped at their limits)", s.clamped) } else { String::new() });
+                            } else {
+                                println!(
+                                    "    squeeze through the {}: none, {}",
+                                    g.squeeze_space,
+                                    s.reason.as_deref().unwrap_or("")
+                                );
+                            }
+                        }
+                    }
+                    Some(Err(e)) => println!("    grasp analysis: {e}"),
+                    None => {}
+                }
             }
             println!("  commands: {}", output.join("commands.csv").display());
             if drawn {

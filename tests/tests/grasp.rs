@@ -449,64 +449,109 @@ fn bad_contacts_are_clear_errors_naming_the_field() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn a_played_close_until_contact_includes_the_squeeze_where_the_grasp_holds() {
-    // The grasp net's reach closes the DEXMART-like hand on a 3.66 cm sphere in power; with a
-    // joint-space squeeze that grasp holds 0.2 kg (see the scenes), so a program that closes on
-    // it must end with the squeeze in its commands.
+/// Plays a close-until-contact of the DEXMART-like hand (through the grasp net's synergies,
+/// from the open hand towards the net's grasp and 30 % past it) on a held-out object, with the
+/// squeeze through the contact fingers' joints.
+fn play_on(label: &str) -> (synhand_program::Playback, Vec<f64>) {
     let reg = synhand::registry();
-    let dir = std::env::temp_dir().join(format!("synhand-squeeze-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let spec = synhand_grasp_net::objects::held_out_set()[0];
-    assert_eq!(spec.label(), "sphere-3.66cm-power");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../apps/synhand/configs");
+    let cfg = synhand_core::Config::load(dir.join("grasp-net.toml")).unwrap();
+    let hand = reg.build_hand(&cfg.source).unwrap();
     let m = synhand::grasp_net::load_model(None).unwrap();
-    let hand = reg
-        .build_hand(&synhand_core::Section::named(
-            synhand_core::SectionKind::Source,
-            "dexmart",
-        ))
+    let spec = synhand_grasp_net::objects::held_out_set()
+        .into_iter()
+        .find(|s| s.label() == label)
         .unwrap();
+    let alpha = m.predict(&spec);
     let g = synhand_grasp_net::generator::Generator::new(hand.as_ref())
         .unwrap()
-        .execute(&spec, &m.posture(&m.predict(&spec)))
+        .execute(&spec, &m.posture(&alpha))
         .unwrap();
-    // The executed grasp's contact posture, with the closing's pieces: the squeeze adds to it.
-    let moves = synhand_grasp::contact_actuators(
-        hand.as_ref(),
-        &g.posture,
-        &g.digits
-            .iter()
-            .map(|d| d.pieces.clone())
-            .collect::<Vec<_>>(),
-    )
-    .unwrap();
-    let (sj, nj) = synhand_grasp::joint_synergies(hand.as_ref(), &moves);
-    let a = synhand_grasp::analyze_closing(
-        hand.as_ref(),
-        &g.posture,
-        &g.object,
-        &g.digits
-            .iter()
-            .map(|d| d.pieces.clone())
-            .collect::<Vec<_>>(),
-        sj,
-        nj,
-        &GraspSettings::default(),
-        &ObjectProperties {
+    let lin = m.linear_synergies().unwrap();
+    let mut p =
+        synhand_core::Pipeline::from_config_with_source(&cfg, &reg, hand, Box::new(lin)).unwrap();
+    let to: Vec<f64> = (0..3)
+        .map(|k| m.open_alpha[k] + 1.3 * (alpha[k] - m.open_alpha[k]))
+        .collect();
+    let segs = vec![synhand_program::Segment {
+        step: 1,
+        kind: "close-until-contact",
+        label: "close".into(),
+        from: m.open_alpha.to_vec(),
+        to,
+        samples: 300,
+        interpolation: synhand_program::Interpolation::Linear,
+        until_contact: true,
+    }];
+    let grasping = synhand_program::Grasping {
+        settings: GraspSettings {
+            squeeze_through: synhand_core::grasp::SqueezeSpace::Joints,
+            ..Default::default()
+        },
+        properties: ObjectProperties {
             mass: Some(0.2),
             ..Default::default()
         },
-        &synhand_grasp::Options {
-            squeeze: true,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let sq = a.squeeze.unwrap();
-    assert!(sq.holds);
+    };
+    let pb =
+        synhand_program::play_with_grasp(&mut p, &segs, Some(&g.object), Some(&grasping)).unwrap();
+    (pb, g.posture)
+}
+
+#[test]
+fn a_played_close_until_contact_includes_the_squeeze_where_the_grasp_holds() {
+    let mut held = 0;
+    for label in [
+        "sphere-3.66cm-precision",
+        "sphere-6.98cm-precision",
+        "sphere-6.98cm-power",
+    ] {
+        let (pb, _) = play_on(label);
+        let c = &pb.contacts[0];
+        let summary = c.grasp.as_ref().unwrap().as_ref().unwrap();
+        let sq = summary.squeeze.as_ref().unwrap();
+        let last = pb.commands.last().unwrap();
+        if sq.holds {
+            held += 1;
+            // The commands end at the contact posture plus the squeeze on the held actuators,
+            // and they are longer than the closing by the squeeze's samples.
+            assert_eq!(
+                pb.commands.len(),
+                300 + 30,
+                "{label}: 0.3 s of squeeze at 100 Hz"
+            );
+            let moved = last
+                .iter()
+                .zip(&c.contact_posture)
+                .filter(|(a, b)| (*a - *b).abs() > 1e-6)
+                .count();
+            assert!(moved > 0, "{label}: the squeeze is in the commands");
+            assert_eq!(
+                sq.clamped, 0,
+                "{label}: the squeeze respects the joint limits"
+            );
+            // Each actuator moved by its squeeze (the held ones) or not at all.
+            for (k, (a, b)) in last.iter().zip(&c.contact_posture).enumerate() {
+                let d = a - b;
+                assert!(
+                    (d - sq.dq_r[k]).abs() < 1e-9 || d.abs() < 1e-12,
+                    "{label}: actuator {k} moved {d}, squeeze {}",
+                    sq.dq_r[k]
+                );
+            }
+            eprintln!("{label}: holds, effort {:?}", sq.effort_ratio);
+            assert!(sq.balance_residual < 1e-9);
+        } else {
+            assert_eq!(
+                pb.commands.len(),
+                300,
+                "{label}: no squeeze, no extra samples"
+            );
+            assert!(sq.reason.is_some());
+        }
+    }
     assert!(
-        sq.dq_r.iter().any(|d| d.abs() > 1e-4),
-        "the squeeze moves the contact joints"
+        held > 0,
+        "a held-out object's closing holds 0.2 kg with a joint squeeze"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -387,8 +387,9 @@ pub fn analyze(
             friction_margin: settings.friction_margin,
             min_normal_force: settings.min_normal_force,
             torsional_friction: settings.torsional_friction,
-            cone_edges: settings.cone_edges,
             efforts: out.stiffness.efforts.clone(),
+            posture: grasp.q.clone(),
+            limits: hand.actuators().iter().map(|a| a.limits).collect(),
         };
         out.squeeze = Some(squeeze::squeeze(&qs, &grasp.contacts, &gap, &problem)?);
     }

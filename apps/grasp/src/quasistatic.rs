@@ -174,12 +174,21 @@ impl QuasiStatic {
         pg.iter().zip(gw).map(|(a, b)| a + b).collect()
     }
 
-    /// The contact forces for a reference change, a wrench and the gaps: `E Δz_r + L_b b`.
+    /// The contact forces for a reference change, a wrench and the gaps: `E Δz_r + L_b b`, with
+    /// one step of iterative refinement of the object's balance (`λ ← λ − G_K (G λ + w)`, exact
+    /// since `G G_K = I`), so that rounding in the precomputed maps does not show in `G λ + w`.
     pub fn contact_forces(&self, dz_r: &[f64], w: &[f64], gap: &[f64]) -> Vec<f64> {
         let b = self.b(w, gap);
         let a = linalg::mul_vec(self.e.as_ref(), dz_r);
         let c = linalg::mul_vec(self.l_b.as_ref(), &b);
-        a.iter().zip(c).map(|(x, y)| x + y).collect()
+        let mut l: Vec<f64> = a.iter().zip(c).map(|(x, y)| x + y).collect();
+        let gl = linalg::mul_vec(self.g.as_ref(), &l);
+        let r: Vec<f64> = gl.iter().zip(w).map(|(a, b)| a + b).collect();
+        let fix = linalg::mul_vec(self.g_k.as_ref(), &r);
+        for (x, f) in l.iter_mut().zip(fix) {
+            *x -= f;
+        }
+        l
     }
 
     /// `∂Δλ/∂w` (n_l × 6) and the forces the gaps alone produce (`g` as given).

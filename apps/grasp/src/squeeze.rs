@@ -13,25 +13,29 @@
 //!
 //! - each contact presses with at least `min_normal_force`;
 //! - each contact force lies inside its friction cone shrunk by the margin, `‖f_t‖ ≤ (1 − m) μ f_n`
-//!   (the cone linearised into the inscribed pyramid of `cone_edges` faces, which lies inside the
-//!   true cone), and a soft finger's torsion within `(1 − m) γ f_n`;
+//!   (the exact circular cone, a second-order cone constraint), and a soft finger's torsion within
+//!   `(1 − m) γ f_n`;
 //! - each joint torque `τ = Jᵀ λ_k` within the actuator's effort limit times `t`,
 //!
-//! and `t`, the largest torque as a fraction of its limit, is smallest. That is the
+//! and the squeezed reference stays within the joint limits, and `t`, the largest torque as a
+//! fraction of its limit, is smallest (plus [`FORCE_WEIGHT`] times the mean normal force, so
+//! that of the least-effort squeezes one that presses no harder than it must is chosen). That is the
 //! "least-effort" choice of internal forces of Gabiccini et al. ("On the role of hand synergies
 //! in the optimal choice of grasping forces", Auton. Robots 31, 2011) posed with linearised cones
 //! as a linear programme (their §4 minimises a smooth cost of the distance from the cone
 //! boundaries by gradient flow; we minimise the worst normalised effort instead, which makes the
-//! effort limits a hard bound and the answer exact), solved by `microlp`'s simplex. With no
-//! effort limit known the LP minimises the sum of normal forces instead.
+//! effort limits a hard bound), a second-order cone programme solved by Clarabel's
+//! interior-point method. With no effort limit known it minimises the sum of normal forces
+//! instead.
 //!
-//! The grasp **holds** when the LP is feasible with `t ≤ 1`. When it is not, no squeeze that the
+//! The grasp **holds** when the programme is feasible with `t ≤ 1`. When it is not, no squeeze that the
 //! synergies can express holds the object on this hand: a device-independent verdict.
 
 use crate::contacts::Contact;
 use crate::matrices::{blocks, normal_force, tangential_force};
 use crate::quasistatic::QuasiStatic;
 use crate::{linalg, GraspError};
+use nalgebra::Vector3;
 use serde::Serialize;
 use synhand_core::grasp::ContactModel;
 
@@ -44,10 +48,17 @@ pub struct SqueezeProblem {
     pub friction_margin: f64,
     pub min_normal_force: f64,
     pub torsional_friction: f64,
-    pub cone_edges: usize,
     /// Per actuator, its effort limit (N·m or N), where known.
     pub efforts: Vec<Option<f64>>,
+    /// The contact posture and the actuators' limits: the squeezed reference `q + S Δz_r`
+    /// stays within them (empty: no bound).
+    pub posture: Vec<f64>,
+    pub limits: Vec<[f64; 2]>,
 }
+
+/// The weight of the mean normal force (per newton) beside the effort ratio in the objective:
+/// among the squeezes of least effort, one that presses no harder than it must.
+pub const FORCE_WEIGHT: f64 = 1e-3;
 
 /// The weight of a `mass` along ±x, ±y, ±z times `safety_factor`, as wrenches about the
 /// object's centre of mass (taken at the object centre).
@@ -72,7 +83,8 @@ pub struct ContactForce {
     pub normal: f64,
     /// N.
     pub tangential: f64,
-    /// `‖f_t‖ / (μ f_n)`: under 1 inside the cone; at most `1 − margin` in a squeeze.
+    /// `‖f_t‖ / (μ f_n)`: under 1 inside the cone; at most `1 − margin` in a squeeze (up to the
+    /// interior-point solver's tolerance, 1e-8 relative).
     pub friction_use: f64,
     /// The soft finger's torsional moment, N·m.
     pub torsion: Option<f64>,
@@ -107,6 +119,54 @@ pub struct Squeeze {
     pub cases: Vec<WrenchCase>,
 }
 
+/// Rows `A v + s = b` of the conic programme, `v = [Δz_r; t]`, in one cone after another.
+struct Conic {
+    cols: usize,
+    a: Vec<Vec<f64>>,
+    b: Vec<f64>,
+    cones: Vec<clarabel::solver::SupportedConeT<f64>>,
+}
+
+impl Conic {
+    /// `s = b − A v` must lie in `cone`. Rows are scaled to a largest coefficient of 1 (a
+    /// nonnegative cone's each on its own, a second-order cone's together, which keeps the
+    /// cone); entries below 1e-10 of that are rounding residue and dropped.
+    fn push(&mut self, rows: Vec<(Vec<f64>, f64)>, cone: clarabel::solver::SupportedConeT<f64>) {
+        let joint = matches!(cone, clarabel::solver::SupportedConeT::SecondOrderConeT(_));
+        let max_of = |a: &[f64]| a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let together = rows.iter().map(|(a, _)| max_of(a)).fold(0.0f64, f64::max);
+        for (mut a, mut b) in rows {
+            let big = if joint { together } else { max_of(&a) };
+            let scale = if big > 1e-10 { big } else { 1.0 };
+            for v in a.iter_mut() {
+                *v = if v.abs() > 1e-10 * big {
+                    *v / scale
+                } else {
+                    0.0
+                };
+            }
+            b /= scale;
+            self.a.push(a);
+            self.b.push(b);
+        }
+        self.cones.push(cone);
+    }
+
+    fn matrix(&self) -> clarabel::algebra::CscMatrix<f64> {
+        let (mut colptr, mut rowval, mut nzval) = (vec![0], vec![], vec![]);
+        for c in 0..self.cols {
+            for (r, row) in self.a.iter().enumerate() {
+                if row[c] != 0.0 {
+                    rowval.push(r);
+                    nzval.push(row[c]);
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        clarabel::algebra::CscMatrix::new(self.a.len(), self.cols, colptr, rowval, nzval)
+    }
+}
+
 /// Finds the squeeze (see the module docs).
 pub fn squeeze(
     qs: &QuasiStatic,
@@ -114,154 +174,142 @@ pub fn squeeze(
     gap: &[f64],
     p: &SqueezeProblem,
 ) -> Result<Squeeze, GraspError> {
-    use microlp::{ComparisonOp, OptimizationDirection, Problem};
+    use clarabel::solver::{
+        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
+    };
     let nz = qs.s.ncols();
     let nq = qs.j.ncols();
+    let n = nz + 1; // Δz_r, then t
     let e = qs.e.as_ref();
     let jt = qs.j.transpose();
-    // Jᵀ E: torque per unit Δz_r.
     let jte = jt * e;
     let lw = qs.wrench_map();
     let lg = qs.gap_forces(gap);
     let bounded = p.efforts.iter().any(|e| e.is_some());
-    let mut lp = Problem::new(OptimizationDirection::Minimize);
-    let x: Vec<_> = (0..nz)
-        .map(|_| lp.add_var(0.0, (f64::NEG_INFINITY, f64::INFINITY)))
-        .collect();
-    let t = lp.add_var(if bounded { 1.0 } else { 0.0 }, (0.0, f64::INFINITY));
-    let mu = (1.0 - p.friction_margin) * p.friction;
-    let face = (std::f64::consts::PI / p.cone_edges as f64).cos();
+    // The programme is posed a hair inside the constraints (1e-6 relative, 1e-6 N) so that the
+    // interior-point solution, accurate to its tolerances, satisfies the constraints as stated.
+    const INSIDE: f64 = 1.0 - 1e-6;
+    let mu = INSIDE * (1.0 - p.friction_margin) * p.friction;
+    let gamma = INSIDE * (1.0 - p.friction_margin) * p.torsional_friction;
+    let f_min = p.min_normal_force + 1e-6;
     let blk = blocks(contacts);
-    // Affine rows `a·x + c` of λ's components for one wrench.
-    let lambda0 = |w: &[f64; 6]| -> Vec<f64> {
-        let lw_w = linalg::mul_vec(lw.as_ref(), w);
-        lg.iter().zip(lw_w).map(|(a, b)| a + b).collect()
-    };
-    let row = |k: usize| -> Vec<f64> { (0..nz).map(|c| e[(k, c)]).collect() };
-    let comb = |coef: &[(usize, f64)]| -> Vec<f64> {
-        let mut a = vec![0.0; nz];
+    // A component combination `Σ s_k λ_k` as (coefficients on v, constant).
+    let comb = |coef: &[(usize, f64)], l0: &[f64]| -> (Vec<f64>, f64) {
+        let mut a = vec![0.0; n];
+        let mut c = 0.0;
         for &(k, s) in coef {
-            for (c, v) in a.iter_mut().enumerate() {
-                *v += s * e[(k, c)];
+            for (col, v) in a.iter_mut().take(nz).enumerate() {
+                *v += s * e[(k, col)];
+            }
+            c += s * l0[k];
+        }
+        (a, c)
+    };
+    let neg = |(a, c): (Vec<f64>, f64)| -> (Vec<f64>, f64) { (a.iter().map(|v| -v).collect(), c) };
+    let mut conic = Conic {
+        cols: n,
+        a: vec![],
+        b: vec![],
+        cones: vec![],
+    };
+    let mut objective = vec![0.0; n];
+    if bounded {
+        objective[nz] = 1.0;
+    }
+    // The mean normal force's weight (every case, every contact): the sole objective without
+    // effort limits.
+    let force_weight = if bounded {
+        FORCE_WEIGHT / (p.wrenches.len() * contacts.len()).max(1) as f64
+    } else {
+        1.0
+    };
+    // Joint limits on the squeezed reference: lo − q ≤ S Δz_r ≤ hi − q.
+    if !p.limits.is_empty() {
+        let mut rows = Vec::new();
+        for (a, lim) in p.limits.iter().enumerate().take(nq) {
+            let sa: Vec<f64> = (0..nz).map(|c| qs.s[(a, c)]).collect();
+            if sa.iter().all(|v| *v == 0.0) {
+                continue;
+            }
+            let q = p.posture[a];
+            let mut up = sa.clone();
+            up.push(0.0);
+            if lim[1].is_finite() {
+                rows.push((up.clone(), lim[1] - q));
+            }
+            if lim[0].is_finite() {
+                rows.push((up.iter().map(|v| -v).collect(), q - lim[0]));
             }
         }
-        a
-    };
-    let add = |lp: &mut Problem,
-               a: &[f64],
-               extra: Option<(microlp::Variable, f64)>,
-               op: ComparisonOp,
-               rhs: f64| {
-        // Entries that are rounding residue are dropped, and each row is scaled to a largest
-        // coefficient of 1 (the simplex wants coefficients within about 1e6 of each other).
-        let big = a
-            .iter()
-            .chain(extra.iter().map(|e| &e.1))
-            .fold(0.0f64, |m, v| m.max(v.abs()));
-        if big <= 1e-10 {
-            return;
+        let k = rows.len();
+        if k > 0 {
+            conic.push(rows, NonnegativeConeT(k));
         }
-        let mut expr: Vec<(microlp::Variable, f64)> = x
-            .iter()
-            .zip(a)
-            .filter(|(_, v)| v.abs() > 1e-9 * big)
-            .map(|(v, c)| (*v, *c / big))
-            .collect();
-        if let Some((v, c)) = extra {
-            expr.push((v, c / big));
-        }
-        lp.add_constraint(expr.as_slice(), op, rhs / big);
-    };
-    let mut normal_rows: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+    }
+    // t ≥ 0
+    let mut tr = vec![0.0; n];
+    tr[nz] = -1.0;
+    conic.push(vec![(tr, 0.0)], NonnegativeConeT(1));
     for w in &p.wrenches {
-        let l0 = lambda0(w);
-        let mut sum_n_a = vec![0.0; nz];
-        let mut sum_n_c = 0.0;
+        let lw_w = linalg::mul_vec(lw.as_ref(), w);
+        let l0: Vec<f64> = lg.iter().zip(lw_w).map(|(a, b)| a + b).collect();
+        let mut nonneg = Vec::new();
         for (c, r) in contacts.iter().zip(&blk) {
             let r0 = r.start;
             match c.model {
                 ContactModel::Frictionless => {
-                    // λ ≥ f_min
-                    add(
-                        &mut lp,
-                        &row(r0),
-                        None,
-                        ComparisonOp::Ge,
-                        p.min_normal_force - l0[r0],
-                    );
-                    for (s, v) in sum_n_a.iter_mut().zip(row(r0)) {
-                        *s += v;
+                    // s = λ − f_min ≥ 0
+                    let (a, k) = neg(comb(&[(r0, 1.0)], &l0));
+                    for (o, v) in objective.iter_mut().zip(&a).take(nz) {
+                        *o -= force_weight * v;
                     }
-                    sum_n_c += l0[r0];
+                    nonneg.push((a, k - f_min));
                 }
                 ContactModel::HardFinger | ContactModel::SoftFinger => {
-                    let n = c.normal;
+                    let nrm = c.normal;
                     let (t1, t2) = c.tangents();
-                    let fnc: Vec<(usize, f64)> = (0..3).map(|a| (r0 + a, n[a])).collect();
-                    let fn_a = comb(&fnc);
-                    let fn_c: f64 = (0..3).map(|a| n[a] * l0[r0 + a]).sum();
-                    add(
-                        &mut lp,
-                        &fn_a,
-                        None,
-                        ComparisonOp::Ge,
-                        p.min_normal_force - fn_c,
-                    );
-                    for (s, v) in sum_n_a.iter_mut().zip(&fn_a) {
-                        *s += v;
+                    let along = |d: Vector3<f64>| -> Vec<(usize, f64)> {
+                        (0..3).map(|a| (r0 + a, d[a])).collect()
+                    };
+                    let (an, kn) = neg(comb(&along(nrm), &l0));
+                    for (o, v) in objective.iter_mut().zip(&an).take(nz) {
+                        *o -= force_weight * v;
                     }
-                    sum_n_c += fn_c;
-                    for j in 0..p.cone_edges {
-                        let phi =
-                            2.0 * std::f64::consts::PI * (j as f64 + 0.5) / p.cone_edges as f64;
-                        let d = t1 * phi.cos() + t2 * phi.sin();
-                        // d·f − μ cos(π/m) n·f ≤ 0
-                        let k: Vec<(usize, f64)> =
-                            (0..3).map(|a| (r0 + a, d[a] - mu * face * n[a])).collect();
-                        let a = comb(&k);
-                        let cst: f64 = k.iter().map(|&(i, s)| s * l0[i]).sum();
-                        add(&mut lp, &a, None, ComparisonOp::Le, -cst);
-                    }
+                    nonneg.push((an.clone(), kn - f_min));
+                    // (μ' f_n, t₁·f, t₂·f) in the second-order cone.
+                    let cone = vec![
+                        (an.iter().map(|v| mu * v).collect(), mu * kn),
+                        neg(comb(&along(t1), &l0)),
+                        neg(comb(&along(t2), &l0)),
+                    ];
+                    conic.push(cone, SecondOrderConeT(3));
                     if c.model == ContactModel::SoftFinger {
-                        let g = (1.0 - p.friction_margin) * p.torsional_friction;
+                        // γ' f_n ∓ m_n ≥ 0
                         for sign in [1.0, -1.0] {
-                            // sign·m_n − γ n·f ≤ 0
-                            let mut k: Vec<(usize, f64)> =
-                                (0..3).map(|a| (r0 + a, -g * n[a])).collect();
-                            k.push((r0 + 3, sign));
-                            let a = comb(&k);
-                            let cst: f64 = k.iter().map(|&(i, s)| s * l0[i]).sum();
-                            add(&mut lp, &a, None, ComparisonOp::Le, -cst);
+                            let mut k = along(nrm * gamma);
+                            k.push((r0 + 3, -sign));
+                            nonneg.push(neg(comb(&k, &l0)));
                         }
                     }
                 }
             }
         }
-        normal_rows.push((sum_n_a, vec![sum_n_c]));
-        // Torques: |Jᵀ λ| ≤ t τ_max.
+        // Torques: t τ_max ∓ (Jᵀ λ) ≥ 0.
         let tau0 = linalg::mul_vec(jt, &l0);
         for (a, lim) in p.efforts.iter().enumerate().take(nq) {
             let Some(lim) = lim else { continue };
-            let ra: Vec<f64> = (0..nz).map(|c| jte[(a, c)]).collect();
-            if ra.iter().all(|v| v.abs() <= 1e-10) && tau0[a].abs() <= 1e-10 {
+            let r: Vec<f64> = (0..nz).map(|c| jte[(a, c)]).collect();
+            if r.iter().all(|v| v.abs() <= 1e-10) && tau0[a].abs() <= 1e-10 {
                 continue;
             }
-            add(&mut lp, &ra, Some((t, -lim)), ComparisonOp::Le, -tau0[a]);
-            add(&mut lp, &ra, Some((t, *lim)), ComparisonOp::Ge, -tau0[a]);
-        }
-    }
-    if !bounded {
-        // Minimise the sum of normal forces over the wrenches: one variable bounds it.
-        let s = lp.add_var(1.0, (f64::NEG_INFINITY, f64::INFINITY));
-        let mut total = vec![0.0; nz];
-        let mut cst = 0.0;
-        for (a, c) in &normal_rows {
-            for (tv, v) in total.iter_mut().zip(a) {
-                *tv += v;
+            for sign in [1.0, -1.0] {
+                let mut row: Vec<f64> = r.iter().map(|v| sign * v).collect();
+                row.push(-INSIDE * lim);
+                nonneg.push((row, -sign * tau0[a]));
             }
-            cst += c[0];
         }
-        add(&mut lp, &total, Some((s, -1.0)), ComparisonOp::Le, -cst);
+        let k = nonneg.len();
+        conic.push(nonneg, NonnegativeConeT(k));
     }
     let none = |reason: String| Squeeze {
         holds: false,
@@ -272,30 +320,48 @@ pub fn squeeze(
         friction_margin: 0.0,
         cases: vec![],
     };
-    let sol = match lp.solve() {
-        Ok(microlp::SolveOutcome::Solution(s)) => s,
-        Ok(_) => {
-            return Err(GraspError::Solver(
-                "the squeeze LP stopped before it found a solution".into(),
-            ))
-        }
-        Err(microlp::Error::Infeasible) => {
+    let pm = clarabel::algebra::CscMatrix::<f64>::zeros((n, n));
+    let a = conic.matrix();
+    let settings = DefaultSettings::<f64> {
+        verbose: false,
+        tol_gap_abs: 1e-10,
+        tol_gap_rel: 1e-10,
+        tol_feas: 1e-10,
+        max_iter: 400,
+        ..Default::default()
+    };
+    let mut solver = DefaultSolver::new(&pm, &objective, &a, &conic.b, &conic.cones, settings)
+        .map_err(|e| GraspError::Solver(format!("the squeeze programme: {e}")))?;
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
             return Ok(none(format!(
-                "no squeeze the synergies can command keeps every contact force inside its friction cone (μ = {}, margin {}) against all {} wrenches: this grasp cannot hold this object on this hand",
+                "no squeeze the synergies can command within the joint limits keeps every contact force inside its friction cone (μ = {}, margin {}) against all {} wrenches: this grasp cannot hold this object on this hand",
                 p.friction,
                 p.friction_margin,
                 p.wrenches.len()
             )))
         }
-        Err(e) => {
+        other => {
             return Ok(none(format!(
-                "the squeeze LP failed numerically ({e}): no verdict for this grasp"
+                "the squeeze programme ended {other:?}: no verdict for this grasp"
             )))
         }
-    };
-    let dz_r: Vec<f64> = x.iter().map(|v| sol[*v]).collect();
+    }
+    if std::env::var_os("SYNHAND_SQUEEZE_DEBUG").is_some() {
+        eprintln!(
+            "squeeze: {:?} in {} iterations, objective {}",
+            solver.solution.status, solver.solution.iterations, solver.solution.obj_val
+        );
+    }
+    let v = solver.solution.x.clone();
+    let x: Vec<usize> = (0..nz).collect();
+    let sol = |i: usize| v[i];
+    let t = nz;
+    let dz_r: Vec<f64> = x.iter().map(|&i| sol(i)).collect();
     let dq_r = linalg::mul_vec(qs.s.as_ref(), &dz_r);
-    let ratio = bounded.then(|| sol[t]);
+    let ratio = bounded.then(|| sol(t));
     let mut min_margin = f64::INFINITY;
     let mut cases = Vec::with_capacity(p.wrenches.len());
     for w in &p.wrenches {

@@ -431,11 +431,12 @@ fn grasp_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error>
         friction_margin: 0.2,
         min_normal_force: 0.05,
         torsional_friction: 0.005,
-        cone_edges: 8,
         efforts: vec![Some(1.0); na],
+        posture: q.clone(),
+        limits: hand.actuators().iter().map(|a| a.limits).collect(),
     };
     out.push(time(
-        "squeeze LP: 5 contacts, 6 external wrenches, 20 joint references, effort limits (microlp)",
+        "squeeze: 5 contacts, 6 external wrenches, 20 joint references, exact friction cones, effort limits (Clarabel SOCP)",
         if quick { 2 } else { 200 },
         || {
             let _ = black_box(synhand_grasp::squeeze::squeeze(
@@ -444,6 +445,22 @@ fn grasp_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error>
         },
     ));
     Ok(out)
+}
+
+/// Runs the grasp-analysis benchmarks alone.
+pub fn run_grasp(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
+    Ok(BenchReport {
+        machine: cpu_model(),
+        cores: std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
+        profile: if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        },
+        figures: grasp_figures(registry, quick)?,
+    })
 }
 
 /// Runs every benchmark.

@@ -565,7 +565,7 @@ fn print_scenes(rows: &[SceneRow], mass: f64, json_out: bool) {
             None if s.reason.as_deref().is_some_and(|r| r.contains("rank G")) => {
                 "no (object not restrained)".into()
             }
-            None => "no (friction cones)".into(),
+            None => "no (friction cones, joint limits)".into(),
         },
         None => "-".into(),
     };

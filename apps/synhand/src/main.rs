@@ -303,6 +303,9 @@ enum Command {
         /// Fewer iterations (a smoke run).
         #[arg(long)]
         quick: bool,
+        /// Only the grasp-analysis figures.
+        #[arg(long)]
+        grasp_only: bool,
         #[arg(long)]
         json: bool,
     },
@@ -1466,8 +1469,16 @@ fn run(cli: Cli) -> Result<(), Error> {
             view,
             json,
         })?,
-        Command::Bench { quick, json } => {
-            let r = bench::run(&reg, quick)?;
+        Command::Bench {
+            quick,
+            grasp_only,
+            json,
+        } => {
+            let r = if grasp_only {
+                bench::run_grasp(&reg, quick)?
+            } else {
+                bench::run(&reg, quick)?
+            };
             if json {
                 print_json(&r);
             } else {

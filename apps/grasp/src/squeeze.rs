@@ -167,8 +167,42 @@ impl Conic {
     }
 }
 
-/// Finds the squeeze (see the module docs).
+/// Finds the squeeze (see the module docs). Where none exists within the joint limits, the
+/// programme is solved again without them, so that the verdict can say which of the two stops
+/// the grasp.
 pub fn squeeze(
+    qs: &QuasiStatic,
+    contacts: &[Contact],
+    gap: &[f64],
+    p: &SqueezeProblem,
+) -> Result<Squeeze, GraspError> {
+    let s = solve(qs, contacts, gap, p)?;
+    if s.holds || s.effort_ratio.is_some() || p.limits.is_empty() {
+        return Ok(s);
+    }
+    let free = SqueezeProblem {
+        limits: vec![],
+        posture: vec![],
+        ..p.clone()
+    };
+    let unlimited = solve(qs, contacts, gap, &free)?;
+    if unlimited.holds || unlimited.effort_ratio.is_some() {
+        let mut s = s;
+        s.reason = Some(format!(
+            "every squeeze that keeps the contact forces inside their friction cones (μ = {}, margin {}) would command joints past their limits{}: this grasp cannot hold this object on this hand",
+            p.friction,
+            p.friction_margin,
+            match unlimited.effort_ratio {
+                Some(r) => format!(" (without the limits, {:.2}× the effort limit)", r),
+                None => String::new(),
+            }
+        ));
+        return Ok(s);
+    }
+    Ok(s)
+}
+
+fn solve(
     qs: &QuasiStatic,
     contacts: &[Contact],
     gap: &[f64],
@@ -337,7 +371,7 @@ pub fn squeeze(
         SolverStatus::Solved | SolverStatus::AlmostSolved => {}
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
             return Ok(none(format!(
-                "no squeeze the synergies can command within the joint limits keeps every contact force inside its friction cone (μ = {}, margin {}) against all {} wrenches: this grasp cannot hold this object on this hand",
+                "no squeeze the synergies can command keeps every contact force inside its friction cone (μ = {}, margin {}) against all {} wrenches: this grasp cannot hold this object on this hand",
                 p.friction,
                 p.friction_margin,
                 p.wrenches.len()

@@ -556,7 +556,7 @@ fn print_scenes(rows: &[SceneRow], mass: f64, json_out: bool) {
         Some(s) if s.holds => {
             let (lo, hi) = normal_range(s);
             format!(
-                "holds ({lo:.2}..{hi:.2} N, effort {:.0}%)",
+                "holds ({lo:.2}..{hi:.2} N, effort {:.1}%)",
                 100.0 * s.effort_ratio.unwrap_or(f64::NAN)
             )
         }
@@ -565,7 +565,14 @@ fn print_scenes(rows: &[SceneRow], mass: f64, json_out: bool) {
             None if s.reason.as_deref().is_some_and(|r| r.contains("rank G")) => {
                 "no (object not restrained)".into()
             }
-            None => "no (friction cones, joint limits)".into(),
+            None if s
+                .reason
+                .as_deref()
+                .is_some_and(|r| r.contains("past their limits")) =>
+            {
+                "no (joint limits)".into()
+            }
+            None => "no (friction cones)".into(),
         },
         None => "-".into(),
     };

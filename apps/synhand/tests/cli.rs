@@ -223,12 +223,54 @@ fn bench_quick_prints_its_figures() {
     let out = ok(&["bench", "--quick", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let figs = v["figures"].as_array().unwrap();
-    assert_eq!(figs.len(), 16);
+    assert_eq!(figs.len(), 20);
     assert!(figs.iter().all(|f| f["median_ns"].as_f64().unwrap() > 0.0));
+    assert!(figs
+        .iter()
+        .any(|f| f["name"].as_str().unwrap().starts_with("squeeze:")));
     assert!(figs.iter().any(|f| f["name"]
         .as_str()
         .unwrap()
         .starts_with("runtime: one node cycle")));
+}
+
+#[test]
+fn grasp_analyze_reports_quality_and_the_squeeze_verdict_and_draws_it() {
+    let dir = std::env::temp_dir().join(format!("synhand-cli-grasp-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("tripod.svg");
+    let out = ok(&[
+        "grasp",
+        "analyze",
+        "apps/synhand/configs/muscle-shadow-can-0.2kg.toml",
+        "--grasp",
+        "tripod",
+        "--json",
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["contacts"].as_array().unwrap().len() >= 2, "{out}");
+    assert!(v["quality"]["force_closure"].is_boolean());
+    assert_eq!(v["g"].as_array().unwrap().len(), 6);
+    let sq = &v["squeeze"];
+    assert!(sq["holds"].is_boolean());
+    assert!(sq["holds"].as_bool().unwrap() || sq["reason"].is_string());
+    let pic = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        pic.starts_with("<svg") && pic.contains("force closure"),
+        "{}",
+        &pic[..200.min(pic.len())]
+    );
+    // Without a grasp or contacts it says what it needs.
+    let o = synhand(&[
+        "grasp",
+        "analyze",
+        "apps/synhand/configs/muscle-shadow-can-0.2kg.toml",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--grasp NAME"));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -500,6 +500,9 @@ pub struct SqueezeSummary {
     pub dq_r: Vec<f64>,
     /// Actuators the commanded squeeze had to be clamped on (limits).
     pub clamped: usize,
+    /// Per external wrench: the predicted contact forces (normal, tangential, friction use),
+    /// the joint torques and the balance.
+    pub cases: Vec<squeeze::WrenchCase>,
 }
 
 impl Summary {
@@ -523,6 +526,7 @@ impl Summary {
                 balance_residual: res,
                 dq_r: s.dq_r.clone(),
                 clamped: 0,
+                cases: s.cases.clone(),
             }
         });
         Summary {

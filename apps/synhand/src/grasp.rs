@@ -372,7 +372,7 @@ pub fn figure(
         hand,
         &a.posture,
         format!(
-            "{}: {} contacts, force closure {}, ε = {:.3}",
+            "{}: {} contacts, closure {}, ε {:.3}",
             a.hand,
             a.contacts.len(),
             if a.quality.force_closure { "yes" } else { "no" },

@@ -134,6 +134,10 @@ enum Command {
         /// `azimuth,elevation` in degrees for the pictures.
         #[arg(long, default_value = "30,25", allow_hyphen_values = true)]
         view: String,
+        /// Print the playback's report (steps, contacts, each grasp's quality and squeeze) as
+        /// JSON.
+        #[arg(long)]
+        json: bool,
     },
     /// Regenerate the README's example pictures: the reach-to-grasp program on every example hand.
     Examples {
@@ -1142,6 +1146,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                         wait: 0.0,
                         output: out.clone(),
                         view: view.into(),
+                        json: false,
                     },
                 })?;
                 std::fs::create_dir_all(&output).map_err(|e| Error::io(&output, e))?;
@@ -1158,6 +1163,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             wait,
             output,
             view,
+            json,
         } => {
             let view = synhand_render::View::parse(&view).map_err(|e| Error::io("--view", e))?;
             let (prog, text) = synhand_program::Program::load(&program).map_err(|e| {
@@ -1244,6 +1250,37 @@ fn run(cli: Cli) -> Result<(), Error> {
                     synhand_render::contact_sheet(&frames, &view, frames.len().min(5)),
                 )
                 .map_err(|e| Error::io(&sheet, e))?;
+            }
+            if json {
+                let steps: Vec<_> = segs
+                    .iter()
+                    .zip(&pb.step_ends)
+                    .zip(&pb.target_errors)
+                    .map(|((s, end), err)| json!({"step": s.step, "kind": s.kind, "label": s.label, "last_sample": end, "target_error": err}))
+                    .collect();
+                print_json(&json!({
+                    "program": prog.name,
+                    "source_hand": p.source_hand().name(),
+                    "method": p.source().method(),
+                    "target_hand": p.target_hand().name(),
+                    "samples": pb.commands.len(),
+                    "dt": p.dt(),
+                    "clamped_samples": pb.clamped_steps,
+                    "steps": steps,
+                    "contacts": pb.contacts.iter().map(|c| json!({
+                        "step": c.step,
+                        "touched": c.touched,
+                        "stopped_at": c.stopped_at,
+                        "contact_pieces": c.contact_pieces,
+                        "grasp": match &c.grasp {
+                            Some(Ok(g)) => json!(g),
+                            Some(Err(e)) => json!({"error": e}),
+                            None => serde_json::Value::Null,
+                        },
+                    })).collect::<Vec<_>>(),
+                    "commands_csv": output.join("commands.csv"),
+                }));
+                return Ok(());
             }
             println!("`{}` on `{}` via {} -> `{}`: {} steps, {} samples ({:.2} s), {} samples clamped, largest end-of-step distance to target {:.2e}",
                 prog.name, p.source_hand().name(), p.source().method(), p.target_hand().name(), segs.len(), pb.commands.len(), pb.commands.len() as f64 * p.dt(), pb.clamped_steps,

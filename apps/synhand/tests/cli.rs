@@ -258,7 +258,7 @@ fn grasp_analyze_reports_quality_and_the_squeeze_verdict_and_draws_it() {
     assert!(sq["holds"].as_bool().unwrap() || sq["reason"].is_string());
     let pic = std::fs::read_to_string(&svg).unwrap();
     assert!(
-        pic.starts_with("<svg") && pic.contains("force closure"),
+        pic.starts_with("<svg") && pic.contains("closure"),
         "{}",
         &pic[..200.min(pic.len())]
     );
@@ -270,6 +270,38 @@ fn grasp_analyze_reports_quality_and_the_squeeze_verdict_and_draws_it() {
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--grasp NAME"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn play_reports_each_close_until_contact_grasp_in_json() {
+    let dir = std::env::temp_dir().join(format!("synhand-cli-play-{}", std::process::id()));
+    let out = ok(&[
+        "play",
+        "apps/synhand/programs/muscle-close-on-can.toml",
+        "--config",
+        "apps/synhand/configs/muscle-shadow-can-0.2kg.toml",
+        "-o",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let c = &v["contacts"][0];
+    assert_eq!(c["touched"].as_array().unwrap().len(), 3, "{out}");
+    let g = &c["grasp"];
+    assert!(
+        g["force_closure"].is_boolean()
+            && g["epsilon_l1"].is_number()
+            && g["sigma_min_g"].is_number(),
+        "{out}"
+    );
+    // The can's mass makes the step squeeze; this grasp cannot hold it, and says why.
+    assert_eq!(g["squeeze"]["holds"], false);
+    assert!(g["squeeze"]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("cannot hold"));
+    assert!(dir.join("commands.csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -472,6 +472,18 @@ impl KinematicTree {
         self.links.iter().position(|l| l.name == name)
     }
 
+    /// The tree joints from the root to link `li`, root first.
+    fn chain_to(&self, li: usize) -> Vec<usize> {
+        let mut chain = Vec::new();
+        let mut cur = li;
+        while let Some(pj) = self.links[cur].parent_joint {
+            chain.push(pj);
+            cur = self.link_index(&self.tree_joints[pj].parent).unwrap();
+        }
+        chain.reverse();
+        chain
+    }
+
     /// Replaces the reference points (configure time; allocates).
     pub fn set_reference_points(&mut self, specs: &[ReferencePointSpec]) -> Result<(), HandError> {
         let mut points = Vec::with_capacity(specs.len());
@@ -501,14 +513,7 @@ impl KinematicTree {
                     format!("two reference points are named `{name}`"),
                 ));
             }
-            // chain of tree joints from root to link
-            let mut chain = Vec::new();
-            let mut cur = li;
-            while let Some(pj) = self.links[cur].parent_joint {
-                chain.push(pj);
-                cur = self.link_index(&self.tree_joints[pj].parent).unwrap();
-            }
-            chain.reverse();
+            let chain = self.chain_to(li);
             let mut segments = Vec::new();
             let mut acc = Isometry3::identity();
             for &tj in &chain {
@@ -713,13 +718,7 @@ impl HandKinematics for KinematicTree {
                 format!("it has no link `{link}`; its links are {known:?}"),
             )
         })?;
-        let mut chain = Vec::new();
-        let mut cur = li;
-        while let Some(pj) = self.links[cur].parent_joint {
-            chain.push(pj);
-            cur = self.link_index(&self.tree_joints[pj].parent).unwrap();
-        }
-        chain.reverse();
+        let chain = self.chain_to(li);
         // Pass 1: the pose, with each movable joint's world axis and origin.
         let mut t = self.base;
         let mut axes: Vec<(Vector3<f64>, Vector3<f64>, JointKind, Coupling)> = Vec::new();

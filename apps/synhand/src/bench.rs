@@ -449,7 +449,12 @@ fn grasp_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error>
 
 /// Runs the grasp-analysis benchmarks alone.
 pub fn run_grasp(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
-    Ok(BenchReport {
+    Ok(report(grasp_figures(registry, quick)?))
+}
+
+/// The figures with the machine they were measured on.
+fn report(figures: Vec<Figure>) -> BenchReport {
+    BenchReport {
         machine: cpu_model(),
         cores: std::thread::available_parallelism()
             .map(|n| n.get())
@@ -459,8 +464,8 @@ pub fn run_grasp(registry: &Registry, quick: bool) -> Result<BenchReport, Error>
         } else {
             "release"
         },
-        figures: grasp_figures(registry, quick)?,
-    })
+        figures,
+    }
 }
 
 /// Runs every benchmark.
@@ -516,16 +521,5 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
         allegro.as_ref(),
         calls,
     )?);
-    Ok(BenchReport {
-        machine: cpu_model(),
-        cores: std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1),
-        profile: if cfg!(debug_assertions) {
-            "debug"
-        } else {
-            "release"
-        },
-        figures,
-    })
+    Ok(report(figures))
 }

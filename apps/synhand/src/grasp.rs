@@ -19,33 +19,7 @@ pub enum GraspCommand {
     /// and, with an object mass, the squeeze. The grasp is a close-until-contact of the config's
     /// target hand on its [object] towards a named grasp (--grasp), or contacts from a file
     /// (--contacts, at --posture or the target's initial posture).
-    Analyze {
-        config: PathBuf,
-        /// A grasp of the source's library to close towards (`open` first, then
-        /// close-until-contact).
-        #[arg(long, conflicts_with = "contacts")]
-        grasp: Option<String>,
-        /// Contacts as link, point and normal in the link frame (TOML or JSON).
-        #[arg(long)]
-        contacts: Option<PathBuf>,
-        /// With --contacts: the target's posture (comma-separated radians, actuator order).
-        #[arg(long, requires = "contacts")]
-        posture: Option<String>,
-        /// A synergy reference change to report the quasi-static response to (comma-separated).
-        #[arg(long)]
-        dz: Option<String>,
-        /// An external wrench on the object, fx,fy,fz,mx,my,mz (N, N·m).
-        #[arg(long)]
-        wrench: Option<String>,
-        /// Also ε of the L∞ grasp wrench space (a Minkowski sum; slower).
-        #[arg(long)]
-        linf: bool,
-        /// Draw the hand, the object, the contacts, normals and friction cones to this SVG.
-        #[arg(long)]
-        svg: Option<PathBuf>,
-        #[arg(long)]
-        json: bool,
-    },
+    Analyze(AnalyzeArgs),
     /// Which of the shipped grasps hold an object of --mass kg: the muscle model's five §IV
     /// scenes on Shadow and the grasp net's eight held-out objects on the DEXMART-like hand.
     Scenes {
@@ -87,27 +61,7 @@ fn values(arg: &str, what: &str, n: Option<usize>) -> Result<Vec<f64>, Error> {
 /// Runs one `synhand grasp` command.
 pub fn run(cmd: GraspCommand) -> Result<(), Error> {
     match cmd {
-        GraspCommand::Analyze {
-            config,
-            grasp,
-            contacts,
-            posture,
-            dz,
-            wrench,
-            linf,
-            svg,
-            json,
-        } => analyze(&AnalyzeArgs {
-            config,
-            grasp,
-            contacts,
-            posture,
-            dz,
-            wrench,
-            linf,
-            svg,
-            json,
-        }),
+        GraspCommand::Analyze(a) => analyze(&a),
         GraspCommand::Scenes { mass, json } => {
             let rows = scenes(mass)?;
             print_scenes(&rows, mass, json);
@@ -124,15 +78,32 @@ pub fn run(cmd: GraspCommand) -> Result<(), Error> {
 }
 
 /// What `synhand grasp analyze` is asked.
+#[derive(clap::Args, Debug)]
 pub struct AnalyzeArgs {
     pub config: PathBuf,
+    /// A grasp of the source's library to close towards (`open` first, then
+    /// close-until-contact).
+    #[arg(long, conflicts_with = "contacts")]
     pub grasp: Option<String>,
+    /// Contacts as link, point and normal in the link frame (TOML or JSON).
+    #[arg(long)]
     pub contacts: Option<PathBuf>,
+    /// With --contacts: the target's posture (comma-separated radians, actuator order).
+    #[arg(long, requires = "contacts")]
     pub posture: Option<String>,
+    /// A synergy reference change to report the quasi-static response to (comma-separated).
+    #[arg(long)]
     pub dz: Option<String>,
+    /// An external wrench on the object, fx,fy,fz,mx,my,mz (N, N·m).
+    #[arg(long)]
     pub wrench: Option<String>,
+    /// Also ε of the L∞ grasp wrench space (a Minkowski sum; slower).
+    #[arg(long)]
     pub linf: bool,
+    /// Draw the hand, the object, the contacts, normals and friction cones to this SVG.
+    #[arg(long)]
     pub svg: Option<PathBuf>,
+    #[arg(long)]
     pub json: bool,
 }
 
@@ -180,7 +151,11 @@ pub fn analysis(a: &AnalyzeArgs) -> Result<(Analysis, String), Error> {
             synhand_grasp::pipeline_synergies(&pipe, &moves, cfg.grasp.squeeze_through)
                 .map_err(|e| err("synergies", e))?;
         if let Some(d) = &a.dz {
-            options.dz_r = Some(values(d, "--dz", Some(s.ncols()))?);
+            options.dz_r = Some(values(
+                d,
+                &format!("--dz (one per {space} coordinate: {names:?})"),
+                Some(s.ncols()),
+            )?);
         }
         let g = Grasp {
             hand: target.as_ref(),
@@ -239,7 +214,11 @@ pub fn analysis(a: &AnalyzeArgs) -> Result<(Analysis, String), Error> {
             synhand_grasp::pipeline_synergies(&pipe, &moves, cfg.grasp.squeeze_through)
                 .map_err(|e| err("synergies", e))?;
         if let Some(d) = &a.dz {
-            options.dz_r = Some(values(d, "--dz", Some(s.ncols()))?);
+            options.dz_r = Some(values(
+                d,
+                &format!("--dz (one per {space} coordinate: {names:?})"),
+                Some(s.ncols()),
+            )?);
         }
         let an = synhand_grasp::analyze_closing(
             hand,

@@ -358,9 +358,6 @@ fn solve(
     let a = conic.matrix();
     let settings = DefaultSettings::<f64> {
         verbose: false,
-        tol_gap_abs: 1e-10,
-        tol_gap_rel: 1e-10,
-        tol_feas: 1e-10,
         max_iter: 400,
         ..Default::default()
     };
@@ -382,12 +379,6 @@ fn solve(
                 "the squeeze programme ended {other:?}: no verdict for this grasp"
             )))
         }
-    }
-    if std::env::var_os("SYNHAND_SQUEEZE_DEBUG").is_some() {
-        eprintln!(
-            "squeeze: {:?} in {} iterations, objective {}",
-            solver.solution.status, solver.solution.iterations, solver.solution.obj_val
-        );
     }
     let v = solver.solution.x.clone();
     let x: Vec<usize> = (0..nz).collect();

@@ -428,6 +428,32 @@ fn solve(
             balance_residual: residual,
         });
     }
+    // The solution is checked against the constraints as stated (the solver's own accuracy
+    // is 1e-8 relative, and "almost solved" answers are less accurate still).
+    let mut violated = None;
+    for c in &cases {
+        for f in &c.contacts {
+            if f.normal < p.min_normal_force - 1e-9
+                || f.friction_use > 1.0 - p.friction_margin + 1e-9
+            {
+                violated = Some(format!("contact on `{}`", f.link));
+            }
+        }
+        if let Some(r) = ratio {
+            for (t, e) in c.torques.iter().zip(&p.efforts) {
+                if let Some(e) = e {
+                    if t.abs() > r.max(0.0) * e * (1.0 + 1e-9) + 1e-12 {
+                        violated = Some("a joint torque".into());
+                    }
+                }
+            }
+        }
+    }
+    if let Some(v) = violated {
+        return Ok(none(format!(
+            "the squeeze programme's answer misses its constraints at {v} (solver accuracy): no verdict for this grasp"
+        )));
+    }
     let holds = ratio.is_none_or(|r| r <= 1.0 + 1e-9);
     Ok(Squeeze {
         holds,

@@ -351,18 +351,23 @@ fn grasp_net_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Er
     Ok(out)
 }
 
-/// Grasp analysis on the paradigmatic hand holding a cube at its five fingertips (hard
-/// fingers, 8-edge cones, its 20 joints as references, 1 N·m effort limits).
+/// Grasp analysis on the paradigmatic hand at the Santello mean holding a cube at its five
+/// fingertips (the §4.1 grasp; hard fingers, 8-edge cones, its 20 joints as references, 1 N·m
+/// effort limits).
 fn grasp_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error> {
     use synhand_core::grasp::{GraspSettings, ObjectProperties, PerActuator};
     let e = |m: synhand_grasp::GraspError| Error::io("synhand bench (grasp)", m.to_string());
-    let hand = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
+    // The paradigmatic hand at the Santello mean (the §4.1 grasp).
+    let c = Config::parse(
+        VS_DLR,
+        "apps/synhand/configs/mapping/dlr-hit2-virtual-sphere.toml",
+    )?;
+    let mut pipe = Pipeline::from_config(&c, registry)?;
+    let mut cmd = vec![0.0; pipe.target_hand().n_actuators()];
+    pipe.step(&vec![0.0; pipe.source().input_dim()], &mut cmd)?;
+    let hand = pipe.source_hand().clone();
     let na = hand.n_actuators();
-    let q: Vec<f64> = hand
-        .actuators()
-        .iter()
-        .map(|a| (0.5 * (a.limits[0] + a.limits[1])).clamp(-0.5, 0.5))
-        .collect();
+    let q = pipe.source_posture().to_vec();
     let (contacts, centre) = crate::grasp::fingertip_contacts(hand.as_ref(), &q)?;
     let settings = GraspSettings {
         effort: Some(PerActuator::All(1.0)),

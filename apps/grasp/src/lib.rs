@@ -419,13 +419,7 @@ pub fn pipeline_synergies(
         let mut s = Mat::zeros(na, nz);
         src.synergy_matrix(pipe.synergy_coordinates(), s.as_mut())
             .map_err(|e| GraspError::Solver(format!("the synergy matrix: {e}")))?;
-        for (r, m) in moves.iter().enumerate() {
-            if !m {
-                for c in 0..nz {
-                    s[(r, c)] = 0.0;
-                }
-            }
-        }
+        let s = masked(s, moves);
         let names = if src.input_dim() == nz
             && matches!(
                 src.input_kind(),

@@ -39,8 +39,10 @@
 //! The object is the config's `[object]` (in the target hand's base frame): a program stays
 //! free of any hand's geometry. Contact is checked on the target hand, the one commanded; a
 //! finger that touches keeps its actuators where they were for the rest of the program, while the
-//! others go on ([`synhand_core::contact::ContactHold`]). A method that cannot express a step is an
-//! error naming the step and the field.
+//! others go on ([`synhand_core::contact::ContactHold`]). Played with [`play_with_grasp`], the
+//! grasp a closing ends with is judged by mechanics (`synhand-grasp`) and, where `[object]` has
+//! a mass, squeezed so that it holds, or reported as one that cannot. A method that cannot
+//! express a step is an error naming the step and the field.
 //!
 //! **Grasp libraries** map grasp names to a method's inputs. For a synergy-coordinate source,
 //! per hand: each posture of a posture table recorded on the source hand is encoded by the

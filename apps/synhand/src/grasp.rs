@@ -147,16 +147,7 @@ pub fn analysis(a: &AnalyzeArgs) -> Result<(Analysis, String), Error> {
         let moves: Vec<bool> = (0..na)
             .map(|c| (0..j.nrows()).any(|r| j[(r, c)] != 0.0))
             .collect();
-        let (s, names, space) =
-            synhand_grasp::pipeline_synergies(&pipe, &moves, cfg.grasp.squeeze_through)
-                .map_err(|e| err("synergies", e))?;
-        if let Some(d) = &a.dz {
-            options.dz_r = Some(values(
-                d,
-                &format!("--dz (one per {space} coordinate: {names:?})"),
-                Some(s.ncols()),
-            )?);
-        }
+        let (s, names, space) = squeeze_synergies(&pipe, &moves, &cfg, a, &mut options)?;
         let g = Grasp {
             hand: target.as_ref(),
             q,
@@ -210,16 +201,7 @@ pub fn analysis(a: &AnalyzeArgs) -> Result<(Analysis, String), Error> {
         let hand = target.as_ref();
         let moves = synhand_grasp::contact_actuators(hand, &c.contact_posture, &c.contact_pieces)
             .map_err(|e| err("grasp", e))?;
-        let (s, names, space) =
-            synhand_grasp::pipeline_synergies(&pipe, &moves, cfg.grasp.squeeze_through)
-                .map_err(|e| err("synergies", e))?;
-        if let Some(d) = &a.dz {
-            options.dz_r = Some(values(
-                d,
-                &format!("--dz (one per {space} coordinate: {names:?})"),
-                Some(s.ncols()),
-            )?);
-        }
+        let (s, names, space) = squeeze_synergies(&pipe, &moves, &cfg, a, &mut options)?;
         let an = synhand_grasp::analyze_closing(
             hand,
             &c.contact_posture,
@@ -244,6 +226,28 @@ pub fn analysis(a: &AnalyzeArgs) -> Result<(Analysis, String), Error> {
         crate::io::write_atomic(path, fig.as_bytes())?;
     }
     Ok((analysis, space.to_string()))
+}
+
+/// The synergy matrix the squeeze goes through ([`synhand_grasp::pipeline_synergies`]), and
+/// `--dz` read against its columns.
+fn squeeze_synergies(
+    pipe: &Pipeline,
+    moves: &[bool],
+    cfg: &Config,
+    a: &AnalyzeArgs,
+    options: &mut Options,
+) -> Result<(Mat<f64>, Vec<String>, &'static str), Error> {
+    let (s, names, space) =
+        synhand_grasp::pipeline_synergies(pipe, moves, cfg.grasp.squeeze_through)
+            .map_err(|e| err("synergies", e))?;
+    if let Some(d) = &a.dz {
+        options.dz_r = Some(values(
+            d,
+            &format!("--dz (one per {space} coordinate: {names:?})"),
+            Some(s.ncols()),
+        )?);
+    }
+    Ok((s, names, space))
 }
 
 fn analyze(a: &AnalyzeArgs) -> Result<(), Error> {

@@ -272,10 +272,18 @@ pub fn analyze(
     };
     let wrenches = quality::primitive_wrenches(&grasp.contacts, &grasp.centre, &cones);
     let epsilon_l1 = quality::epsilon_l1(&wrenches)?;
-    let epsilon_linf = if options.linf {
-        quality::epsilon_linf(&wrenches)?
-    } else {
+    // The origin lies strictly inside the L∞ space exactly when it does inside the L1 space
+    // (both are force closure: the primitive wrenches positively span ℝ⁶), so without force
+    // closure ε_L∞ is 0 too and its (costly) Minkowski sum is not built.
+    let epsilon_linf = if !options.linf {
         None
+    } else if epsilon_l1.value <= 1e-9 {
+        Some(quality::Epsilon {
+            value: 0.0,
+            ..epsilon_l1.clone()
+        })
+    } else {
+        quality::epsilon_linf(&wrenches)?
     };
     let (smin, smax) = quality::grasp_matrix_singular_values(g.as_ref());
     let quality = Quality {

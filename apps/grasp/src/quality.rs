@@ -105,6 +105,11 @@ pub struct Epsilon {
 }
 
 /// Ferrari–Canny ε of the convex hull of `points` about the origin (see the module docs).
+///
+/// Qhull runs with its exact merging first; on nearly degenerate input (the wrenches of one
+/// contact lie in a 3-D subspace, and Minkowski sums multiply such coincidences) it may stop
+/// with a precision error, and then it runs again on joggled input (`QJ`: each coordinate moved
+/// by about 1e-11 of the input's width), whose facets are exact for a perturbation of that size.
 pub fn epsilon_of_hull(points: &[Wrench]) -> Result<Epsilon, GraspError> {
     let n = points.len();
     let dim = affine_dimension(points);
@@ -116,22 +121,55 @@ pub fn epsilon_of_hull(points: &[Wrench]) -> Result<Epsilon, GraspError> {
             points: n,
         });
     }
-    let qh = qhull::Qh::builder()
-        .compute(true)
-        .build_from_iter(points.iter().copied())
-        .map_err(|e| GraspError::Solver(format!("Qhull failed on {n} wrenches: {e:?}")))?;
-    let mut eps = f64::INFINITY;
-    let mut facets = 0;
-    for f in qh.facets() {
-        facets += 1;
-        eps = eps.min(-f.offset());
-    }
+    let (eps, facets) = with_hull(points, |qh| {
+        let mut eps = f64::INFINITY;
+        let mut facets = 0;
+        for f in qh.facets() {
+            facets += 1;
+            eps = eps.min(-f.offset());
+        }
+        (eps, facets)
+    })?;
     Ok(Epsilon {
         value: eps.max(0.0),
         dimension: 6,
         facets,
         points: n,
     })
+}
+
+/// Runs Qhull on `points` (exact merging, then joggled input if that fails) and reads the hull.
+fn with_hull<T>(points: &[Wrench], read: impl Fn(&qhull::Qh) -> T) -> Result<T, GraspError> {
+    let exact = qhull::Qh::builder()
+        .compute(true)
+        .build_from_iter(points.iter().copied());
+    if let Ok(qh) = exact {
+        return Ok(read(&qh));
+    }
+    let joggled = qhull::Qh::builder()
+        .compute(true)
+        .qhull_args(&["QJ"])
+        .map_err(|e| GraspError::Solver(format!("Qhull options: {e:?}")))?
+        .build_from_iter(points.iter().copied());
+    match joggled {
+        Ok(qh) => Ok(read(&qh)),
+        Err(e) => {
+            let first = e
+                .error_message
+                .as_deref()
+                .and_then(|m| {
+                    m.lines()
+                        .find(|l| l.starts_with("QH6"))
+                        .or(m.lines().next())
+                })
+                .unwrap_or("no message")
+                .to_string();
+            Err(GraspError::Solver(format!(
+                "Qhull failed on {} wrenches, exact and joggled: {first}",
+                points.len()
+            )))
+        }
+    }
 }
 
 /// The affine dimension of a point set (the rank of the points less their centroid).
@@ -190,20 +228,17 @@ fn hull_vertices(points: Vec<Wrench>) -> Result<Vec<Wrench>, GraspError> {
     if points.len() <= 7 || affine_dimension(&points) < 6 {
         return Ok(points);
     }
-    let qh = qhull::Qh::builder()
-        .compute(true)
-        .build_from_iter(points.iter().copied())
-        .map_err(|e| {
-            GraspError::Solver(format!("Qhull failed on {} wrenches: {e:?}", points.len()))
-        })?;
-    let mut out = Vec::new();
-    for v in qh.vertices() {
-        if let Some(p) = v.point() {
-            let mut w = [0.0; 6];
-            w.copy_from_slice(&p[..6]);
-            out.push(w);
+    let out = with_hull(&points, |qh| {
+        let mut out = Vec::new();
+        for v in qh.vertices() {
+            if let Some(p) = v.point() {
+                let mut w = [0.0; 6];
+                w.copy_from_slice(&p[..6]);
+                out.push(w);
+            }
         }
-    }
+        out
+    })?;
     Ok(out)
 }
 

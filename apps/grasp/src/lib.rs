@@ -341,33 +341,19 @@ pub fn analyze(
         Err(e @ GraspError::Unrestrained(_)) => {
             out.quasistatic_error = Some(e.to_string());
             if options.squeeze {
-                out.squeeze = Some(Squeeze {
-                    holds: false,
-                    reason: Some(format!("{e}: this grasp cannot hold an object")),
-                    dz_r: vec![],
-                    dq_r: vec![],
-                    effort_ratio: None,
-                    friction_margin: 0.0,
-                    cases: vec![],
-                });
+                out.squeeze = Some(Squeeze::refused(format!(
+                    "{e}: this grasp cannot hold an object"
+                )));
             }
             return Ok(out);
         }
         Err(e) => return Err(e),
     };
     out.ranks.controllable_internal_forces = Some(qs.controllable_internal_forces().ncols());
-    let zero_gap = vec![0.0; nl];
-    let mut e = vec![0.0; nz];
-    for k in 0..nz {
-        e[k] = 1.0;
-        out.synergy_energy
-            .push(qs.solve(&e, &[0.0; 6], &zero_gap).contact_energy);
-        e[k] = 0.0;
+    for r in qs.unit_responses() {
+        out.synergy_energy.push(r.contact_energy);
+        out.object_motion.push(std::array::from_fn(|i| r.du[i]));
     }
-    let um = qs.object_motion_map();
-    out.object_motion = (0..nz)
-        .map(|k| std::array::from_fn(|i| um[(i, k)]))
-        .collect();
     if options.dz_r.is_some() || options.wrench.is_some() {
         let dz = options.dz_r.clone().unwrap_or_else(|| vec![0.0; nz]);
         if dz.len() != nz || dz.iter().any(|v| !v.is_finite()) {
@@ -510,21 +496,16 @@ pub struct SqueezeSummary {
 impl Summary {
     pub fn of(a: &Analysis, space: &str) -> Self {
         let squeeze = a.squeeze.as_ref().map(|s| {
-            let mut nf = [f64::INFINITY, f64::NEG_INFINITY];
-            let mut res = 0.0f64;
-            for c in &s.cases {
-                res = res.max(c.balance_residual);
-                for f in &c.contacts {
-                    nf[0] = nf[0].min(f.normal);
-                    nf[1] = nf[1].max(f.normal);
-                }
-            }
+            let res = s
+                .cases
+                .iter()
+                .fold(0.0f64, |m, c| m.max(c.balance_residual));
             SqueezeSummary {
                 holds: s.holds,
                 reason: s.reason.clone(),
                 effort_ratio: s.effort_ratio,
                 friction_margin: s.friction_margin,
-                normal_force: if s.cases.is_empty() { [0.0; 2] } else { nf },
+                normal_force: s.normal_force_range(),
                 balance_residual: res,
                 dq_r: s.dq_r.clone(),
                 clamped: 0,

@@ -370,6 +370,16 @@ mod textbook {
         }
     }
 
+    /// Three hard fingers at 120° about the z axis, at height `z` on the unit direction.
+    fn ring(z: f64) -> Vec<Contact> {
+        (0..3)
+            .map(|k| {
+                let a = 2.0 * PI * k as f64 / 3.0;
+                on_sphere(Vector3::new(a.cos(), a.sin(), z), ContactModel::HardFinger)
+            })
+            .collect()
+    }
+
     fn cones() -> ConeSettings {
         ConeSettings {
             friction: 0.5,
@@ -403,15 +413,7 @@ mod textbook {
 
     #[test]
     fn three_frictional_contacts_at_120_degrees_are_force_closure() {
-        let c: Vec<Contact> = (0..3)
-            .map(|k| {
-                let a = 2.0 * PI * k as f64 / 3.0;
-                on_sphere(
-                    Vector3::new(a.cos(), a.sin(), 0.0),
-                    ContactModel::HardFinger,
-                )
-            })
-            .collect();
+        let c = ring(0.0);
         assert!(eps(&c) > 1e-3, "{}", eps(&c));
         // Two of them are not.
         assert_eq!(eps(&c[..2]), 0.0);
@@ -474,15 +476,7 @@ mod textbook {
 
     #[test]
     fn linf_epsilon_is_at_least_l1_epsilon() {
-        let c: Vec<Contact> = (0..3)
-            .map(|k| {
-                let a = 2.0 * PI * k as f64 / 3.0;
-                on_sphere(
-                    Vector3::new(a.cos(), a.sin(), 0.2),
-                    ContactModel::HardFinger,
-                )
-            })
-            .collect();
+        let c = ring(0.2);
         let w = primitive_wrenches(&c, &Point3::origin(), &cones());
         let l1 = epsilon_l1(&w).unwrap().value;
         let linf = epsilon_linf(&w).unwrap().unwrap().value;

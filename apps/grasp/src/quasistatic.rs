@@ -64,6 +64,8 @@ pub struct QuasiStatic {
     pub e: Mat<f64>,
     /// `∂Δλ/∂b`.
     l_b: Mat<f64>,
+    /// `K_c⁻¹`, for the contact energy and the object stiffness.
+    kc_inv: Mat<f64>,
 }
 
 /// The response to one input.
@@ -109,6 +111,11 @@ impl QuasiStatic {
             )));
         }
         let kc = stiffness.contact.as_ref();
+        let kc_inv = linalg::spd_inverse(kc).ok_or_else(|| {
+            GraspError::Solver(
+                "the contact stiffness K_c is not symmetric positive definite".into(),
+            )
+        })?;
         let gk = g * kc;
         let gkgt = &gk * g.transpose();
         let a = linalg::spd_inverse(gkgt.as_ref()).ok_or_else(|| {
@@ -164,6 +171,7 @@ impl QuasiStatic {
             n_z,
             e,
             l_b,
+            kc_inv,
         })
     }
 
@@ -254,17 +262,11 @@ impl QuasiStatic {
 
     /// `½ λᵀ K_c⁻¹ λ` (HANDS.DVI Eq. 19).
     pub fn contact_energy(&self, lambda: &[f64]) -> f64 {
-        let kc = self.stiffness.contact.as_ref();
-        match linalg::spd_inverse(kc) {
-            Some(c) => {
-                0.5 * linalg::mul_vec(c.as_ref(), lambda)
-                    .iter()
-                    .zip(lambda)
-                    .map(|(a, b)| a * b)
-                    .sum::<f64>()
-            }
-            None => f64::NAN,
-        }
+        0.5 * linalg::mul_vec(self.kc_inv.as_ref(), lambda)
+            .iter()
+            .zip(lambda)
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
     }
 
     /// An orthonormal basis of the controllable internal forces (the range of `E`).
@@ -289,28 +291,30 @@ impl QuasiStatic {
             let ckz = Mat::from_fn(nz, nz, |r, c| if r == c { 1.0 / kz[r] } else { 0.0 });
             cq = &cq + &self.s * ckz * self.s.transpose();
         }
-        let ckc = linalg::spd_inverse(self.stiffness.contact.as_ref())?;
-        let c = ckc + &self.j * cq * self.j.transpose();
+        let c = &self.kc_inv + &self.j * cq * self.j.transpose();
         let keq = linalg::spd_inverse(c.as_ref())?;
         Some(&self.g * keq * self.g.transpose())
     }
 
+    /// The response to a unit reference change of each synergy in turn (no wrench, no gaps).
+    pub fn unit_responses(&self) -> Vec<Response> {
+        let nz = self.s.ncols();
+        let gap = vec![0.0; self.g.ncols()];
+        let mut e = vec![0.0; nz];
+        (0..nz)
+            .map(|k| {
+                e[k] = 1.0;
+                let r = self.solve(&e, &[0.0; 6], &gap);
+                e[k] = 0.0;
+                r
+            })
+            .collect()
+    }
+
     /// `∂Δu/∂Δz_r` (6 × n_z): the object motion per unit of synergy reference.
     pub fn object_motion_map(&self) -> Mat<f64> {
-        let nz = self.s.ncols();
-        let zeros_w = [0.0; 6];
-        let gap = vec![0.0; self.g.ncols()];
-        let mut out = Mat::zeros(6, nz);
-        let mut e = vec![0.0; nz];
-        for k in 0..nz {
-            e[k] = 1.0;
-            let r = self.solve(&e, &zeros_w, &gap);
-            for i in 0..6 {
-                out[(i, k)] = r.du[i];
-            }
-            e[k] = 0.0;
-        }
-        out
+        let r = self.unit_responses();
+        Mat::from_fn(6, r.len(), |i, k| r[k].du[i])
     }
 }
 

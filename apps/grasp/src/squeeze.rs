@@ -167,6 +167,38 @@ impl Conic {
     }
 }
 
+impl Squeeze {
+    /// The smallest and largest normal force over contacts and wrenches, N (`[0, 0]` without
+    /// cases).
+    pub fn normal_force_range(&self) -> [f64; 2] {
+        let mut nf = [f64::INFINITY, f64::NEG_INFINITY];
+        for c in &self.cases {
+            for f in &c.contacts {
+                nf[0] = nf[0].min(f.normal);
+                nf[1] = nf[1].max(f.normal);
+            }
+        }
+        if self.cases.is_empty() {
+            [0.0; 2]
+        } else {
+            nf
+        }
+    }
+
+    /// No squeeze, and why.
+    pub fn refused(reason: String) -> Self {
+        Squeeze {
+            holds: false,
+            reason: Some(reason),
+            dz_r: vec![],
+            dq_r: vec![],
+            effort_ratio: None,
+            friction_margin: 0.0,
+            cases: vec![],
+        }
+    }
+}
+
 /// Finds the squeeze (see the module docs). Where none exists within the joint limits, the
 /// programme is solved again without them, so that the verdict can say which of the two stops
 /// the grasp.
@@ -345,15 +377,7 @@ fn solve(
         let k = nonneg.len();
         conic.push(nonneg, NonnegativeConeT(k));
     }
-    let none = |reason: String| Squeeze {
-        holds: false,
-        reason: Some(reason),
-        dz_r: vec![],
-        dq_r: vec![],
-        effort_ratio: None,
-        friction_margin: 0.0,
-        cases: vec![],
-    };
+    let none = Squeeze::refused;
     let pm = clarabel::algebra::CscMatrix::<f64>::zeros((n, n));
     let a = conic.matrix();
     let settings = DefaultSettings::<f64> {

@@ -309,7 +309,7 @@ fn analyze(a: &AnalyzeArgs) -> Result<(), Error> {
     }
     if let Some(s) = &an.squeeze {
         if s.holds {
-            let (lo, hi) = normal_range(s);
+            let [lo, hi] = s.normal_force_range();
             println!(
                 "  squeeze: holds {} wrenches; normal forces {lo:.2}..{hi:.2} N, friction margin left {:.2}, effort {}",
                 s.cases.len(),
@@ -329,18 +329,6 @@ fn analyze(a: &AnalyzeArgs) -> Result<(), Error> {
         println!("  picture: {}", p.display());
     }
     Ok(())
-}
-
-fn normal_range(s: &synhand_grasp::Squeeze) -> (f64, f64) {
-    let mut lo = f64::INFINITY;
-    let mut hi = f64::NEG_INFINITY;
-    for c in &s.cases {
-        for f in &c.contacts {
-            lo = lo.min(f.normal);
-            hi = hi.max(f.normal);
-        }
-    }
-    (lo, hi)
 }
 
 /// The hand at the contact posture with the object, the contact points, their normals and
@@ -413,9 +401,9 @@ pub fn scenes(mass: f64) -> Result<Vec<SceneRow>, Error> {
     // The muscle model's scenes: S = ∂q/∂(grasp parameters) at the request's parameters.
     let (model, tree) = crate::muscle::shadow_model()?;
     use synhand_core::SynergySource;
+    let palm = synhand_muscle::scene::PalmFrame::of(&tree).map_err(|e| err("shadow", e))?;
     for s in synhand_muscle::scene::scenes() {
         let r = s.run(&model, &tree).map_err(|e| err(s.id, e))?;
-        let palm = synhand_muscle::scene::PalmFrame::of(&tree).map_err(|e| err("shadow", e))?;
         let object = s.object(&palm);
         let params = s.request.resolve().map_err(|e| err(s.id, e))?.parameters;
         let mut sm = Mat::zeros(tree.n_actuators(), 5);
@@ -457,7 +445,6 @@ pub fn scenes(mass: f64) -> Result<Vec<SceneRow>, Error> {
             .map_err(|e| err(&spec.label(), e))?;
         let pieces: Vec<Vec<usize>> = g.digits.iter().map(|d| d.pieces.clone()).collect();
         let mut sm = Mat::zeros(hand.n_actuators(), lin.synergy_dim());
-        use synhand_core::SynergySource as _;
         lin.synergy_matrix(&alpha, sm.as_mut())
             .map_err(|e| err("grasp-net", e))?;
         let moves = synhand_grasp::contact_actuators(hand.as_ref(), &g.posture, &pieces)
@@ -537,7 +524,7 @@ fn print_scenes(rows: &[SceneRow], mass: f64, json_out: bool) {
     println!("Which grasps hold a {mass} kg object against its weight × 2 in all six directions (hard fingers, μ = 0.5, margin 0.2, K_c 1000 N/m, K_q 2 N·m/rad):");
     let verdict = |s: Option<&synhand_grasp::Squeeze>| match s {
         Some(s) if s.holds => {
-            let (lo, hi) = normal_range(s);
+            let [lo, hi] = s.normal_force_range();
             format!(
                 "holds ({lo:.2}..{hi:.2} N, effort {:.1}%)",
                 100.0 * s.effort_ratio.unwrap_or(f64::NAN)

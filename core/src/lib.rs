@@ -24,6 +24,7 @@ pub mod hand;
 pub mod linalg;
 pub mod linear;
 pub mod mapping;
+pub mod output;
 pub mod pipeline;
 pub mod registry;
 pub mod rng;

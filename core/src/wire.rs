@@ -197,8 +197,10 @@ pub struct JointState {
 pub struct Counters {
     pub steps: u64,
     pub inputs_accepted: u64,
-    /// Inputs overwritten in the buffer before the node read them (gaps in a sender's sequence
-    /// numbers; the node always uses the newest).
+    /// Inputs the node never read: gaps in each sender's own sequence numbers (overwritten in
+    /// the buffer; the node always uses the newest), and a sender's inputs before the first
+    /// the node received. Counted per sender, so that for each sender accepted + rejected +
+    /// missed is its last sequence number, however many send at once.
     pub inputs_missed: u64,
     pub rejected_not_finite: u64,
     pub rejected_length: u64,
@@ -499,6 +501,77 @@ pub enum WireError {
     },
 }
 
+/// What an iceoryx2 error means for a synhand user, and what to do: the user never sees
+/// iceoryx2's bare variant names (`ExceedsMaxSupportedPublishers`, `IncompatibleTypes`, ...),
+/// only this (with the variant in brackets, for a bug report).
+pub fn explain(e: &impl Debug) -> String {
+    let raw = format!("{e:?}");
+    let name = raw
+        .rsplit(['(', ':', ' '])
+        .find(|s| !s.is_empty())
+        .unwrap_or(&raw)
+        .trim_end_matches(')')
+        .to_string();
+    let what = match name.as_str() {
+        "ExceedsMaxSupportedPublishers" => format!(
+            "it already has as many publishers as it allows ({} senders for a hand's input, one \
+             node for its commands): stop a `synhand send` or `play --online` of this hand, or \
+             send to another hand",
+            INPUT_QOS.max_publishers
+        ),
+        "ExceedsMaxSupportedSubscribers" => format!(
+            "it already has as many subscribers as it allows (at most {} monitors, recorders \
+             and `synhand status` at once): stop one of them",
+            MONITOR_QOS.max_subscribers
+        ),
+        "ExceedsMaxSupportedNotifiers" | "ExceedsMaxSupportedListeners" => {
+            "too many processes wait on or notify this hand's input event: stop a sender or a \
+             second node"
+                .into()
+        }
+        "ExceedsMaxNumberOfNodes" => {
+            "too many processes have it open: stop some of the monitors and senders of this hand"
+                .into()
+        }
+        "IncompatibleTypes"
+        | "DoesNotSupportRequestedMinBufferSize"
+        | "DoesNotSupportRequestedMinHistorySize"
+        | "DoesNotSupportRequestedAmountOfPublishers"
+        | "DoesNotSupportRequestedAmountOfSubscribers"
+        | "DoesNotSupportRequestedAmountOfNodes"
+        | "IncompatibleOverflowBehavior" => {
+            "a process of another synhand version (or another program) created it with other \
+             message types or settings: stop that process, or use another [runtime] prefix"
+                .into()
+        }
+        "IncompatibleMessagingPattern" => {
+            "this name is taken by a service of another kind (an event, not messages): two \
+             services of [runtime.services] share a name, or another program uses it"
+                .into()
+        }
+        "InsufficientPermissions" => {
+            "permission denied: another user created it; run as that user, or use another \
+             [runtime] prefix"
+                .into()
+        }
+        "IsMarkedForDestruction" | "IsBeingCreatedByAnotherInstance" => {
+            "another process is creating or removing it right now: try again in a moment".into()
+        }
+        "HangsInCreation" | "ServiceInCorruptedState" => {
+            "a process died while creating it and left it unusable: remove the stale files \
+             (`iox2 service list` shows it; or delete /tmp/iceoryx2 and /dev/shm/iox2_* when no \
+             iceoryx2 process runs), or use another [runtime] prefix"
+                .into()
+        }
+        "InvalidContent" | "ExceedsMaximumLength" | "InvalidName" => {
+            "not a valid name: 1 to 255 characters, not empty, not starting with `iox2://`".into()
+        }
+        "Interrupt" => "interrupted by a signal".into(),
+        _ => return format!("iceoryx2 failed ({raw})"),
+    };
+    format!("{what} [{raw}]")
+}
+
 fn service_error(service: &str, message: String) -> WireError {
     WireError::Service {
         service: service.to_string(),
@@ -507,8 +580,12 @@ fn service_error(service: &str, message: String) -> WireError {
 }
 
 fn service_name(service: &str) -> Result<ServiceName, WireError> {
-    ServiceName::new(service)
-        .map_err(|e| service_error(service, format!("not a valid service name ({e:?})")))
+    ServiceName::new(service).map_err(|e| {
+        service_error(
+            service,
+            format!("not a valid service name: {}", explain(&e)),
+        )
+    })
 }
 
 /// A publish-subscribe builder with `qos` (safe overflow: the oldest sample is overwritten).
@@ -544,7 +621,7 @@ pub fn open_service<T: Debug + ZeroCopySend>(
         )) => {
             let found = match builder().open() {
                 Ok(f) => Layout::describe(f.attributes()),
-                Err(e) => format!("attributes that cannot be read ({e:?})"),
+                Err(e) => format!("attributes that cannot be read ({})", explain(&e)),
             };
             let expected = layout
                 .pairs()
@@ -558,7 +635,7 @@ pub fn open_service<T: Debug + ZeroCopySend>(
                 expected,
             })
         }
-        Err(e) => Err(err(format!("cannot open or create it ({e:?})"))),
+        Err(e) => Err(err(format!("cannot open or create it: {}", explain(&e)))),
     }
 }
 
@@ -575,7 +652,7 @@ pub fn open_existing<T: Debug + ZeroCopySend>(
     let f = match pubsub::<T>(node, &sn, qos).open() {
         Ok(f) => f,
         Err(PublishSubscribeOpenError::DoesNotExist) => return Ok(None),
-        Err(e) => return Err(err(format!("cannot open it ({e:?})"))),
+        Err(e) => return Err(err(format!("cannot open it: {}", explain(&e)))),
     };
     let attrs = f.attributes();
     let get = |k: &str| -> Option<String> {
@@ -639,11 +716,28 @@ pub fn open_event(
         .max_listeners(4)
         .max_nodes(16)
         .open_or_create()
-        .map_err(|e| err(format!("cannot open or create it ({e:?})")))
+        .map_err(|e| err(format!("cannot open or create it: {}", explain(&e))))
 }
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn iceoryx2_errors_are_explained_not_named() {
+        use iceoryx2::port::publisher::PublisherCreateError;
+        use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
+        let e = explain(&PublisherCreateError::ExceedsMaxSupportedPublishers);
+        assert!(e.starts_with("it already has as many publishers"), "{e}");
+        assert!(e.contains("synhand send"), "{e}");
+        let e = explain(&PublishSubscribeOpenError::IncompatibleTypes);
+        assert!(e.contains("another synhand version"), "{e}");
+        let e = service_name("").unwrap_err().to_string();
+        assert!(
+            e.contains("not a valid service name: not a valid name"),
+            "{e}"
+        );
+    }
+
     use super::*;
 
     #[test]

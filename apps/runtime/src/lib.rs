@@ -15,12 +15,14 @@
 //! - [`bench`](mod@bench): end-to-end latency and the highest sustained step rate.
 //! - [`realtime`]: `[runtime.realtime]`: SCHED_FIFO, CPU pinning, mlockall, `/dev/cpu_dma_latency`.
 //! - [`client`]: subscribe to a hand's services from any program (tests, monitors).
+//! - [`presence`]: one owner per hand; crashed peers found whoever cleaned up after them.
 //!
 //! Messages, service names and QoS are in [`synhand_core::wire`].
 
 pub mod bench;
 pub mod client;
 pub mod node;
+pub mod presence;
 pub mod realtime;
 pub mod rt_alloc;
 pub mod send;
@@ -40,14 +42,17 @@ pub enum RuntimeError {
     Config(#[from] synhand_core::ConfigError),
     #[error(transparent)]
     Wire(#[from] WireError),
-    #[error("iceoryx2: {0}")]
+    #[error("{0}")]
     Ipc(String),
+    /// Another process owns the hand's commands or states ([`presence::Owner`]).
+    #[error("{0}")]
+    Owned(String),
     #[error("{0}")]
     Other(String),
 }
 
 pub(crate) fn ipc<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> RuntimeError + '_ {
-    move |e| RuntimeError::Ipc(format!("{what}: {e:?}"))
+    move |e| RuntimeError::Ipc(format!("{what}: {}", synhand_core::wire::explain(&e)))
 }
 
 /// The iceoryx2 node of one synhand process: named `<role>/<hand_id>`, with iceoryx2's own
@@ -100,7 +105,12 @@ pub(crate) fn publisher<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     synhand_core::wire::open_service::<T>(iox, service, layout, qos)?
         .publisher_builder()
         .create()
-        .map_err(|e| RuntimeError::Ipc(format!("publisher on '{service}': {e:?}")))
+        .map_err(|e| {
+            RuntimeError::Ipc(format!(
+                "publisher on '{service}': {}",
+                synhand_core::wire::explain(&e)
+            ))
+        })
 }
 
 /// A subscriber with a buffer of `buffer` samples.
@@ -118,7 +128,12 @@ pub(crate) fn subscriber<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
         .subscriber_builder()
         .buffer_size(buffer)
         .create()
-        .map_err(|e| RuntimeError::Ipc(format!("subscriber on '{service}': {e:?}")))
+        .map_err(|e| {
+            RuntimeError::Ipc(format!(
+                "subscriber on '{service}': {}",
+                synhand_core::wire::explain(&e)
+            ))
+        })
 }
 
 /// The listener on the input's event, in blocking mode; none in busy-poll mode.

@@ -43,8 +43,8 @@ impl Shared {
     }
 }
 
-/// Removes the resources of every dead node; returns the names of those it removed.
-pub(crate) fn clean_dead_nodes() -> Vec<String> {
+/// Removes the resources of every dead node; returns the names and pids of those it removed.
+pub(crate) fn clean_dead_nodes() -> Vec<(String, u32)> {
     crate::init_logging();
     let mut dead = Vec::new();
     let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
@@ -54,8 +54,13 @@ pub(crate) fn clean_dead_nodes() -> Vec<String> {
                 .as_ref()
                 .map(|d| d.name().as_str().to_string())
                 .unwrap_or_else(|| "(unnamed)".into());
+            let pid = view
+                .id()
+                .pid::<ipc::Service>()
+                .map(|p| p.value() as u32)
+                .unwrap_or(0);
             if view.try_remove_stale_resources().is_ok() {
-                dead.push(name);
+                dead.push((name, pid));
             }
         }
         CallbackProgression::Continue
@@ -66,6 +71,7 @@ pub(crate) fn clean_dead_nodes() -> Vec<String> {
 /// Starts the supervisor of `who` (for messages); it stops when `shared.stop` is set.
 pub(crate) fn spawn(
     who: String,
+    (prefix, hand_id): (String, String),
     shared: Arc<Shared>,
     quiet: bool,
 ) -> std::io::Result<JoinHandle<()>> {
@@ -80,10 +86,27 @@ pub(crate) fn spawn(
                 std::thread::sleep(Duration::from_millis(100));
                 tick += 1;
                 if tick.is_multiple_of(5) {
-                    for name in clean_dead_nodes() {
+                    // A crashed synhand peer of this hand leaves a marker nobody holds, whoever
+                    // removed its iceoryx2 node; a dead node of another program is found only
+                    // if this supervisor sees it first. Counted once either way (by pid).
+                    let nodes = clean_dead_nodes();
+                    let markers = crate::presence::dead_peers(&prefix, &hand_id);
+                    for m in &markers {
                         shared.dead_peers.fetch_add(1, r);
                         if !quiet {
-                            eprintln!("{who}: peer '{name}' died; its shared memory was removed, running on");
+                            eprintln!(
+                                "{who}: peer {} (pid {}, started {}) died; running on",
+                                m.role, m.pid, m.started
+                            );
+                        }
+                    }
+                    for (name, pid) in nodes {
+                        if markers.iter().any(|m| m.pid == pid.to_string()) {
+                            continue;
+                        }
+                        shared.dead_peers.fetch_add(1, r);
+                        if !quiet {
+                            eprintln!("{who}: peer '{name}' (pid {pid}) died; its shared memory was removed, running on");
                         }
                     }
                 }

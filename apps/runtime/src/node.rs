@@ -45,8 +45,12 @@
 //!   `"safe"` moves to `safe_posture` at no more than `safe_speed`. When inputs come back, the
 //!   pipeline restarts from the posture the hand was sent last (a velocity-level mapping such as
 //!   the virtual sphere integrates from there).
-//! - A crashed peer is found by the supervisor thread (a dead iceoryx2 node), which removes its
-//!   shared memory and counts it; the node runs on.
+//! - A crashed peer is found by the supervisor thread, as a dead iceoryx2 node (whose shared
+//!   memory it removes) or as a presence marker nobody holds ([`presence`](crate::presence):
+//!   found even when another process cleaned the dead node up first); it is counted once and
+//!   logged, and the node runs on.
+//! - A second node for the same hand (the same command service) is refused before it opens a
+//!   port, with the pid and start time of the running one ([`presence::Owner`](crate::presence::Owner)).
 //! - SIGINT or SIGTERM end the loop; the node shuts down and exits 0.
 
 use crate::monitor::{self, Shared};
@@ -112,6 +116,46 @@ impl NodeOverrides {
     }
 }
 
+/// The senders a node has heard from (by iceoryx2 publisher id), each with the last sequence
+/// number it sent. Inputs missed are counted per sender, so that several senders, each
+/// numbering its own inputs from 1, give exact counts: for every sender, inputs accepted +
+/// rejected + missed = its last sequence number. A sender's first input at sequence `s` counts
+/// the `s − 1` before it as missed (sent before this node subscribed, or overwritten). A fixed
+/// table (no allocation in the loop) of [`Senders::SLOTS`] senders, far more than the input
+/// service admits at once; when more come and go, the one heard from longest ago is forgotten.
+#[derive(Debug, Clone, Copy, Default)]
+struct Senders {
+    /// (publisher id, last seq, step last heard); id 0: free.
+    slots: [(u128, u64, u64); Senders::SLOTS],
+}
+
+impl Senders {
+    const SLOTS: usize = 32;
+
+    /// Records input `seq` from `sender` at `step`; returns how many of its inputs were
+    /// skipped since its previous one (all before `seq` for a sender heard for the first
+    /// time; 0 for one whose numbering went back).
+    fn observe(&mut self, sender: u128, seq: u64, step: u64) -> u64 {
+        let sender = sender.max(1);
+        if let Some(slot) = self.slots.iter_mut().find(|s| s.0 == sender) {
+            let last = slot.1;
+            *slot = (sender, seq, step);
+            return seq.saturating_sub(last + 1);
+        }
+        // A free slot (step 0 never occurs for a used one), else the least recently heard.
+        let mut oldest = 0;
+        for i in 1..Self::SLOTS {
+            let (id, _, heard) = self.slots[i];
+            let (oid, _, oheard) = self.slots[oldest];
+            if oid != 0 && (id == 0 || heard < oheard) {
+                oldest = i;
+            }
+        }
+        self.slots[oldest] = (sender, seq, step);
+        seq.saturating_sub(1)
+    }
+}
+
 /// Why a cycle stepped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CycleKind {
@@ -155,6 +199,7 @@ pub struct RuntimeNode {
     // State.
     mode: Mode,
     counters: Counters,
+    senders: Senders,
     seq: u64,
     input_seq: u64,
     input_stamp_ns: u64,
@@ -172,6 +217,9 @@ pub struct RuntimeNode {
     quiet: bool,
     /// `[runtime.realtime]`'s process-wide part (memory lock, PM QoS request), held until drop.
     realtime: crate::realtime::RealtimeGuard,
+    /// This node's claim on the hand's commands, and its presence marker; released last.
+    _owner: crate::presence::Owner,
+    _peer: crate::presence::Peer,
 }
 
 impl RuntimeNode {
@@ -185,6 +233,9 @@ impl RuntimeNode {
         let settings = config.runtime.clone();
         let services = Services::new(&settings, &hand_id);
         let pipeline = Pipeline::from_config(config, registry)?;
+        // Before any port: a second node for this hand is refused and the first drives on.
+        let owner = crate::presence::Owner::claim(&services.command, "synhand run", &hand_id)?;
+        let peer = crate::presence::Peer::join(&settings.prefix, &hand_id, "synhand run")?;
         let safe = settings
             .safe_posture
             .resolve(pipeline.command_layout())
@@ -311,6 +362,7 @@ impl RuntimeNode {
             posture_msg: Posture::default(),
             mode: Mode::Waiting,
             counters: Counters::default(),
+            senders: Senders::default(),
             seq: 0,
             input_seq: 0,
             input_stamp_ns: 0,
@@ -328,6 +380,8 @@ impl RuntimeNode {
             supervisor: None,
             quiet,
             realtime: Default::default(),
+            _owner: owner,
+            _peer: peer,
         };
         // Last, once everything is allocated: mlockall then locks what the loop will touch.
         node.realtime = crate::realtime::hold_process(&node.settings.realtime)?;
@@ -381,6 +435,7 @@ impl RuntimeNode {
         self.supervisor = Some(
             monitor::spawn(
                 format!("synhand run [{}]", self.hand_id),
+                (self.settings.prefix.clone(), self.hand_id.clone()),
                 self.shared.clone(),
                 self.quiet,
             )
@@ -499,6 +554,13 @@ impl RuntimeNode {
                 Err(_) => break,
             };
             arrived = true;
+            // Every input counts for the sender's numbering, valid or not.
+            let missed = self.senders.observe(
+                sample.header().publisher_id().value(),
+                sample.header.seq,
+                self.counters.steps + 1,
+            );
+            self.counters.inputs_missed += missed;
             if self.accept(&sample) {
                 valid = true;
             }
@@ -583,9 +645,6 @@ impl RuntimeNode {
             return false;
         }
         self.input.copy_from_slice(v);
-        if h.seq > self.input_seq + 1 && self.input_seq > 0 {
-            self.counters.inputs_missed += h.seq - self.input_seq - 1;
-        }
         self.input_seq = h.seq;
         self.input_stamp_ns = h.stamp_ns;
         self.counters.inputs_accepted += 1;
@@ -704,4 +763,44 @@ fn wait_readable(fd: i32, timeout_ns: u64) {
 /// The values of a message as a `Vec` (for monitors and tests).
 pub fn values(v: &Values) -> Vec<f64> {
     v.get().map(|s| s.to_vec()).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Senders;
+
+    #[test]
+    fn senders_count_gaps_per_sender_exactly() {
+        let mut s = Senders::default();
+        // Four senders interleaved, each numbering from 1; sender 3 loses inputs 5 and 6.
+        let mut missed = 0;
+        let mut step = 1;
+        for seq in 1..=10u64 {
+            for id in 1..=4u128 {
+                if id == 3 && (seq == 5 || seq == 6) {
+                    continue;
+                }
+                missed += s.observe(id * 1000, seq, step);
+                step += 1;
+            }
+        }
+        assert_eq!(missed, 2);
+        // A sender first heard at sequence 7 missed the 6 before; one whose numbering went
+        // back (a restarted process that got the same id) counts nothing.
+        assert_eq!(s.observe(99, 7, step), 6);
+        assert_eq!(s.observe(99, 3, step + 1), 0);
+        assert_eq!(s.observe(99, 4, step + 2), 0);
+        // As many senders as slots, interleaved: none forgotten, nothing miscounted.
+        let mut s = Senders::default();
+        let mut missed = 0;
+        for round in 1..=3u64 {
+            for id in 1..=(Senders::SLOTS as u128) {
+                missed += s.observe(id, round, round * 1000 + id as u64);
+            }
+        }
+        assert_eq!(missed, 0);
+        // One more: the least recently heard is the one forgotten.
+        s.observe(1000, 1, 5000);
+        assert!(s.slots.iter().all(|x| x.0 != 1));
+    }
 }

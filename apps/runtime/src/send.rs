@@ -67,6 +67,8 @@ pub struct Sender {
     kind: u32,
     msg: Input,
     names: Option<Vec<String>>,
+    /// Marks this sender present: if it crashes, the node's supervisor reports it.
+    _peer: crate::presence::Peer,
 }
 
 impl Sender {
@@ -74,6 +76,7 @@ impl Sender {
     pub fn connect(config: &Config, wait: Duration) -> Result<Self, RuntimeError> {
         let hand_id = crate::hand_id(config);
         let services = Services::new(&config.runtime, &hand_id);
+        let peer = crate::presence::Peer::join(&config.runtime.prefix, &hand_id, "synhand send")?;
         let iox = crate::iox_node("synhand-send", &hand_id)?;
         let t0 = Instant::now();
         let (factory, layout) = loop {
@@ -140,6 +143,7 @@ impl Sender {
             kind,
             msg: Input::default(),
             names,
+            _peer: peer,
         })
     }
 

@@ -45,6 +45,8 @@ pub struct SimHand {
     last_command_ns: u64,
     stale: bool,
     counters: SimCounters,
+    _owner: crate::presence::Owner,
+    _peer: crate::presence::Peer,
 }
 
 impl SimHand {
@@ -69,6 +71,10 @@ impl SimHand {
             .initial
             .resolve(&actuators)
             .map_err(|m| config.field_error("sim", "initial", m))?;
+        // One hand publishes this hand's states: a second sim-hand (or driver) is refused.
+        let owner = crate::presence::Owner::claim(&services.state, "synhand sim-hand", &hand_id)?;
+        let peer =
+            crate::presence::Peer::join(&config.runtime.prefix, &hand_id, "synhand sim-hand")?;
         crate::monitor::clean_dead_nodes();
         let iox = crate::iox_node("synhand-sim", &hand_id)?;
         let command_sub = crate::subscriber::<Command>(
@@ -100,6 +106,8 @@ impl SimHand {
             last_command_ns: 0,
             stale: true,
             counters: SimCounters::default(),
+            _owner: owner,
+            _peer: peer,
         })
     }
 

@@ -33,8 +33,10 @@ pub fn synthesize(seed: u64, order: usize, trials: usize, dir: &Path) -> Result<
         "glove_basis": rec.glove_basis,
         "note": "system: x' = A x + B xi, sigma = C x at 100 Hz, xi = the muscle synergies of emg.csv (synhand_emg_lti::synthetic::emg_synergies); glove = w sigma + mean + noise at 90 Hz",
     });
-    std::fs::write(&truth, serde_json::to_string_pretty(&v).unwrap_or_default())
-        .map_err(|e| Error::io(&truth, e))?;
+    synhand_core::output::write_atomic(
+        &truth,
+        serde_json::to_string_pretty(&v).unwrap_or_default(),
+    )?;
     println!(
         "{}: {} EMG samples x {} channels; {}: {} glove samples x {} joints; {}",
         emg.display(),
@@ -179,7 +181,7 @@ pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
     let u_ss = ctl.steady_input(&sigma_d);
     if let Some(out) = &a.output {
         let text = serde_json::to_string_pretty(&model).unwrap_or_default();
-        std::fs::write(out, text).map_err(|e| Error::io(out, e))?;
+        synhand_core::output::write_atomic(out, text)?;
     }
     if a.json {
         let v = json!({

@@ -113,8 +113,7 @@ pub fn generate(output: &Path, view: &str) -> Result<(), Error> {
             frames.push(f);
         }
         let svg = output.join(format!("{set}.svg"));
-        std::fs::write(&svg, synhand_render::contact_sheet(&frames, &view, 8))
-            .map_err(|e| Error::io(&svg, e))?;
+        synhand_core::output::write_atomic(&svg, synhand_render::contact_sheet(&frames, &view, 8))?;
         summary.push((set, grasps.len(), svg));
     }
     w.flush().map_err(|e| Error::io(&csv_path, e))?;
@@ -183,7 +182,7 @@ pub fn train(seed: u64, output: Option<&Path>, json_out: bool) -> Result<(), Err
     let m = &fit.model;
     if let Some(p) = output {
         let text = serde_json::to_string_pretty(m).unwrap_or_default();
-        std::fs::write(p, text + "\n").map_err(|e| Error::io(p, e))?;
+        synhand_core::output::write_atomic(p, text + "\n")?;
     }
     let t = &m.training;
     if json_out {
@@ -256,8 +255,10 @@ pub fn evaluate(
                     frames.push(f);
                 }
             }
-            std::fs::write(path, synhand_render::contact_sheet(&frames, &view, 4))
-                .map_err(|e| Error::io(path, e))?;
+            synhand_core::output::write_atomic(
+                path,
+                synhand_render::contact_sheet(&frames, &view, 4),
+            )?;
         }
         if json_out {
             println!(

@@ -60,47 +60,25 @@ pub fn read_inputs(path: &Path, names: &[String]) -> Result<Vec<Vec<f64>>, Error
     Ok(rows)
 }
 
-/// Writes commands as CSV.
+/// Writes commands as CSV, atomically ([`synhand_core::output`]).
 pub fn write_commands(
     path: &Path,
     actuators: &[String],
     dt: f64,
     rows: &[Vec<f64>],
 ) -> Result<(), Error> {
-    if let Some(d) = path.parent() {
-        if !d.as_os_str().is_empty() {
-            std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
+    synhand_core::output::write_atomic_with(path, |w| {
+        let mut w = csv::Writer::from_writer(w);
+        let mut head = vec!["step".to_string(), "t".to_string()];
+        head.extend(actuators.iter().cloned());
+        w.write_record(&head)?;
+        for (i, r) in rows.iter().enumerate() {
+            let mut rec = vec![i.to_string(), format!("{:.6}", i as f64 * dt)];
+            rec.extend(r.iter().map(|v| format!("{v:.9}")));
+            w.write_record(&rec)?;
         }
-    }
-    let mut w = csv::Writer::from_path(path).map_err(|e| Error::io(path, e))?;
-    let mut head = vec!["step".to_string(), "t".to_string()];
-    head.extend(actuators.iter().cloned());
-    w.write_record(&head).map_err(|e| Error::io(path, e))?;
-    for (i, r) in rows.iter().enumerate() {
-        let mut rec = vec![i.to_string(), format!("{:.6}", i as f64 * dt)];
-        rec.extend(r.iter().map(|v| format!("{v:.9}")));
-        w.write_record(&rec).map_err(|e| Error::io(path, e))?;
-    }
-    w.flush().map_err(|e| Error::io(path, e))
+        w.flush()
+    })
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder, renamed over it: a
-/// failed write leaves any earlier file whole.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let r = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
-    if let Err(e) = r {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(Error::io(path, e));
-    }
-    Ok(())
-}
+pub use synhand_core::output::{refuse_inputs, write_atomic};

@@ -649,8 +649,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                         ),
                     ));
                 }
-                std::fs::write(out, synhand_render::svg(&fig, &view))
-                    .map_err(|e| Error::io(out, e))?;
+                synhand_core::output::write_atomic(out, synhand_render::svg(&fig, &view))?;
                 eprintln!("drawing written to {}", out.display());
             }
             if json {
@@ -682,11 +681,10 @@ fn run(cli: Cli) -> Result<(), Error> {
             if let Some(d) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
             }
-            std::fs::write(
+            synhand_core::output::write_atomic(
                 &output,
                 synhand_render::contact_sheet(&frames, &view, columns),
-            )
-            .map_err(|e| Error::io(&output, e))?;
+            )?;
             println!("{} hands drawn to {}", frames.len(), output.display());
         }
         Command::Check { config } => {
@@ -712,8 +710,10 @@ fn run(cli: Cli) -> Result<(), Error> {
                 )
             })?;
             if let Some(o) = &output {
-                std::fs::write(o, serde_json::to_string_pretty(&model).unwrap_or_default())
-                    .map_err(|e| Error::io(o, e))?;
+                synhand_core::output::write_atomic(
+                    o,
+                    serde_json::to_string_pretty(&model).unwrap_or_default(),
+                )?;
             }
             let report = src.fit_report().unwrap_or(json!({}));
             if json {
@@ -923,13 +923,12 @@ fn run(cli: Cli) -> Result<(), Error> {
                             &format!("PCA actuation zone, {label} (midpoint centring)"),
                         )
                     };
-                    std::fs::write(&file, svg).map_err(|e| Error::io(&file, e))?;
+                    synhand_core::output::write_atomic(&file, svg)?;
                     println!("  -> {}", file.display());
                 }
             }
             let file = output.join("pca-singular-values.svg");
-            std::fs::write(&file, synhand::figures::singular_values(&svs))
-                .map_err(|e| Error::io(&file, e))?;
+            synhand_core::output::write_atomic(&file, synhand::figures::singular_values(&svs))?;
             println!("  -> {}", file.display());
         }
         Command::Map {
@@ -1245,11 +1244,10 @@ fn run(cli: Cli) -> Result<(), Error> {
                 .iter()
                 .any(|f| !f.segments.is_empty() || !f.points.is_empty());
             if drawn {
-                std::fs::write(
+                synhand_core::output::write_atomic(
                     &sheet,
                     synhand_render::contact_sheet(&frames, &view, frames.len().min(5)),
-                )
-                .map_err(|e| Error::io(&sheet, e))?;
+                )?;
             }
             if json {
                 let steps: Vec<_> = segs

@@ -115,8 +115,7 @@ pub fn grasps(output: &Path, view: &str, json_out: bool) -> Result<(), Error> {
     }
     w.flush().map_err(|e| Error::io(&csv_path, e))?;
     let svg = output.join("grasps.svg");
-    std::fs::write(&svg, synhand_render::contact_sheet(&frames, &view, 6))
-        .map_err(|e| Error::io(&svg, e))?;
+    synhand_core::output::write_atomic(&svg, synhand_render::contact_sheet(&frames, &view, 6))?;
     if json_out {
         println!(
             "{}",
@@ -348,8 +347,10 @@ fn report(
             frames.push(f);
         }
         let path = dir.join("scenes.svg");
-        std::fs::write(&path, synhand_render::contact_sheet(&frames, &view, 3))
-            .map_err(|e| Error::io(&path, e))?;
+        synhand_core::output::write_atomic(
+            &path,
+            synhand_render::contact_sheet(&frames, &view, 3),
+        )?;
         svg_path = Some(path);
     }
     if json_out {

@@ -230,13 +230,67 @@ pub fn status(
             m.services.input.trim_end_matches("/input")
         );
         match m.status() {
-            None => println!("  no node publishes on '{}'", m.services.status),
-            Some(_) => println!("  node: {}", v["status"]),
+            None => println!("  node: none publishes on '{}'", m.services.status),
+            Some(st) => {
+                let c = &st.counters;
+                println!(
+                    "  node: mode {}, {} steps, {} inputs accepted (last seq {}), {} missed",
+                    v["status"]["mode"].as_str().unwrap_or("unknown"),
+                    c.steps,
+                    c.inputs_accepted,
+                    c.last_input_seq,
+                    c.inputs_missed
+                );
+                println!(
+                    "        rejected: {} not finite, {} wrong length, {} out of range, {} foreign; \
+                     {} step errors, {} stale events, {} dead peers, max step {:.1} us",
+                    c.rejected_not_finite,
+                    c.rejected_length,
+                    c.rejected_range,
+                    c.rejected_foreign,
+                    c.step_errors,
+                    c.stale_events,
+                    c.dead_peers,
+                    c.max_step_ns as f64 * 1e-3
+                );
+            }
+        }
+        let fmt = |v: &[f64]| {
+            v.iter()
+                .map(|x| format!("{x:.3}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        if let Some(c) = &command {
+            println!("  command (rad): [{}]", fmt(c));
         }
         match m.state() {
-            None => println!("  no hand publishes on '{}'", m.services.state),
-            Some(_) => println!("  hand: {}", v["state"]),
+            None => println!("  hand: none publishes on '{}'", m.services.state),
+            Some(s) => println!(
+                "  hand: position (rad) [{}]{}",
+                fmt(&synhand_runtime::node::values(&s.position)),
+                if s.command_stale == 1 {
+                    ", command stale"
+                } else {
+                    ""
+                }
+            ),
         }
+    }
+    // No node, or one that has stopped: not a healthy hand, whatever was printed.
+    let running = m
+        .status()
+        .is_some_and(|s| Mode::from_code(s.mode) != Some(Mode::Stopped));
+    if !running {
+        return Err(Error::io(
+            path,
+            format!(
+                "no node is running for hand `{}` (nothing on '{}'): start `synhand run {}`",
+                m.hand_id,
+                m.services.status,
+                path.display()
+            ),
+        ));
     }
     Ok(())
 }

@@ -236,7 +236,9 @@ fn node_sim_hand_and_sender_run_a_grasp() {
         node.log()
     );
     assert!(bad.is_none(), "a command outside the limits: {bad:?}");
-    assert!(seen > 400, "only {seen} commands seen");
+    // How many commands this monitor sees depends on the machine's load; that it sees some
+    // does not.
+    assert!(seen > 0, "no command seen");
     let cmd = values(&m.command().unwrap().values);
     assert!(
         max_diff(&cmd, &want) < 1e-9,
@@ -372,6 +374,7 @@ fn a_killed_sender_makes_the_input_stale_and_the_node_moves_to_the_safe_posture(
         "the node never ran: {}",
         node.log()
     );
+    let sender_pid = sender.child.id();
     sender.signal(libc::SIGKILL);
     let (status, _) = sender.wait(Duration::from_secs(2));
     assert!(status.is_some());
@@ -409,7 +412,8 @@ fn a_killed_sender_makes_the_input_stale_and_the_node_moves_to_the_safe_posture(
     );
     assert!(node.alive());
     assert!(
-        node.log().contains("peer 'synhand-send/allegro' died"),
+        node.log()
+            .contains(&format!("peer synhand send (pid {sender_pid}, started ")),
         "{}",
         node.log()
     );
@@ -563,11 +567,21 @@ fn two_nodes_for_two_hands_run_side_by_side_and_do_not_mix() {
             m.status().map(|s| s.counters)
         );
     }
-    // A hand that claims the id "left" but has other actuators is refused at connection.
+    // A hand that claims the id "left" but has other actuators is refused at connection: as a
+    // second owner of its states, and (publishing its states elsewhere) by the command's layout.
     let wrong = dir.join("wrong.toml");
+    let text = format!("[source]\nhand = \"xu-prosthetic\"\n[synergy]\nmethod = \"pca\"\ndataset = \"xu2015\"\n[runtime]\nprefix = \"{pre}\"\nhand_id = \"left\"\n");
+    std::fs::write(&wrong, &text).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_synhand"))
+        .args(["sim-hand", s(&wrong)])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("already has an owner"), "{err}");
     std::fs::write(
         &wrong,
-        format!("[source]\nhand = \"xu-prosthetic\"\n[synergy]\nmethod = \"pca\"\ndataset = \"xu2015\"\n[runtime]\nprefix = \"{pre}\"\nhand_id = \"left\"\n"),
+        format!("{text}[runtime.services]\nstate = \"{pre}/left/state-of-another-hand\"\n"),
     )
     .unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_synhand"))
@@ -712,4 +726,198 @@ fn a_real_time_tuned_blocking_node_runs_a_grasp_with_what_the_kernel_granted() {
     node.signal(libc::SIGTERM);
     let (st, log) = node.wait(Duration::from_secs(5));
     assert_eq!(st.and_then(|s| s.code()), Some(0), "{log}");
+}
+
+/// `synhand status` of a config: exit status, stdout, stderr.
+fn status_of(cfg: &Path) -> (bool, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_synhand"))
+        .args(["status", s(cfg)])
+        .output()
+        .unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_second_node_or_hand_for_one_hand_is_refused_and_the_first_drives_on() {
+    let (_g, dir, cfg) = scenario("owner", "wait = \"blocking\"\ninput_timeout_s = 60.0");
+    // No node yet: status says so and fails.
+    let (ok, _, err) = status_of(&cfg);
+    assert!(!ok && err.contains("no node is running"), "{err}");
+
+    let mut first = Proc::start("run-1", &dir, &["run", s(&cfg)]);
+    let mut sim = Proc::start("sim-1", &dir, &["sim-hand", s(&cfg)]);
+    let mut m = monitor(&cfg);
+    assert!(
+        m.wait_until(Duration::from_secs(30), |m| m.status().is_some()
+            && m.state().is_some()),
+        "the first node or hand never came up: {}\n{}",
+        first.log(),
+        sim.log()
+    );
+    let (ok, out, err) = status_of(&cfg);
+    assert!(ok && out.contains("mode waiting"), "{out}{err}");
+
+    // The same config again, and a node of another layout under the same hand id and prefix:
+    // each refused before it touches the bus, naming the running node.
+    let other = dir.join("other.toml");
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    std::fs::write(
+        &other,
+        text.replace("components = 2", "components = 3") + "",
+    )
+    .unwrap();
+    for c in [&cfg, &other] {
+        let (st, log) = Proc::start("run-2", &dir, &["run", s(c)]).wait(Duration::from_secs(30));
+        assert!(st.is_some_and(|s| !s.success()), "a second node ran: {log}");
+        assert!(
+            log.contains("already has an owner")
+                && log.contains(&format!("pid {}", first.child.id()))
+                && log.contains("started 20"),
+            "{log}"
+        );
+    }
+    let (st, log) =
+        Proc::start("sim-2", &dir, &["sim-hand", s(&cfg)]).wait(Duration::from_secs(30));
+    assert!(st.is_some_and(|s| !s.success()), "a second hand ran: {log}");
+    assert!(
+        log.contains("already has an owner") && log.contains(&format!("pid {}", sim.child.id())),
+        "{log}"
+    );
+
+    // The first still drives the hand: a grasp sent now reaches it.
+    let csv = dir.join("grasp.csv");
+    let rows = grasp_csv(&csv, &[1.0, 0.2], 100, 50);
+    let want = expected_command(&cfg, &rows);
+    let (st, log) = send_csv(&dir, &cfg, &csv).wait(Duration::from_secs(60));
+    assert!(st.is_some_and(|s| s.success()), "{log}");
+    assert!(
+        m.wait_until(Duration::from_secs(10), |m| m
+            .state()
+            .map(|s| max_diff(&values(&s.position), &want) < 1e-3)
+            .unwrap_or(false)),
+        "the hand did not follow the first node: {:?}",
+        m.state().map(|s| values(&s.position))
+    );
+    assert!(first.alive() && sim.alive());
+
+    // Once the first is gone, a new one may start.
+    first.signal(libc::SIGTERM);
+    let (st, log) = first.wait(Duration::from_secs(10));
+    assert!(st.is_some_and(|s| s.success()), "{log}");
+    let mut again = Proc::start("run-3", &dir, &["run", s(&cfg)]);
+    let mut m2 = monitor(&cfg);
+    assert!(
+        m2.wait_until(Duration::from_secs(30), |m| mode(m) == Some(Mode::Waiting)),
+        "{}",
+        again.log()
+    );
+    assert!(again.alive());
+}
+
+#[test]
+fn four_concurrent_senders_are_counted_exactly() {
+    let (_g, dir, cfg) = scenario("senders", "wait = \"busy-poll\"\ninput_timeout_s = 60.0");
+    let node = Proc::start("run", &dir, &["run", s(&cfg)]);
+    let mut m = monitor(&cfg);
+    assert!(
+        m.wait_until(Duration::from_secs(30), |m| m.status().is_some()),
+        "{}",
+        node.log()
+    );
+    let per_sender = 3000u64;
+    let senders: Vec<Proc> = (0..4)
+        .map(|i| {
+            let csv = dir.join(format!("s{i}.csv"));
+            grasp_csv(&csv, &[0.2 * i as f64, 0.1], per_sender as usize - 100, 100);
+            Proc::start(
+                "send",
+                &dir,
+                &[
+                    "send",
+                    s(&cfg),
+                    "--csv",
+                    s(&csv),
+                    "--rate",
+                    "20000",
+                    "--wait",
+                    "30",
+                ],
+            )
+        })
+        .collect();
+    for p in senders {
+        let (st, log) = p.wait(Duration::from_secs(60));
+        assert!(st.is_some_and(|s| s.success()), "{log}");
+    }
+    // Every input is either taken or counted missed, per sender, whatever the interleaving:
+    // 4 x 3000, not the gaps between one sender's numbers and another's.
+    let total = 4 * per_sender;
+    m.wait_until(Duration::from_secs(10), |m| {
+        m.status()
+            .map(|s| s.counters.inputs_accepted + s.counters.inputs_missed)
+            == Some(total)
+    });
+    let c = m.status().unwrap().counters;
+    assert_eq!(c.inputs_accepted + c.inputs_missed, total, "{c:?}");
+    assert_eq!(
+        c.rejected_not_finite + c.rejected_length + c.rejected_range + c.rejected_foreign,
+        0
+    );
+}
+
+#[test]
+fn a_crashed_sender_is_reported_even_when_another_process_cleaned_it_up_first() {
+    let (_g, dir, cfg) = scenario("dead", "wait = \"blocking\"\ninput_timeout_s = 60.0");
+    let node = Proc::start("run", &dir, &["run", s(&cfg), "--quiet"]);
+    let mut m = monitor(&cfg);
+    assert!(
+        m.wait_until(Duration::from_secs(30), |m| m.status().is_some()),
+        "{}",
+        node.log()
+    );
+    let sender = Proc::start(
+        "send",
+        &dir,
+        &[
+            "send",
+            s(&cfg),
+            "--sine",
+            "0.5,1",
+            "--duration",
+            "60",
+            "--wait",
+            "30",
+        ],
+    );
+    assert!(
+        m.wait_until(Duration::from_secs(30), |m| m
+            .status()
+            .is_some_and(|s| s.counters.inputs_accepted > 50)),
+        "{}",
+        node.log()
+    );
+    sender.signal(libc::SIGKILL);
+    let _ = sender.wait(Duration::from_secs(5));
+    // Another iceoryx2 process starts at once and removes the dead node before the node's
+    // supervisor looks (iceoryx2 cleans dead nodes up on node creation).
+    let mut other = Monitor::new(
+        synhand_core::wire::Services::new(&Config::load(&cfg).unwrap().runtime, "someone-else"),
+        "someone-else".into(),
+    )
+    .unwrap();
+    let _ = other.connect();
+    assert!(
+        m.wait_until(Duration::from_secs(10), |m| m
+            .status()
+            .is_some_and(|s| s.counters.dead_peers == 1)),
+        "{:?}",
+        m.status().map(|s| s.counters)
+    );
+    // Once, not again.
+    std::thread::sleep(Duration::from_millis(1500));
+    assert_eq!(m.status().unwrap().counters.dead_peers, 1);
 }

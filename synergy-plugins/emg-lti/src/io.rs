@@ -115,7 +115,7 @@ pub fn write(path: &Path, names: &[&str], rate_hz: f64, data: &DMatrix<f64>) -> 
         }
         s.push('\n');
     }
-    std::fs::write(path, s).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    synhand_core::output::write_atomic(path, s).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

@@ -1,0 +1,147 @@
+//! The one writer of every output file: nothing lost, nothing overwritten by mistake.
+//!
+//! Every file synhand writes (commands, models, figures, recordings, reports) goes through
+//! [`write_atomic`] or [`write_atomic_with`]: the bytes go to a temporary file in the same folder,
+//! which is flushed to disk (`fsync`) and then renamed over the destination. On a full disk, a
+//! killed process or a failed generator the earlier file stays whole and the temporary file is
+//! removed. An output that names one of the command's inputs is refused before anything is
+//! written ([`refuse_inputs`]).
+
+use crate::Error;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Refuses `output` when it is one of `inputs` (the same file, through any path or link).
+pub fn refuse_inputs(output: &Path, inputs: &[&Path]) -> Result<(), Error> {
+    let out = canonical(output);
+    for &i in inputs {
+        if canonical(i) == out {
+            return Err(Error::io(
+                output,
+                format!(
+                    "is also an input of this command ({}); writing it would destroy the input: \
+                     choose another output path",
+                    i.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The canonical form of a path that may not exist yet: its folder canonicalised, its name kept.
+fn canonical(p: &Path) -> PathBuf {
+    if let Ok(c) = p.canonicalize() {
+        return c;
+    }
+    let dir = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    match (dir.canonicalize(), p.file_name()) {
+        (Ok(d), Some(n)) => d.join(n),
+        _ => p.to_path_buf(),
+    }
+}
+
+/// Writes `bytes` to `path` atomically (see the module docs); creates the folder.
+pub fn write_atomic(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), Error> {
+    write_atomic_with(path, |w| w.write_all(bytes.as_ref()))
+}
+
+/// Writes what `fill` writes to `path` atomically: through a temporary file in the same folder,
+/// flushed and renamed over `path` only when `fill` and every write succeeded.
+pub fn write_atomic_with(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), Error> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Error::io(dir, format!("cannot create the folder: {e}")))?;
+    if path.is_dir() {
+        return Err(Error::io(path, "is a folder; expected a file path"));
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "out".into());
+    // Unique among this process's writers and other processes'.
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)?;
+        let mut w = std::io::BufWriter::new(file);
+        fill(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        drop(file);
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(
+            path,
+            format!("cannot write ({e}); any earlier file there is unchanged"),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("synhand-output-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_writer_that_fails_midway_leaves_the_old_file_whole() {
+        let d = dir("midway");
+        let f = d.join("commands.csv");
+        std::fs::write(&f, "old contents\n").unwrap();
+        let e = write_atomic_with(&f, |w| {
+            w.write_all(b"new, partial")?;
+            Err(std::io::Error::new(
+                std::io::ErrorKind::StorageFull,
+                "no space left on device",
+            ))
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("commands.csv") && e.contains("no space") && e.contains("unchanged"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), "old contents\n");
+        // No temporary file is left behind.
+        let left: Vec<_> = std::fs::read_dir(&d).unwrap().collect();
+        assert_eq!(left.len(), 1);
+        write_atomic(&f, b"new\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), "new\n");
+    }
+
+    #[test]
+    fn an_output_that_is_an_input_is_refused_through_any_path() {
+        let d = dir("inputs");
+        let f = d.join("x.csv");
+        std::fs::write(&f, "t\n").unwrap();
+        let other = d.join("sub").join("..").join("x.csv");
+        std::fs::create_dir_all(d.join("sub")).unwrap();
+        let e = refuse_inputs(&other, &[&f]).unwrap_err().to_string();
+        assert!(e.contains("also an input"), "{e}");
+        assert!(refuse_inputs(&d.join("y.csv"), &[&f]).is_ok());
+        // A folder is not a file.
+        assert!(write_atomic(&d, b"x").is_err());
+    }
+}

@@ -322,6 +322,29 @@ impl Section {
         )
     }
 
+    /// Refuses every field of this section when its plugin read no parameters: a plugin that
+    /// takes none must not silently ignore a misspelt or misplaced one. Called by the
+    /// [`Registry`](crate::Registry) after each builder.
+    pub fn refuse_unread_params(&self) -> Result<(), ConfigError> {
+        let read = self
+            .resolved
+            .lock()
+            .map(|r| r.contains_key(&self.kind))
+            .unwrap_or(true);
+        if read {
+            return Ok(());
+        }
+        #[derive(Deserialize, serde::Serialize)]
+        #[serde(deny_unknown_fields)]
+        struct NoParams {}
+        self.params::<NoParams>()
+            .map(|_| ())
+            .map_err(|mut e| {
+                e.message = format!("{} (`{}` takes no parameters)", e.message, self.name);
+                e
+            })
+    }
+
     /// Reads the plugin's parameters: the whole section except the name field.
     ///
     /// `T` should use `#[serde(deny_unknown_fields)]`; errors carry the line of the offending
@@ -546,6 +569,49 @@ impl<'de, A: MapAccess<'de>> MapAccess<'de> for FilterTag<'_, A> {
     }
 }
 
+/// The ranges of the settings sections (see [`Config::check_settings`]).
+fn check_settings(
+    doc: &ConfigText,
+    pipeline: &PipelineSettings,
+    runtime: &crate::runtime::RuntimeSettings,
+    sim: &crate::runtime::SimSettings,
+    grasp: &crate::grasp::GraspSettings,
+) -> Result<(), ConfigError> {
+    let text = &doc.text;
+    let pipeline_check = || -> Result<(), (&'static str, String)> {
+        crate::runtime::in_range("rate_hz", pipeline.rate_hz, 1e-3, 1e6, "Hz")?;
+        if let InitialPosture::Values(v) = &pipeline.initial_target {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(("initial_target", format!("expected finite values (radians), found {v:?}")));
+            }
+        }
+        if let Some(v) = pipeline.max_joint_speed {
+            crate::runtime::in_range("max_joint_speed", v, 1e-9, 1e6, "rad/s")?;
+        }
+        Ok(())
+    };
+    for (section, check) in [
+        ("pipeline", pipeline_check()),
+        ("runtime", runtime.check()),
+        ("runtime.realtime", runtime.realtime.check()),
+        ("sim", sim.check()),
+        ("grasp", grasp.check()),
+    ] {
+        if let Err((field, message)) = check {
+            let (section, field) = match field.split_once('.') {
+                Some((sub, f)) => (format!("{section}.{sub}"), f),
+                None => (section.to_string(), field),
+            };
+            return Err(doc.error_at(
+                find_field_span(text, &section, field),
+                Some(format!("{section}.{field}")),
+                message,
+            ));
+        }
+    }
+    Ok(())
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawConfig {
@@ -625,30 +691,7 @@ impl Config {
             };
             doc.error_at(e.span(), field, format!("{msg}{hint}"))
         })?;
-        if !(raw.pipeline.rate_hz.is_finite() && raw.pipeline.rate_hz > 0.0) {
-            return Err(doc.error_at(
-                find_field_span(text, "pipeline", "rate_hz"),
-                Some("pipeline.rate_hz".into()),
-                format!(
-                    "expected a positive rate in Hz, found {}",
-                    raw.pipeline.rate_hz
-                ),
-            ));
-        }
-        for (section, check) in [
-            ("runtime", raw.runtime.check()),
-            ("runtime.realtime", raw.runtime.realtime.check()),
-            ("sim", raw.sim.check()),
-            ("grasp", raw.grasp.check()),
-        ] {
-            if let Err((field, message)) = check {
-                return Err(doc.error_at(
-                    find_field_span(text, section, field),
-                    Some(format!("{section}.{field}")),
-                    message,
-                ));
-            }
-        }
+        check_settings(&doc, &raw.pipeline, &raw.runtime, &raw.sim, &raw.grasp)?;
         let object_error = |(field, message): (&'static str, String)| {
             doc.error_at(
                 find_field_span(text, "object", field),
@@ -736,6 +779,13 @@ impl Config {
         &self.doc.file
     }
 
+    /// Checks every field of `[pipeline]`, `[runtime]`, `[sim]` and `[grasp]` against its
+    /// range, as [`parse`](Self::parse) does: the one check, run again after a command line
+    /// changed a field (`synhand run --rate`), so that a value is valid wherever it comes from.
+    pub fn check_settings(&self) -> Result<(), ConfigError> {
+        check_settings(&self.doc, &self.pipeline, &self.runtime, &self.sim, &self.grasp)
+    }
+
     /// A config error at a `[pipeline]` field.
     pub fn pipeline_error(&self, field: &str, message: impl Into<String>) -> ConfigError {
         self.field_error("pipeline", field, message)
@@ -748,8 +798,13 @@ impl Config {
         field: &str,
         message: impl Into<String>,
     ) -> ConfigError {
+        // `services.command` of `runtime` is the field `command` of `[runtime.services]`.
+        let (table, key) = match field.rsplit_once('.') {
+            Some((sub, key)) => (format!("{section}.{sub}"), key),
+            None => (section.to_string(), field),
+        };
         self.doc.error_at(
-            find_field_span(&self.doc.text, section, field),
+            find_field_span(&self.doc.text, &table, key),
             Some(format!("{section}.{field}")),
             message,
         )

@@ -270,11 +270,13 @@ impl Registry {
             .hands
             .get(&section.name)
             .ok_or_else(|| unknown(section, "hand", self.hands.keys().collect()))?;
-        (e.factory)(&HandContext {
+        let built = (e.factory)(&HandContext {
             section,
             registry: self,
         })
-        .map_err(|e| section.locate(e))
+        .map_err(|e| section.locate(e))?;
+        section.refuse_unread_params()?;
+        Ok(built)
     }
 
     /// Builds the synergy source a `[synergy]` section names, on `hand`.
@@ -287,12 +289,14 @@ impl Registry {
             .synergies
             .get(&section.name)
             .ok_or_else(|| unknown(section, "synergy method", self.synergies.keys().collect()))?;
-        (e.factory)(&SynergyContext {
+        let built = (e.factory)(&SynergyContext {
             section,
             hand,
             registry: self,
         })
-        .map_err(|e| section.locate(e))
+        .map_err(|e| section.locate(e))?;
+        section.refuse_unread_params()?;
+        Ok(built)
     }
 
     /// Builds the mapping a `[mapping]` section names.
@@ -307,13 +311,15 @@ impl Registry {
             .mappings
             .get(&section.name)
             .ok_or_else(|| unknown(section, "mapping", self.mappings.keys().collect()))?;
-        (e.factory)(&MappingContext {
+        let built = (e.factory)(&MappingContext {
             section,
             source_hand,
             target_hand,
             synergy_dims,
             registry: self,
         })
-        .map_err(|e| section.locate(e))
+        .map_err(|e| section.locate(e))?;
+        section.refuse_unread_params()?;
+        Ok(built)
     }
 }

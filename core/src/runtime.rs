@@ -6,14 +6,14 @@
 //! hand_id = "allegro-left"     # default: the target hand's plugin name
 //! prefix = "synhand"           # services are <prefix>/<hand_id>/<service>
 //! wait = "busy-poll"           # or "blocking" (sleeps on the input's event)
-//! spin_before_s = 0.0          # blocking: wake this long before the next input is due and spin
-//! input_timeout_s = 0.1        # no valid input for this long: the input is stale
+//! spin_before_s = 0.0          # blocking: wake this long before the next input is due and spin (0, or 1e-7 to 1 s)
+//! input_timeout_s = 0.1        # no valid input for this long: the input is stale (1e-4 to 1e6 s)
 //! on_stale = "hold"            # or "safe": move to safe_posture at safe_speed
 //! safe_posture = "zero"        # "zero", "midpoint" or a list in actuator order (radians)
-//! safe_speed = 0.5             # rad/s (m/s for prismatic actuators)
-//! status_rate_hz = 10.0        # how often the node publishes its counters
+//! safe_speed = 0.5             # rad/s (m/s for prismatic actuators), 1e-6 to 1e4
+//! status_rate_hz = 10.0        # how often the node publishes its counters (1e-3 to 1e4 Hz)
 //!
-//! [runtime.services]           # optional: override any service name
+//! [runtime.services]           # optional: override any service name (each distinct)
 //! input = "lab/left/synergies"
 //!
 //! [runtime.realtime]           # optional (Linux): real-time tuning of the node, all off by default
@@ -24,10 +24,10 @@
 //! required = false             # true: refuse to run without all of the above; false: warn
 //!
 //! [sim]                        # the simulated hand (synhand sim-hand)
-//! time_constant_s = 0.02       # first-order servo: q' = (q_cmd - q) / tau
-//! max_velocity = 4.0           # rad/s (m/s), per actuator
-//! rate_hz = 1000.0
-//! command_timeout_s = 0.1      # no command for this long: hold and report it
+//! time_constant_s = 0.02       # first-order servo: q' = (q_cmd - q) / tau (1e-6 to 1e3 s)
+//! max_velocity = 4.0           # rad/s (m/s), per actuator (1e-6 to 1e4)
+//! rate_hz = 1000.0             # 1e-3 to 1e6 Hz
+//! command_timeout_s = 0.1      # no command for this long: hold and report it (1e-4 to 1e6 s)
 //! ```
 
 use crate::config::InitialPosture;
@@ -252,46 +252,147 @@ impl Default for SimSettings {
 }
 
 impl RuntimeSettings {
-    /// The first field that is out of its range, with what was expected.
+    /// The first field that is out of its range, with what was expected. The ranges are the
+    /// ones listed in the module docs' table; they hold for values from a config file and from
+    /// the command line alike ([`Config::check_settings`](crate::Config::check_settings)).
     pub(crate) fn check(&self) -> Result<(), (&'static str, String)> {
-        positive("input_timeout_s", self.input_timeout_s)?;
-        if !(self.spin_before_s.is_finite() && self.spin_before_s >= 0.0) {
-            return Err((
-                "spin_before_s",
-                format!(
-                    "expected 0 or a positive number of seconds, found {}",
-                    self.spin_before_s
-                ),
-            ));
+        in_range("input_timeout_s", self.input_timeout_s, 1e-4, 1e6, "s")?;
+        if self.spin_before_s != 0.0 {
+            in_range("spin_before_s", self.spin_before_s, 1e-7, 1.0, "s")?;
         }
-        positive("safe_speed", self.safe_speed)?;
-        positive("status_rate_hz", self.status_rate_hz)?;
+        in_range("safe_speed", self.safe_speed, 1e-6, 1e4, "rad/s")?;
+        in_range("status_rate_hz", self.status_rate_hz, 1e-3, 1e4, "Hz")?;
         if let Some(id) = &self.hand_id {
             check_name_part("hand_id", id)?;
         }
         check_name_part("prefix", &self.prefix)?;
+        if let InitialPosture::Values(v) = &self.safe_posture {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(("safe_posture", format!("expected finite values (radians), found {v:?}")));
+            }
+        }
+        self.services.check()?;
         Ok(())
     }
+}
+
+impl ServiceOverrides {
+    fn check(&self) -> Result<(), (&'static str, String)> {
+        for (field, v) in [
+            ("services.input", &self.input),
+            ("services.input_event", &self.input_event),
+            ("services.command", &self.command),
+            ("services.posture", &self.posture),
+            ("services.state", &self.state),
+            ("services.status", &self.status),
+            ("services.schema", &self.schema),
+        ] {
+            if let Some(name) = v {
+                if name.is_empty()
+                    || name.len() > 255
+                    || name.starts_with("iox2://")
+                    || !name.bytes().all(|b| b.is_ascii_graphic())
+                {
+                    return Err((
+                        field,
+                        format!(
+                            "expected a service name of 1 to 255 printable ASCII characters \
+                             without spaces, not starting with `iox2://`; found {name:?}"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The service names a hand's settings give, in the order input, input event, command,
+/// posture, state, status, schema: each `<prefix>/<hand_id>/<name>` unless overridden.
+pub fn service_names(settings: &RuntimeSettings, hand_id: &str) -> [(&'static str, String); 7] {
+    let o = &settings.services;
+    let n = |over: &Option<String>, name: &str| {
+        over.clone()
+            .unwrap_or_else(|| format!("{}/{}/{}", settings.prefix, hand_id, name))
+    };
+    [
+        ("input", n(&o.input, "input")),
+        ("input_event", n(&o.input_event, "input-event")),
+        ("command", n(&o.command, "command")),
+        ("posture", n(&o.posture, "posture")),
+        ("state", n(&o.state, "state")),
+        ("status", n(&o.status, "status")),
+        ("schema", n(&o.schema, "schema")),
+    ]
+}
+
+/// Two services of one hand with one name would mix their messages: refused, naming both.
+pub fn check_distinct_services(
+    settings: &RuntimeSettings,
+    hand_id: &str,
+) -> Result<(), (String, String)> {
+    let names = service_names(settings, hand_id);
+    for i in 0..names.len() {
+        for j in 0..i {
+            if names[i].1 == names[j].1 {
+                return Err((
+                    format!("services.{}", names[i].0),
+                    format!(
+                        "names the service {:?}, which is also the hand's {} service: every \
+                         service needs a name of its own",
+                        names[i].1, names[j].0
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 impl SimSettings {
     pub(crate) fn check(&self) -> Result<(), (&'static str, String)> {
-        positive("time_constant_s", self.time_constant_s)?;
-        positive("max_velocity", self.max_velocity)?;
-        positive("rate_hz", self.rate_hz)?;
-        positive("command_timeout_s", self.command_timeout_s)?;
+        in_range("time_constant_s", self.time_constant_s, 1e-6, 1e3, "s")?;
+        in_range("max_velocity", self.max_velocity, 1e-6, 1e4, "rad/s")?;
+        in_range("rate_hz", self.rate_hz, 1e-3, 1e6, "Hz")?;
+        in_range("command_timeout_s", self.command_timeout_s, 1e-4, 1e6, "s")?;
+        if let InitialPosture::Values(v) = &self.initial {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(("initial", format!("expected finite values (radians), found {v:?}")));
+            }
+        }
         Ok(())
     }
 }
 
-fn positive(field: &'static str, v: f64) -> Result<(), (&'static str, String)> {
-    if v.is_finite() && v > 0.0 {
+/// `v` must be finite and within `[lo, hi]` (in `unit`).
+pub(crate) fn in_range(
+    field: &'static str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    unit: &str,
+) -> Result<(), (&'static str, String)> {
+    if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
         Err((
             field,
-            format!("expected a positive finite number, found {v}"),
+            format!(
+                "expected a number from {} to {} {unit}, found {}",
+                number(lo),
+                number(hi),
+                number(v)
+            ),
         ))
+    }
+}
+
+/// A number as a person writes it: plain in [1e-3, 1e6), else in e-notation.
+pub fn number(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
     }
 }
 

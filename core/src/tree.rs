@@ -154,6 +154,14 @@ impl KinematicTreeBuilder {
         if self.joints.is_empty() {
             return Err(invalid(hand, "the model has no joints"));
         }
+        if !(self.base.translation.vector.iter().all(|v| v.is_finite())
+            && self.base.rotation.coords.iter().all(|v| v.is_finite()))
+        {
+            return Err(invalid(
+                hand,
+                "the base pose (`base = { xyz, rpy }`) is not finite: expected metres and radians",
+            ));
+        }
         // Links and the parent joint of each.
         let mut link_index: BTreeMap<String, usize> = BTreeMap::new();
         let mut links: Vec<LinkInfo> = Vec::new();
@@ -244,19 +252,34 @@ impl KinematicTreeBuilder {
                 },
             ));
         }
-        // Cycle check: walking up from every link must reach the root.
-        for (li, _) in links.iter().enumerate() {
+        // Cycle check: walking up from every link must reach the root. Each link is walked
+        // once (0: not yet, 1: on the current walk, 2: reaches the root), so the check is
+        // linear in the links, also for a 10,000-joint serial chain.
+        let mut state = vec![0u8; links.len()];
+        let mut walk = Vec::new();
+        for li in 0..links.len() {
             let mut cur = li;
-            let mut steps = 0;
-            while let Some(pj) = links[cur].parent_joint {
-                cur = joint_links[pj].0;
-                steps += 1;
-                if steps > links.len() {
-                    return Err(invalid(
-                        hand,
-                        format!("link `{}` lies on a cycle of joints", links[li].name),
-                    ));
+            walk.clear();
+            loop {
+                match state[cur] {
+                    2 => break,
+                    1 => {
+                        return Err(invalid(
+                            hand,
+                            format!("link `{}` lies on a cycle of joints", links[cur].name),
+                        ))
+                    }
+                    _ => {}
                 }
+                state[cur] = 1;
+                walk.push(cur);
+                match links[cur].parent_joint {
+                    Some(pj) => cur = joint_links[pj].0,
+                    None => break,
+                }
+            }
+            for &w in &walk {
+                state[w] = 2;
             }
         }
 

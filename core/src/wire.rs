@@ -514,10 +514,10 @@ pub fn explain(e: &impl Debug) -> String {
         .to_string();
     let what = match name.as_str() {
         "ExceedsMaxSupportedPublishers" => format!(
-            "it already has as many publishers as it allows ({} senders for a hand's input, one \
-             node for its commands): stop a `synhand send` or `play --online` of this hand, or \
+            "it already has as many publishers as it allows ({} senders at once for a hand's input, \
+             {} publishers of its commands): stop a `synhand send` or `play --online` of this hand, or \
              send to another hand",
-            INPUT_QOS.max_publishers
+            INPUT_QOS.max_publishers, COMMAND_QOS.max_publishers
         ),
         "ExceedsMaxSupportedSubscribers" => format!(
             "it already has as many subscribers as it allows (at most {} monitors, recorders \

@@ -180,16 +180,13 @@ fn a_joint_speed_bound_holds_every_command_back_and_never_allocates() {
             want[k]
         );
     }
-    // A bound that is not a positive speed is refused, naming the field.
+    // A bound that is not a positive speed is refused when the config is read, naming the
+    // field and its line.
     let bad =
         synhand::demo::DEMO_CONFIG.replace("[pipeline]", "[pipeline]\nmax_joint_speed = -1.0");
-    let c = Config::parse(&bad, "demo.toml").unwrap();
-    let e = Pipeline::from_config(&c, &synhand::registry())
-        .err()
-        .unwrap()
-        .to_string();
+    let e = Config::parse(&bad, "demo.toml").unwrap_err().to_string();
     assert!(
-        e.contains("max_joint_speed") && e.contains("positive speed"),
+        e.contains("demo.toml:") && e.contains("max_joint_speed") && e.contains("expected a number from"),
         "{e}"
     );
 }

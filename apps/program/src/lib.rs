@@ -5,6 +5,7 @@
 //!
 //! ```toml
 //! name = "reach to grasp"
+//! max_samples = 3600000        # optional: the most control steps the program may produce
 //!
 //! [[step]]
 //! kind = "open"                  # to the library's `open` grasp
@@ -148,9 +149,19 @@ impl Step {
 pub struct Program {
     #[serde(default)]
     pub name: String,
+    /// The most samples (control steps) the whole program may produce at the pipeline's rate:
+    /// [`DEFAULT_MAX_SAMPLES`] unless the file says otherwise. A program longer than that is
+    /// refused when compiled, naming the step that crosses the bound, instead of allocating
+    /// until memory runs out (`duration = 1e300`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_samples: Option<usize>,
     #[serde(rename = "step")]
     pub steps: Vec<Step>,
 }
+
+/// The default bound on a program's samples: one hour at 1 kHz (3.6 · 10^6 samples; a playback
+/// of that length holds a few hundred MB of commands).
+pub const DEFAULT_MAX_SAMPLES: usize = 3_600_000;
 
 /// An error in a program, naming the file, the step (1-based), its line and the field.
 #[derive(Debug, Clone, PartialEq)]
@@ -478,8 +489,26 @@ pub fn compile(
     let mut at = start.to_vec();
     let mut out = Vec::with_capacity(program.steps.len());
     let dt = pipe.dt();
+    let max_samples = program.max_samples.unwrap_or(DEFAULT_MAX_SAMPLES);
+    let mut total = 0.0f64;
     for (i, s) in program.steps.iter().enumerate() {
-        let samples = (s.duration() / dt).round().max(1.0) as usize;
+        let samples_f = (s.duration() / dt).round().max(1.0);
+        total += samples_f;
+        if total > max_samples as f64 {
+            return Err(err(
+                i,
+                "duration",
+                format!(
+                    "the program reaches {} samples by this step ({} s at {} Hz), more than its \
+                     bound of {max_samples}: shorten it, or raise `max_samples` at the top of \
+                     the program",
+                    synhand_core::runtime::number(total),
+                    synhand_core::runtime::number(s.duration()),
+                    synhand_core::runtime::number(1.0 / dt)
+                ),
+            ));
+        }
+        let samples = samples_f as usize;
         let (to, interpolation, label) = match s {
             Step::Grasp {
                 grasp,

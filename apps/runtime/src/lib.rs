@@ -81,6 +81,62 @@ pub fn init_logging() {
     ONCE.call_once(|| set_log_level_from_env_or(LogLevel::Error));
 }
 
+/// Everything `synhand run` checks before it touches the bus, for `synhand check` to run
+/// too: distinct, valid service names, a `safe_posture` of one finite value per target
+/// actuator, message capacities.
+pub fn check_node(
+    config: &synhand_core::Config,
+    pipeline: &synhand_core::Pipeline,
+) -> Result<Vec<f64>, RuntimeError> {
+    let hand_id = hand_id(config);
+    synhand_core::runtime::check_distinct_services(&config.runtime, &hand_id)
+        .map_err(|(field, m)| config.field_error("runtime", &field, m))?;
+    let source = pipeline.source();
+    for (what, n) in [
+        ("inputs", source.input_dim()),
+        ("target actuators", pipeline.command_layout().len()),
+        ("source actuators", pipeline.source_hand().n_actuators()),
+    ] {
+        if n > synhand_core::wire::CAPACITY {
+            return Err(RuntimeError::Other(format!(
+                "{}: the pipeline has {n} {what}; a message holds at most {}",
+                config.file().display(),
+                synhand_core::wire::CAPACITY
+            )));
+        }
+    }
+    let safe = config
+        .runtime
+        .safe_posture
+        .resolve(pipeline.command_layout())
+        .map_err(|m| config.field_error("runtime", "safe_posture", m))?;
+    Ok(safe)
+}
+
+/// Everything `synhand sim-hand` checks before it touches the bus: its service names and a
+/// `[sim] initial` of one finite value per actuator of `hand` (the config's target hand).
+pub fn check_sim(
+    config: &synhand_core::Config,
+    hand: &dyn synhand_core::HandKinematics,
+) -> Result<Vec<f64>, RuntimeError> {
+    synhand_core::runtime::check_distinct_services(&config.runtime, &hand_id(config))
+        .map_err(|(field, m)| config.field_error("runtime", &field, m))?;
+    if hand.actuators().len() > synhand_core::wire::CAPACITY
+        || hand.joints().len() > synhand_core::wire::CAPACITY
+    {
+        return Err(RuntimeError::Other(format!(
+            "hand '{}' has more than {} actuators or joints",
+            hand.name(),
+            synhand_core::wire::CAPACITY
+        )));
+    }
+    Ok(config
+        .sim
+        .initial
+        .resolve(hand.actuators())
+        .map_err(|m| config.field_error("sim", "initial", m))?)
+}
+
 /// The hand id a config runs under: `[runtime] hand_id`, else the target hand's plugin name.
 pub fn hand_id(config: &synhand_core::Config) -> String {
     config

@@ -91,8 +91,10 @@ pub struct NodeOverrides {
 }
 
 impl NodeOverrides {
-    /// The config with these overrides applied.
-    pub fn apply(&self, config: &mut Config) {
+    /// The config with these overrides applied, checked by the same rules as a config file
+    /// ([`Config::check_settings`]): a bad value is refused, naming the flag and the field it
+    /// overrides (`--rate 0` as `[pipeline] rate_hz = 0` would be).
+    pub fn apply(&self, config: &mut Config) -> Result<(), synhand_core::ConfigError> {
         if let Some(w) = self.wait {
             config.runtime.wait = w;
         }
@@ -113,6 +115,36 @@ impl NodeOverrides {
         rt.cpu = self.cpu.or(rt.cpu);
         rt.lock_memory |= self.lock_memory;
         rt.cpu_dma_latency_us = self.cpu_dma_latency_us.or(rt.cpu_dma_latency_us);
+        config.check_settings().map_err(|mut e| {
+            let flag = match e.field.as_deref() {
+                Some("pipeline.rate_hz") if self.rate_hz.is_some() => Some("--rate"),
+                Some("runtime.spin_before_s") if self.spin_before_s.is_some() => {
+                    Some("--spin-before")
+                }
+                Some("runtime.hand_id") if self.hand_id.is_some() => Some("--hand-id"),
+                Some("runtime.prefix") if self.prefix.is_some() => Some("--prefix"),
+                Some("runtime.realtime.priority") if self.priority.is_some() => Some("--priority"),
+                Some("runtime.realtime.cpu") if self.cpu.is_some() => Some("--cpu"),
+                Some("runtime.realtime.cpu_dma_latency_us")
+                    if self.cpu_dma_latency_us.is_some() =>
+                {
+                    Some("--cpu-dma-latency-us")
+                }
+                _ => None,
+            };
+            if let Some(flag) = flag {
+                e.message = format!(
+                    "{} (given by {flag}, which overrides `{}`)",
+                    e.message,
+                    e.field.as_deref().unwrap_or("")
+                );
+                e.file = std::path::PathBuf::from(flag);
+                e.line = None;
+                e.column = None;
+                e.field = None;
+            }
+            e
+        })
     }
 }
 
@@ -233,13 +265,10 @@ impl RuntimeNode {
         let settings = config.runtime.clone();
         let services = Services::new(&settings, &hand_id);
         let pipeline = Pipeline::from_config(config, registry)?;
+        let safe = crate::check_node(config, &pipeline)?;
         // Before any port: a second node for this hand is refused and the first drives on.
         let owner = crate::presence::Owner::claim(&services.command, "synhand run", &hand_id)?;
         let peer = crate::presence::Peer::join(&settings.prefix, &hand_id, "synhand run")?;
-        let safe = settings
-            .safe_posture
-            .resolve(pipeline.command_layout())
-            .map_err(|m| config.field_error("runtime", "safe_posture", m))?;
         let source = pipeline.source();
         let n_in = source.input_dim();
         let input_names: Vec<String> = source.input_names().to_vec();
@@ -254,19 +283,6 @@ impl RuntimeNode {
             .iter()
             .map(|a| a.name.clone())
             .collect();
-        for (what, n) in [
-            ("inputs", n_in),
-            ("target actuators", actuators.len()),
-            ("source actuators", source_names.len()),
-        ] {
-            if n > wire::CAPACITY {
-                return Err(RuntimeError::Other(format!(
-                    "{}: the pipeline has {n} {what}; a message holds at most {}",
-                    config.file().display(),
-                    wire::CAPACITY
-                )));
-            }
-        }
         let input_layout = Layout::new(&hand_id, &input_names).with_kind(source.input_kind());
         let command_layout = Layout::new(&hand_id, &actuators);
         let posture_layout = Layout::new(&hand_id, &source_names);

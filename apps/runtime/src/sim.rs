@@ -56,21 +56,11 @@ impl SimHand {
         let hand = registry.build_hand(&config.target)?;
         let hand_id = crate::hand_id(config);
         let services = Services::new(&config.runtime, &hand_id);
+        let q = crate::check_sim(config, hand.as_ref())?;
         let actuators = hand.actuators().to_vec();
-        if actuators.len() > wire::CAPACITY || hand.joints().len() > wire::CAPACITY {
-            return Err(RuntimeError::Other(format!(
-                "hand '{}' has more than {} actuators or joints",
-                hand.name(),
-                wire::CAPACITY
-            )));
-        }
         let names: Vec<&str> = actuators.iter().map(|a| a.name.as_str()).collect();
         let layout = Layout::new(&hand_id, &names);
         let settings = config.sim.clone();
-        let q = settings
-            .initial
-            .resolve(&actuators)
-            .map_err(|m| config.field_error("sim", "initial", m))?;
         // One hand publishes this hand's states: a second sim-hand (or driver) is refused.
         let owner = crate::presence::Owner::claim(&services.state, "synhand sim-hand", &hand_id)?;
         let peer =

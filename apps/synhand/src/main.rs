@@ -126,7 +126,7 @@ enum Command {
         #[arg(long)]
         online: bool,
         /// With --online: seconds to wait for the node.
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value = "10", value_parser = synhand::runtime::parse_seconds)]
         wait: f64,
         /// Output directory (commands.csv, steps.svg).
         #[arg(short, long, default_value = "out/play")]
@@ -156,10 +156,10 @@ enum Command {
         #[arg(long, value_parser = synhand::runtime::parse_wait)]
         wait: Option<synhand_core::WaitMode>,
         /// Override `[runtime] spin_before_s` (blocking mode).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         spin_before: Option<f64>,
         /// Override `[pipeline] rate_hz`.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         rate: Option<f64>,
         /// Override `[runtime] hand_id`.
         #[arg(long)]
@@ -209,13 +209,13 @@ enum Command {
         /// Drive only this input component (0-based) with --sine or --ramp; the others stay 0.
         #[arg(long)]
         component: Option<usize>,
-        #[arg(long, default_value_t = 1000.0)]
+        #[arg(long, default_value = "1000", allow_hyphen_values = true, value_parser = synhand::runtime::parse_rate)]
         rate: f64,
         /// Seconds a generator runs.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true, value_parser = synhand::runtime::parse_seconds)]
         duration: Option<f64>,
         /// Seconds to wait for the node.
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value = "10", allow_hyphen_values = true, value_parser = synhand::runtime::parse_seconds)]
         wait: f64,
         /// Send rows of the wrong length or with non-finite values (to test a node's defences).
         #[arg(long)]
@@ -241,18 +241,19 @@ enum Command {
         #[arg(default_value = "apps/synhand/configs/demo.toml")]
         config: PathBuf,
         /// Seconds of the latency run.
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value = "10", value_parser = synhand::runtime::parse_seconds)]
         seconds: f64,
-        #[arg(long, default_value_t = 1000.0)]
+        #[arg(long, default_value = "1000", value_parser = synhand::runtime::parse_rate)]
         rate: f64,
         /// Rates of the sweep, Hz.
         #[arg(
             long,
             value_delimiter = ',',
-            default_value = "1000,2000,5000,10000,20000,50000"
+            default_value = "1000,2000,5000,10000,20000,50000",
+            value_parser = synhand::runtime::parse_rate
         )]
         sweep: Vec<f64>,
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value = "1", value_parser = synhand::runtime::parse_seconds)]
         sweep_seconds: f64,
         /// Also measure blocking mode with this `spin_before_s` (seconds; 0: don't).
         #[arg(long, default_value_t = 3e-4)]
@@ -690,6 +691,14 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Check { config } => {
             let c = Config::load(&config)?;
             let p = Pipeline::from_config(&c, &reg)?;
+            // What `run` and `sim-hand` check before they touch the bus, checked here too.
+            let rt = |e: synhand_runtime::RuntimeError| match e {
+                synhand_runtime::RuntimeError::Config(e) => Error::Config(e),
+                synhand_runtime::RuntimeError::Synhand(e) => e,
+                other => Error::io(&config, other),
+            };
+            synhand_runtime::check_node(&c, &p).map_err(rt)?;
+            synhand_runtime::check_sim(&c, p.target_hand().as_ref()).map_err(rt)?;
             println!("# {}: OK. source hand `{}` ({} actuators) -> {} -> {} -> target hand `{}` ({} actuators)",
                 config.display(), p.source_hand().name(), p.source_hand().n_actuators(), p.source().method(), p.mapping().method(), p.target_hand().name(), p.target_hand().n_actuators());
             println!("# resolved config:");

@@ -18,6 +18,30 @@ fn err(config: &Path) -> impl Fn(RuntimeError) -> Error + '_ {
     }
 }
 
+/// A number of seconds or Hz on the command line: finite and inside `[lo, hi]`.
+fn in_range(s: &str, lo: f64, hi: f64, unit: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= lo && v <= hi => Ok(v),
+        Ok(v) => Err(format!(
+            "expected a number from {} to {} {unit}, found {}",
+            synhand_core::runtime::number(lo),
+            synhand_core::runtime::number(hi),
+            synhand_core::runtime::number(v)
+        )),
+        Err(_) => Err(format!("expected a number of {unit}, found {s:?}")),
+    }
+}
+
+/// `send --rate`, `bench-runtime --rate`: Hz, as `[pipeline] rate_hz`.
+pub fn parse_rate(s: &str) -> Result<f64, String> {
+    in_range(s, 1e-3, 1e6, "Hz")
+}
+
+/// A duration on the command line (`send --duration`, `--wait`, `bench-runtime --seconds`).
+pub fn parse_seconds(s: &str) -> Result<f64, String> {
+    in_range(s, 1e-6, 1e7, "s")
+}
+
 /// `--wait`.
 pub fn parse_wait(s: &str) -> Result<WaitMode, String> {
     match s {
@@ -35,7 +59,7 @@ fn load(path: &Path, hand_id: Option<String>, prefix: Option<String>) -> Result<
         prefix,
         ..Default::default()
     }
-    .apply(&mut config);
+    .apply(&mut config)?;
     Ok(config)
 }
 
@@ -43,7 +67,7 @@ fn load(path: &Path, hand_id: Option<String>, prefix: Option<String>) -> Result<
 pub fn run_node(path: &Path, overrides: &NodeOverrides) -> Result<(), Error> {
     signals::install();
     let mut config = Config::load(path)?;
-    overrides.apply(&mut config);
+    overrides.apply(&mut config)?;
     let reg = crate::registry();
     let mut node = RuntimeNode::configure(&config, &reg, overrides.quiet).map_err(err(path))?;
     let s = node.services().clone();

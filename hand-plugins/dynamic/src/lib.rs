@@ -152,9 +152,11 @@ impl DynamicHand {
         // SAFETY: valid NUL-terminated config, a writable error buffer of the given length.
         let handle = unsafe { (vtable.create)(cfg.as_ptr(), err.as_mut_ptr(), err.len()) };
         if handle.is_null() {
-            let msg = unsafe { CStr::from_ptr(err.as_ptr()) }
-                .to_string_lossy()
-                .into_owned();
+            // The plugin may fill the whole buffer without a terminating NUL: read at most
+            // its length, never past it.
+            let bytes: Vec<u8> = err.iter().map(|&c| c as u8).collect();
+            let end = bytes.iter().position(|&b| b == 0).unwrap_or(bytes.len());
+            let msg = String::from_utf8_lossy(&bytes[..end]).into_owned();
             return Err(perr(
                 path,
                 format!(

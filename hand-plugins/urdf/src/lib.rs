@@ -108,31 +108,147 @@ fn model_err(file: &Path, line: Option<usize>, message: impl Into<String>) -> Ha
     }
 }
 
-/// The line of `<joint name="NAME"` in the text, and whether that element holds a `<limit`.
-fn joint_element(text: &str, name: &str) -> (Option<usize>, bool) {
-    for pat in [format!("name=\"{name}\""), format!("name='{name}'")] {
-        let mut from = 0;
-        while let Some(rel) = text[from..].find(&pat) {
-            let at = from + rel;
-            from = at + pat.len();
-            let open = match text[..at].rfind('<') {
-                Some(o) => o,
-                None => continue,
-            };
-            if !text[open..].starts_with("<joint") {
-                continue;
-            }
-            let line = text[..open].matches('\n').count() + 1;
-            let rest = &text[open..];
-            let head_end = rest.find('>').unwrap_or(rest.len());
-            if rest[..head_end].ends_with('/') {
-                return (Some(line), false);
-            }
-            let end = rest.find("</joint").unwrap_or(rest.len());
-            return (Some(line), rest[..end].contains("<limit"));
+/// The deepest element nesting a URDF may have. A hand's URDF nests about 5 deep
+/// (`robot/link/collision/geometry/mesh`); urdf-rs's readers recurse once per level, so a
+/// document nested thousands deep would overflow the stack and abort the process.
+pub const MAX_XML_DEPTH: usize = 64;
+
+/// Each `<joint>` of the robot: its line, and whether it has a `<limit>` child element.
+struct JointElements(std::collections::HashMap<String, (usize, bool)>);
+
+/// Reads the document as XML (roxmltree, which does not recurse) and checks what urdf-rs
+/// would get wrong or crash on: nesting deeper than [`MAX_XML_DEPTH`], and per joint whether
+/// it has a real `<limit>` element (not one in a comment, attributes with any spacing,
+/// entities decoded). Linear in the document's size.
+fn joint_elements(text: &str, file: &Path) -> Result<JointElements, HandError> {
+    // XML parsers (roxmltree's included) recurse on nesting: bound it before any of them runs.
+    if let Some((depth, line)) = too_deep(text, MAX_XML_DEPTH) {
+        return Err(model_err(
+            file,
+            Some(line),
+            format!(
+                "elements nested {depth} deep; a URDF nests a few levels (at most {MAX_XML_DEPTH} are read)"
+            ),
+        ));
+    }
+    let opt = roxmltree::ParsingOptions {
+        allow_dtd: true,
+        ..Default::default()
+    };
+    let doc = roxmltree::Document::parse_with_options(text, opt).map_err(|e| {
+        let p = e.pos();
+        model_err(file, Some(p.row as usize), format!("not well-formed XML: {e}"))
+    })?;
+    // Lines by binary search over the line starts (roxmltree's text_pos_at rescans the text
+    // from the start each time, which made loading quadratic).
+    let starts: Vec<usize> = std::iter::once(0)
+        .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+        .collect();
+    let line = |n: roxmltree::Node| starts.partition_point(|&s| s <= n.range().start);
+    // Depth of every node, from its parent's (document order visits parents first).
+    let mut depth = vec![0usize; doc.descendants().count() + 1];
+    for n in doc.descendants() {
+        let d = n.parent().map(|p| depth[p.id().get_usize()] + 1).unwrap_or(0);
+        depth[n.id().get_usize()] = d;
+        if d > MAX_XML_DEPTH {
+            return Err(model_err(
+                file,
+                Some(line(n)),
+                format!(
+                    "elements nested {d} deep; a URDF nests a few levels (at most {MAX_XML_DEPTH} are read)"
+                ),
+            ));
         }
     }
-    (None, false)
+    let root = doc.root_element();
+    if root.tag_name().name() != "robot" {
+        return Err(model_err(
+            file,
+            Some(line(root)),
+            format!("the root element is <{}>; a URDF's is <robot>", root.tag_name().name()),
+        ));
+    }
+    let mut joints = std::collections::HashMap::new();
+    for j in root.children().filter(|n| n.has_tag_name("joint")) {
+        if let Some(name) = j.attribute("name") {
+            let has_limit = j.children().any(|c| c.has_tag_name("limit"));
+            joints.entry(name.to_string()).or_insert((line(j), has_limit));
+        }
+    }
+    Ok(JointElements(joints))
+}
+
+/// The first element nested deeper than `max`, as (depth, line): a lexical scan that skips
+/// comments, CDATA, processing instructions, the DOCTYPE and quoted attribute values, so it
+/// counts only real elements. Linear, without recursion.
+fn too_deep(text: &str, max: usize) -> Option<(usize, usize)> {
+    let b = text.as_bytes();
+    let find = |from: usize, pat: &[u8]| -> usize {
+        b[from..]
+            .windows(pat.len())
+            .position(|w| w == pat)
+            .map(|p| from + p + pat.len())
+            .unwrap_or(b.len())
+    };
+    let (mut i, mut depth) = (0usize, 0usize);
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &b[i..];
+        if rest.starts_with(b"<!--") {
+            i = find(i + 4, b"-->");
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = find(i + 9, b"]]>");
+        } else if rest.starts_with(b"<?") {
+            i = find(i + 2, b"?>");
+        } else if rest.starts_with(b"<!") {
+            // DOCTYPE, with an optional internal subset in brackets.
+            let gt = find(i + 2, b">");
+            let br = b[i..gt].iter().position(|&c| c == b'[');
+            i = if br.is_some() { find(i, b"]>").max(gt) } else { gt };
+        } else {
+            let closing = rest.get(1) == Some(&b'/');
+            // To the end of the tag, outside quoted values.
+            let mut j = i + 1;
+            let mut quote = 0u8;
+            while j < b.len() {
+                let c = b[j];
+                if quote != 0 {
+                    if c == quote {
+                        quote = 0;
+                    }
+                } else if c == b'"' || c == b'\'' {
+                    quote = c;
+                } else if c == b'>' {
+                    break;
+                }
+                j += 1;
+            }
+            let self_closing = j > i && b[j - 1] == b'/';
+            if closing {
+                depth = depth.saturating_sub(1);
+            } else if !self_closing {
+                depth += 1;
+                if depth > max {
+                    let line = b[..i].iter().filter(|&&c| c == b'\n').count() + 1;
+                    return Some((depth, line));
+                }
+            }
+            i = j + 1;
+        }
+    }
+    None
+}
+
+impl JointElements {
+    fn get(&self, name: &str) -> (Option<usize>, bool) {
+        match self.0.get(name) {
+            Some(&(l, lim)) => (Some(l), lim),
+            None => (None, false),
+        }
+    }
 }
 
 /// Reads a URDF text into a kinematic tree.
@@ -141,6 +257,7 @@ pub fn tree_from_urdf(
     file: &Path,
     params: &UrdfHandParams,
 ) -> Result<KinematicTree, HandError> {
+    let elements = joint_elements(text, file)?;
     let robot = urdf_rs::read_from_string(text)
         .map_err(|e| model_err(file, None, format!("not a readable URDF: {e}")))?;
     let mut b = KinematicTreeBuilder::new(robot.name.clone());
@@ -155,7 +272,7 @@ pub fn tree_from_urdf(
     }
     b.collision_radii = collision_radii(&robot);
     for j in &robot.joints {
-        let (line, has_limit) = joint_element(text, &j.name);
+        let (line, has_limit) = elements.get(&j.name);
         let kind = match j.joint_type {
             urdf_rs::JointType::Fixed => TreeJointKind::Fixed,
             urdf_rs::JointType::Revolute => TreeJointKind::Revolute,
@@ -281,5 +398,88 @@ impl Plugin for UrdfHandsPlugin {
                 }),
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn urdf(joint: &str) -> String {
+        format!(
+            r#"<?xml version="1.0"?>
+<robot name="r">
+  <link name="a"/>
+  <link name="b"/>
+  {joint}
+</robot>
+"#
+        )
+    }
+
+    fn load(text: &str) -> Result<KinematicTree, HandError> {
+        tree_from_urdf(text, Path::new("t.urdf"), &UrdfHandParams::default())
+    }
+
+    #[test]
+    fn limits_are_checked_on_the_parsed_xml() {
+        // Valid URDF that a text search got wrong: spaces around `=`, a commented-out joint of
+        // the same name before the real one, an entity in the name.
+        let spaced = urdf(
+            r#"<joint name = "j" type = "revolute"><parent link="a"/><child link="b"/>
+                 <axis xyz="0 0 1"/><limit lower = "-1" upper = "1" effort="1" velocity="1"/></joint>"#,
+        );
+        let t = load(&spaced).unwrap();
+        assert_eq!(t.joints()[0].limits, [-1.0, 1.0]);
+        let commented = urdf(
+            r#"<!-- <joint name="j" type="revolute"><parent link="a"/><child link="b"/></joint> -->
+               <joint name="j" type="revolute"><parent link="a"/><child link="b"/>
+                 <limit lower="-0.5" upper="0.5" effort="1" velocity="1"/></joint>"#,
+        );
+        assert_eq!(load(&commented).unwrap().joints()[0].limits, [-0.5, 0.5]);
+        let entity = urdf(
+            r#"<joint name="j&amp;k" type="revolute"><parent link="a"/><child link="b"/>
+                 <limit lower="-0.5" upper="0.5" effort="1" velocity="1"/></joint>"#,
+        );
+        assert_eq!(load(&entity).unwrap().joints()[0].name, "j&k");
+        // A joint whose only <limit> is in a comment has none: refused, naming its line.
+        let only_comment = urdf(
+            r#"<joint name="j" type="revolute"><parent link="a"/><child link="b"/>
+                 <!-- <limit lower="-1" upper="1" effort="1" velocity="1"/> --></joint>"#,
+        );
+        let e = load(&only_comment).unwrap_err().to_string();
+        assert!(e.contains("t.urdf:5") && e.contains("has no <limit>"), "{e}");
+    }
+
+    #[test]
+    fn deep_nesting_is_refused_not_a_stack_overflow() {
+        let deep = format!(
+            "<robot name=\"r\"><link name=\"a\">{}{}</link></robot>",
+            "<x>".repeat(200_000),
+            "</x>".repeat(200_000)
+        );
+        let e = load(&deep).unwrap_err().to_string();
+        assert!(e.contains("nested") && e.contains(&MAX_XML_DEPTH.to_string()), "{e}");
+        let e = load("<robot name=\"r\"><link></robot>").unwrap_err().to_string();
+        assert!(e.contains("t.urdf:1") && e.contains("not well-formed XML"), "{e}");
+    }
+
+    #[test]
+    fn ten_thousand_joints_load_in_linear_time() {
+        let n = 10_000;
+        let mut s = String::from("<robot name=\"chain\">\n<link name=\"l0\"/>\n");
+        for i in 1..=n {
+            s.push_str(&format!(
+                "<link name=\"l{i}\"/>\n<joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{}\"/><child link=\"l{i}\"/><origin xyz=\"0 0 0.01\"/><axis xyz=\"0 1 0\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\n",
+                i - 1
+            ));
+        }
+        s.push_str("</robot>\n");
+        let t0 = std::time::Instant::now();
+        let t = load(&s).unwrap();
+        assert_eq!(t.joints().len(), n);
+        // Not a timing assertion (benchmarks measure time): the quadratic loader took tens of
+        // seconds here; linear work is well under this bound even in a debug build under load.
+        assert!(t0.elapsed() < std::time::Duration::from_secs(60), "{:?}", t0.elapsed());
     }
 }

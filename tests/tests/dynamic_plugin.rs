@@ -129,7 +129,13 @@ const C_HAND: &str = r#"
 #include <math.h>
 /* A one-joint pendulum finger of length 0.1 m, written in C. */
 static int dummy;
+#ifdef FILL_ERROR
+#include <string.h>
+/* Refuses, filling the whole error buffer with no terminating NUL. */
+static void *create(const char *cfg, char *err, size_t n) { (void)cfg; memset(err, 'x', n); return 0; }
+#else
 static void *create(const char *cfg, char *err, size_t n) { (void)cfg; (void)err; (void)n; return &dummy; }
+#endif
 static void destroy(void *h) { (void)h; }
 static const char *name(void *h) { (void)h; return "c-pendulum"; }
 static size_t one(void *h) { (void)h; return 1; }
@@ -187,6 +193,17 @@ fn bad_plugins_are_clear_errors() {
     );
     let e = load_err(&no_table);
     assert!(e.contains("missing symbol `synhand_hand_plugin`"), "{e}");
+
+    // An error message that fills the buffer without a NUL is read up to the buffer's end and
+    // no further (valgrind saw the host read past the 1,024-byte block).
+    let unterminated = c_library(
+        "unterminated_error",
+        &format!("#define VERSION SYNHAND_HAND_ABI_VERSION\n#define FILL_ERROR\n{C_HAND}"),
+    );
+    let e = load_err(&unterminated);
+    let xs = e.chars().filter(|&c| c == 'x').count();
+    assert!(e.contains("refused to create a hand"), "{e}");
+    assert!((1024..1024 + 8).contains(&xs), "{xs} x in {e}");
 
     let not_plugin = c_library("not_a_plugin", "int answer(void) { return 42; }\n");
     let e = load_err(&not_plugin);

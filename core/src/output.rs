@@ -94,6 +94,43 @@ pub fn write_atomic_with(
     Ok(())
 }
 
+/// Writes a fitted model as JSON, atomically, refusing one that holds a non-finite number:
+/// JSON has no NaN or infinity (serde writes them as `null`), so such a model could be saved
+/// but never loaded again. The error names the first such value's place in the model.
+pub fn write_model(path: &Path, model: &impl serde::Serialize) -> Result<(), Error> {
+    let v = serde_json::to_value(model)
+        .map_err(|e| Error::io(path, format!("the model cannot be written as JSON: {e}")))?;
+    if let Some(at) = first_null(&v, String::new()) {
+        return Err(Error::io(
+            path,
+            format!(
+                "not written: the fitted model holds a non-finite value (NaN or infinity) at \
+                 `{at}`, which JSON cannot hold; the data it was fitted on is degenerate (a \
+                 constant or repeated column, too few postures) or holds non-finite values"
+            ),
+        ));
+    }
+    let text = serde_json::to_string_pretty(&v)
+        .map_err(|e| Error::io(path, format!("the model cannot be written as JSON: {e}")))?;
+    write_atomic(path, text + "\n")
+}
+
+/// The path of the first `null` in a model's JSON (models have no optional values; a `null` is
+/// a non-finite number).
+fn first_null(v: &serde_json::Value, at: String) -> Option<String> {
+    match v {
+        serde_json::Value::Null => Some(if at.is_empty() { "(the model)".into() } else { at }),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| first_null(x, format!("{at}[{i}]"))),
+        serde_json::Value::Object(o) => o.iter().find_map(|(k, x)| {
+            first_null(x, if at.is_empty() { k.clone() } else { format!("{at}.{k}") })
+        }),
+        _ => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,6 +166,23 @@ mod tests {
         assert_eq!(left.len(), 1);
         write_atomic(&f, b"new\n").unwrap();
         assert_eq!(std::fs::read_to_string(&f).unwrap(), "new\n");
+    }
+
+    #[test]
+    fn a_model_with_a_non_finite_value_is_not_written() {
+        let d = dir("model");
+        let f = d.join("model.json");
+        #[derive(serde::Serialize)]
+        struct M {
+            mean: Vec<f64>,
+            basis: Vec<Vec<f64>>,
+        }
+        let bad = M { mean: vec![0.1, 0.2], basis: vec![vec![1.0], vec![f64::NAN]] };
+        let e = write_model(&f, &bad).unwrap_err().to_string();
+        assert!(e.contains("`basis[1][0]`") && e.contains("non-finite"), "{e}");
+        assert!(!f.exists());
+        write_model(&f, &M { mean: vec![0.1], basis: vec![vec![1.0]] }).unwrap();
+        assert!(std::fs::read_to_string(&f).unwrap().contains("\"mean\""));
     }
 
     #[test]

@@ -113,6 +113,10 @@ pub fn parse_poles(text: &str) -> Result<Vec<(f64, f64)>, String> {
 /// its first posture to `σ_d`, its last, as the paper's §III does); with a synthetic record,
 /// checks the controller's steady input against the true plant.
 pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
+    let inputs: Vec<&Path> = [&a.emg, &a.glove].into_iter().flatten().map(|p| p.as_path()).collect();
+    for out in [&a.output, &a.trajectory].into_iter().flatten() {
+        synhand_core::output::refuse_inputs(out, &inputs)?;
+    }
     let (emg, glove, truth) = match (&a.synthetic, &a.emg, &a.glove) {
         (Some(seed), None, None) => {
             let rec = synthetic::recording(a.true_order, a.trials, *seed);
@@ -180,8 +184,7 @@ pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
         .and_then(|t| t.dc_error(&model, &ctl, &sigma_d));
     let u_ss = ctl.steady_input(&sigma_d);
     if let Some(out) = &a.output {
-        let text = serde_json::to_string_pretty(&model).unwrap_or_default();
-        synhand_core::output::write_atomic(out, text)?;
+        synhand_core::output::write_model(out, &model)?;
     }
     if a.json {
         let v = json!({

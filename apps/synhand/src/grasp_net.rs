@@ -181,8 +181,7 @@ pub fn train(seed: u64, output: Option<&Path>, json_out: bool) -> Result<(), Err
     let fit = model::fit(hand.as_ref(), &settings).map_err(|e| err("grasp-net", e))?;
     let m = &fit.model;
     if let Some(p) = output {
-        let text = serde_json::to_string_pretty(m).unwrap_or_default();
-        synhand_core::output::write_atomic(p, text + "\n")?;
+        synhand_core::output::write_model(p, m)?;
     }
     let t = &m.training;
     if json_out {

@@ -719,10 +719,8 @@ fn run(cli: Cli) -> Result<(), Error> {
                 )
             })?;
             if let Some(o) = &output {
-                synhand_core::output::write_atomic(
-                    o,
-                    serde_json::to_string_pretty(&model).unwrap_or_default(),
-                )?;
+                synhand_core::output::refuse_inputs(o, &[&config])?;
+                synhand_core::output::write_model(o, &model)?;
             }
             let report = src.fit_report().unwrap_or(json!({}));
             if json {
@@ -945,6 +943,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             input,
             output,
         } => {
+            io::refuse_inputs(&output, &[&config, &input])?;
             let c = Config::load(&config)?;
             let mut p = Pipeline::from_config(&c, &reg)?;
             let names = p.source().input_names().to_vec();

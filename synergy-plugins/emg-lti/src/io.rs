@@ -19,8 +19,31 @@ pub struct Record {
     pub names: Vec<String>,
     /// Samples per second, from the `t` column.
     pub rate_hz: f64,
+    /// The time of the first sample, seconds (the `t` column's clock).
+    pub start_s: f64,
     /// One row per sample.
     pub data: DMatrix<f64>,
+}
+
+impl Record {
+    /// The time just after the last sample, seconds.
+    pub fn end_s(&self) -> f64 {
+        self.start_s + self.data.nrows() as f64 / self.rate_hz
+    }
+
+    /// The samples from `from_s` on, until `to_s` (seconds on the record's clock).
+    pub fn window(&self, from_s: f64, to_s: f64) -> Record {
+        let first = (((from_s - self.start_s) * self.rate_hz).ceil().max(0.0) as usize)
+            .min(self.data.nrows());
+        let last = (((to_s - self.start_s) * self.rate_hz).floor().max(0.0) as usize)
+            .clamp(first, self.data.nrows());
+        Record {
+            names: self.names.clone(),
+            rate_hz: self.rate_hz,
+            start_s: self.start_s + first as f64 / self.rate_hz,
+            data: self.data.rows(first, last - first).into_owned(),
+        }
+    }
 }
 
 /// Reads one record; `min_rate` is the lowest rate accepted.
@@ -94,6 +117,7 @@ pub fn read(path: &Path, min_rate: f64) -> Result<Record, String> {
     Ok(Record {
         names: cols[1..].to_vec(),
         rate_hz: rate,
+        start_s: t[0].1,
         data: DMatrix::from_row_slice(t.len(), n, &vals),
     })
 }

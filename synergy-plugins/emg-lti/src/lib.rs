@@ -133,6 +133,25 @@ pub fn identify_recording(
             synthetic::SYNERGIES
         ));
     }
+    // The two recordings share the `t` clock: keep the time both cover, and refuse two that
+    // never overlap (their samples would be paired with no relation in time).
+    let (from, to) = (emg.start_s.max(glove.start_s), emg.end_s().min(glove.end_s()));
+    if to - from < 1.0 {
+        return Err(format!(
+            "the EMG ({:.3} to {:.3} s) and the glove ({:.3} to {:.3} s) recordings {}: they \
+             must be recorded together, on one clock (`t`, seconds)",
+            emg.start_s,
+            emg.end_s(),
+            glove.start_s,
+            glove.end_s(),
+            if to <= from {
+                "never overlap in time".to_string()
+            } else {
+                format!("overlap for {:.3} s only; at least 1 s is needed", to - from)
+            }
+        ));
+    }
+    let (emg, glove) = (&emg.window(from, to), &glove.window(from, to));
     let m = synthetic::envelopes_at(&emg.data, emg.rate_hz).map_err(|e| e.to_string())?;
     let vb = pca::fit(&m, synthetic::SYNERGIES);
     let xi = pca::project(&m, &vb);
@@ -284,5 +303,23 @@ impl Plugin for EmgLtiPlugin {
                 Ok(Box::new(s) as Box<dyn SynergySource>)
             }),
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recordings_that_never_overlap_in_time_are_refused() {
+        let rec = synthetic::recording(4, 3, 1);
+        let emg = rec.emg_record();
+        let mut glove = rec.glove_record();
+        glove.start_s = emg.end_s() + 5.0;
+        let e = identify_recording(&emg, &glove, 3, 8).unwrap_err();
+        assert!(e.contains("never overlap in time"), "{e}");
+        glove.start_s = emg.end_s() - 0.5;
+        let e = identify_recording(&emg, &glove, 3, 8).unwrap_err();
+        assert!(e.contains("overlap for 0.500 s only"), "{e}");
     }
 }

@@ -109,6 +109,7 @@ impl Recording {
     /// The raw EMG as a record of [`crate::MUSCLES`] at [`EMG_HZ`] (what [`crate::io`] reads).
     pub fn emg_record(&self) -> crate::io::Record {
         crate::io::Record {
+            start_s: 0.0,
             names: crate::MUSCLES.iter().map(|s| s.to_string()).collect(),
             rate_hz: EMG_HZ,
             data: self.emg.clone(),
@@ -118,6 +119,7 @@ impl Recording {
     /// The glove as a record of [`crate::CYBERGLOVE_JOINTS`] at [`GLOVE_HZ`].
     pub fn glove_record(&self) -> crate::io::Record {
         crate::io::Record {
+            start_s: 0.0,
             names: crate::CYBERGLOVE_JOINTS
                 .iter()
                 .map(|s| s.to_string())

@@ -337,12 +337,10 @@ impl Section {
         #[derive(Deserialize, serde::Serialize)]
         #[serde(deny_unknown_fields)]
         struct NoParams {}
-        self.params::<NoParams>()
-            .map(|_| ())
-            .map_err(|mut e| {
-                e.message = format!("{} (`{}` takes no parameters)", e.message, self.name);
-                e
-            })
+        self.params::<NoParams>().map(|_| ()).map_err(|mut e| {
+            e.message = format!("{} (`{}` takes no parameters)", e.message, self.name);
+            e
+        })
     }
 
     /// Reads the plugin's parameters: the whole section except the name field.
@@ -582,7 +580,10 @@ fn check_settings(
         crate::runtime::in_range("rate_hz", pipeline.rate_hz, 1e-3, 1e6, "Hz")?;
         if let InitialPosture::Values(v) = &pipeline.initial_target {
             if v.iter().any(|x| !x.is_finite()) {
-                return Err(("initial_target", format!("expected finite values (radians), found {v:?}")));
+                return Err((
+                    "initial_target",
+                    format!("expected finite values (radians), found {v:?}"),
+                ));
             }
         }
         if let Some(v) = pipeline.max_joint_speed {
@@ -783,7 +784,13 @@ impl Config {
     /// range, as [`parse`](Self::parse) does: the one check, run again after a command line
     /// changed a field (`synhand run --rate`), so that a value is valid wherever it comes from.
     pub fn check_settings(&self) -> Result<(), ConfigError> {
-        check_settings(&self.doc, &self.pipeline, &self.runtime, &self.sim, &self.grasp)
+        check_settings(
+            &self.doc,
+            &self.pipeline,
+            &self.runtime,
+            &self.sim,
+            &self.grasp,
+        )
     }
 
     /// A config error at a `[pipeline]` field.

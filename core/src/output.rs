@@ -119,13 +119,24 @@ pub fn write_model(path: &Path, model: &impl serde::Serialize) -> Result<(), Err
 /// a non-finite number).
 fn first_null(v: &serde_json::Value, at: String) -> Option<String> {
     match v {
-        serde_json::Value::Null => Some(if at.is_empty() { "(the model)".into() } else { at }),
+        serde_json::Value::Null => Some(if at.is_empty() {
+            "(the model)".into()
+        } else {
+            at
+        }),
         serde_json::Value::Array(a) => a
             .iter()
             .enumerate()
             .find_map(|(i, x)| first_null(x, format!("{at}[{i}]"))),
         serde_json::Value::Object(o) => o.iter().find_map(|(k, x)| {
-            first_null(x, if at.is_empty() { k.clone() } else { format!("{at}.{k}") })
+            first_null(
+                x,
+                if at.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{at}.{k}")
+                },
+            )
         }),
         _ => None,
     }
@@ -177,11 +188,24 @@ mod tests {
             mean: Vec<f64>,
             basis: Vec<Vec<f64>>,
         }
-        let bad = M { mean: vec![0.1, 0.2], basis: vec![vec![1.0], vec![f64::NAN]] };
+        let bad = M {
+            mean: vec![0.1, 0.2],
+            basis: vec![vec![1.0], vec![f64::NAN]],
+        };
         let e = write_model(&f, &bad).unwrap_err().to_string();
-        assert!(e.contains("`basis[1][0]`") && e.contains("non-finite"), "{e}");
+        assert!(
+            e.contains("`basis[1][0]`") && e.contains("non-finite"),
+            "{e}"
+        );
         assert!(!f.exists());
-        write_model(&f, &M { mean: vec![0.1], basis: vec![vec![1.0]] }).unwrap();
+        write_model(
+            &f,
+            &M {
+                mean: vec![0.1],
+                basis: vec![vec![1.0]],
+            },
+        )
+        .unwrap();
         assert!(std::fs::read_to_string(&f).unwrap().contains("\"mean\""));
     }
 

@@ -268,7 +268,10 @@ impl RuntimeSettings {
         check_name_part("prefix", &self.prefix)?;
         if let InitialPosture::Values(v) = &self.safe_posture {
             if v.iter().any(|x| !x.is_finite()) {
-                return Err(("safe_posture", format!("expected finite values (radians), found {v:?}")));
+                return Err((
+                    "safe_posture",
+                    format!("expected finite values (radians), found {v:?}"),
+                ));
             }
         }
         self.services.check()?;
@@ -357,7 +360,10 @@ impl SimSettings {
         in_range("command_timeout_s", self.command_timeout_s, 1e-4, 1e6, "s")?;
         if let InitialPosture::Values(v) = &self.initial {
             if v.iter().any(|x| !x.is_finite()) {
-                return Err(("initial", format!("expected finite values (radians), found {v:?}")));
+                return Err((
+                    "initial",
+                    format!("expected finite values (radians), found {v:?}"),
+                ));
             }
         }
         Ok(())

@@ -186,6 +186,16 @@ pub fn check_model_hand(
     model_actuators: &[String],
     hand: &dyn crate::hand::HandKinematics,
 ) -> Result<(), SynergyError> {
+    if model_hand != hand.name() {
+        return Err(SynergyError::Model {
+            file: path.to_path_buf(),
+            message: format!(
+                "the model was fitted on hand `{model_hand}`, but the configured hand is `{}`: \
+                 fit a model on this hand, or configure hand `{model_hand}`",
+                hand.name()
+            ),
+        });
+    }
     let names: Vec<&str> = hand.actuators().iter().map(|a| a.name.as_str()).collect();
     if model_actuators
         .iter()

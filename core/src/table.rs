@@ -87,6 +87,21 @@ impl PostureSet {
         if header.is_empty() || header.iter().all(|h| h.is_empty()) {
             return Err(table_err(origin, None, "the table has no header line"));
         }
+        // Two columns of one name: which one holds the joint is anyone's guess.
+        for (c, h) in header.iter().enumerate() {
+            if let Some(first) = header[..c].iter().position(|x| x == h) {
+                return Err(table_err(
+                    origin,
+                    Some(1),
+                    format!(
+                        "the header names `{h}` twice (columns {} and {}); every column needs a \
+                         name of its own",
+                        first + 1,
+                        c + 1
+                    ),
+                ));
+            }
+        }
         let acts = hand.actuators();
         let mut col_of = Vec::with_capacity(acts.len());
         let mut missing = Vec::new();
@@ -206,6 +221,42 @@ impl PostureSet {
             .iter()
             .find(|m| m.0 == name)
             .map(|m| m.1.as_slice())
+    }
+
+    /// The actuators whose column holds one value in every posture (a joint that never moved,
+    /// or a column filled in by hand): they carry no information for a fit, and a method that
+    /// normalises by the spread would divide by zero.
+    pub fn constant_actuators(&self) -> Vec<&str> {
+        (0..self.postures.nrows())
+            .filter(|&r| {
+                let first = self.postures[(r, 0)];
+                (1..self.postures.ncols()).all(|c| self.postures[(r, c)] == first)
+            })
+            .map(|r| self.actuators[r].as_str())
+            .collect()
+    }
+
+    /// What is poor, not wrong, about the data, as messages for the user (the CLI prints them
+    /// as warnings): constant columns, fewer postures than actuators.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        let constant = self.constant_actuators();
+        if !constant.is_empty() && self.len() > 1 {
+            w.push(format!(
+                "{}: the column(s) {constant:?} hold one value in all {} postures: those joints \
+                 never move in this data, and every synergy fitted on it leaves them fixed",
+                self.origin.display(),
+                self.len()
+            ));
+        }
+        if self.len() < 3 {
+            w.push(format!(
+                "{}: only {} posture(s); a synergy fit needs several",
+                self.origin.display(),
+                self.len()
+            ));
+        }
+        w
     }
 
     /// Keeps the postures for which `keep(index)` is true.

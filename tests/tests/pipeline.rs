@@ -186,7 +186,9 @@ fn a_joint_speed_bound_holds_every_command_back_and_never_allocates() {
         synhand::demo::DEMO_CONFIG.replace("[pipeline]", "[pipeline]\nmax_joint_speed = -1.0");
     let e = Config::parse(&bad, "demo.toml").unwrap_err().to_string();
     assert!(
-        e.contains("demo.toml:") && e.contains("max_joint_speed") && e.contains("expected a number from"),
+        e.contains("demo.toml:")
+            && e.contains("max_joint_speed")
+            && e.contains("expected a number from"),
         "{e}"
     );
 }

@@ -113,7 +113,11 @@ pub fn parse_poles(text: &str) -> Result<Vec<(f64, f64)>, String> {
 /// its first posture to `σ_d`, its last, as the paper's §III does); with a synthetic record,
 /// checks the controller's steady input against the true plant.
 pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
-    let inputs: Vec<&Path> = [&a.emg, &a.glove].into_iter().flatten().map(|p| p.as_path()).collect();
+    let inputs: Vec<&Path> = [&a.emg, &a.glove]
+        .into_iter()
+        .flatten()
+        .map(|p| p.as_path())
+        .collect();
     for out in [&a.output, &a.trajectory].into_iter().flatten() {
         synhand_core::output::refuse_inputs(out, &inputs)?;
     }

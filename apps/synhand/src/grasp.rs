@@ -23,7 +23,7 @@ pub enum GraspCommand {
     /// Which of the shipped grasps hold an object of --mass kg: the muscle model's five §IV
     /// scenes on Shadow and the grasp net's eight held-out objects on the DEXMART-like hand.
     Scenes {
-        #[arg(long, default_value_t = 0.2)]
+        #[arg(long, default_value = "0.2", value_parser = crate::args::positive)]
         mass: f64,
         #[arg(long)]
         json: bool,

@@ -366,10 +366,10 @@ pub fn evaluate(
 #[derive(clap::Args, Debug, Clone)]
 pub struct ObjectArgs {
     /// The object's diameter, metres.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub diameter: f64,
     /// The object's height, metres (default: the diameter, a sphere; 0.2 for --cylinder).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::positive)]
     pub height: Option<f64>,
     /// A 20 cm cylinder (sets the height).
     #[arg(long, conflicts_with = "height")]

@@ -3,6 +3,7 @@
 //! [`registry`] holds every built-in plugin; the other modules implement the `synhand`
 //! subcommands so that tests and other programs can call them too.
 
+pub mod args;
 pub mod bench;
 pub mod demo;
 pub mod emg;

@@ -108,10 +108,10 @@ enum Command {
     SynergyMap {
         config: PathBuf,
         /// Source-hand actuator values (rad, comma-separated); default: the source's decode of z = 0.
-        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = synhand::args::finite)]
         qh: Option<Vec<f64>>,
         /// Target-hand actuator values (rad, comma-separated); default: [pipeline] initial_target.
-        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = synhand::args::finite)]
         qr: Option<Vec<f64>>,
         #[arg(long)]
         json: bool,
@@ -126,7 +126,7 @@ enum Command {
         #[arg(long)]
         online: bool,
         /// With --online: seconds to wait for the node.
-        #[arg(long, default_value = "10", value_parser = synhand::runtime::parse_seconds)]
+        #[arg(long, default_value = "10", value_parser = synhand::args::seconds)]
         wait: f64,
         /// Output directory (commands.csv, steps.svg).
         #[arg(short, long, default_value = "out/play")]
@@ -209,13 +209,13 @@ enum Command {
         /// Drive only this input component (0-based) with --sine or --ramp; the others stay 0.
         #[arg(long)]
         component: Option<usize>,
-        #[arg(long, default_value = "1000", allow_hyphen_values = true, value_parser = synhand::runtime::parse_rate)]
+        #[arg(long, default_value = "1000", allow_hyphen_values = true, value_parser = synhand::args::rate)]
         rate: f64,
         /// Seconds a generator runs.
-        #[arg(long, allow_hyphen_values = true, value_parser = synhand::runtime::parse_seconds)]
+        #[arg(long, allow_hyphen_values = true, value_parser = synhand::args::seconds)]
         duration: Option<f64>,
         /// Seconds to wait for the node.
-        #[arg(long, default_value = "10", allow_hyphen_values = true, value_parser = synhand::runtime::parse_seconds)]
+        #[arg(long, default_value = "10", allow_hyphen_values = true, value_parser = synhand::args::seconds)]
         wait: f64,
         /// Send rows of the wrong length or with non-finite values (to test a node's defences).
         #[arg(long)]
@@ -241,22 +241,22 @@ enum Command {
         #[arg(default_value = "apps/synhand/configs/demo.toml")]
         config: PathBuf,
         /// Seconds of the latency run.
-        #[arg(long, default_value = "10", value_parser = synhand::runtime::parse_seconds)]
+        #[arg(long, default_value = "10", value_parser = synhand::args::seconds)]
         seconds: f64,
-        #[arg(long, default_value = "1000", value_parser = synhand::runtime::parse_rate)]
+        #[arg(long, default_value = "1000", value_parser = synhand::args::rate)]
         rate: f64,
         /// Rates of the sweep, Hz.
         #[arg(
             long,
             value_delimiter = ',',
             default_value = "1000,2000,5000,10000,20000,50000",
-            value_parser = synhand::runtime::parse_rate
+            value_parser = synhand::args::rate
         )]
         sweep: Vec<f64>,
-        #[arg(long, default_value = "1", value_parser = synhand::runtime::parse_seconds)]
+        #[arg(long, default_value = "1", value_parser = synhand::args::seconds)]
         sweep_seconds: f64,
         /// Also measure blocking mode with this `spin_before_s` (seconds; 0: don't).
-        #[arg(long, default_value_t = 3e-4)]
+        #[arg(long, default_value = "3e-4", value_parser = synhand::args::seconds_or_zero)]
         spin_before: f64,
         /// Only this wait mode.
         #[arg(long, value_parser = synhand::runtime::parse_wait)]
@@ -590,10 +590,14 @@ fn read_table(
             hand,
         )?,
     };
-    Ok(match sets {
+    let set = match sets {
         Some(s) => set.select_sets(s)?,
         None => set,
-    })
+    };
+    for w in set.warnings() {
+        eprintln!("warning: {w}");
+    }
+    Ok(set)
 }
 
 fn print_json(v: &impl serde::Serialize) {
@@ -723,6 +727,9 @@ fn run(cli: Cli) -> Result<(), Error> {
                 synhand_core::output::write_model(o, &model)?;
             }
             let report = src.fit_report().unwrap_or(json!({}));
+            for w in report["warnings"].as_array().into_iter().flatten() {
+                eprintln!("warning: {}", w.as_str().unwrap_or_default());
+            }
             if json {
                 print_json(&json!({ "config": config, "model": output, "fit": report }));
             } else {
@@ -754,8 +761,27 @@ fn run(cli: Cli) -> Result<(), Error> {
                         .as_str()
                         .ok_or_else(|| Error::io(&source, "the model names no `hand`"))?;
                     let hand = reg.build_hand(&Section::named(SectionKind::Source, hand_name))?;
-                    let src = synhand_pca::PcaSource::load(&source, hand.as_ref())?;
-                    (hand, Box::new(src))
+                    // Any model `fit` saves: dispatch on its `method`.
+                    let src: Box<dyn SynergySource> =
+                        match v["method"].as_str() {
+                            Some("pca") => {
+                                Box::new(synhand_pca::PcaSource::load(&source, hand.as_ref())?)
+                            }
+                            Some("gplvm") => {
+                                Box::new(synhand_gplvm::GplvmSource::load(&source, hand.as_ref())?)
+                            }
+                            other => {
+                                return Err(Error::io(
+                                    &source,
+                                    format!(
+                                    "a model of method {}; `eval` reads the models `synhand fit` \
+                                     saves (pca, gplvm); for another method give its config",
+                                    other.map(|m| format!("`{m}`")).unwrap_or("(none named)".into())
+                                ),
+                                ))
+                            }
+                        };
+                    (hand, src)
                 } else {
                     let c = Config::load(&source)?;
                     let hand = reg.build_hand(&c.source)?;

@@ -180,6 +180,12 @@ fn numbers<const N: usize>(flag: &str, s: &str, unit: &str) -> Result<[f64; N], 
                 format!("`{s}`: expected {N} comma-separated numbers{unit}"),
             )
         })?;
+    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+        return Err(Error::io(
+            flag,
+            format!("`{s}`: expected {N} finite numbers{unit}, found {bad}"),
+        ));
+    }
     let n = v.len();
     v.try_into().map_err(|_| {
         Error::io(

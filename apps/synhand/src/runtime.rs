@@ -18,30 +18,6 @@ fn err(config: &Path) -> impl Fn(RuntimeError) -> Error + '_ {
     }
 }
 
-/// A number of seconds or Hz on the command line: finite and inside `[lo, hi]`.
-fn in_range(s: &str, lo: f64, hi: f64, unit: &str) -> Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= lo && v <= hi => Ok(v),
-        Ok(v) => Err(format!(
-            "expected a number from {} to {} {unit}, found {}",
-            synhand_core::runtime::number(lo),
-            synhand_core::runtime::number(hi),
-            synhand_core::runtime::number(v)
-        )),
-        Err(_) => Err(format!("expected a number of {unit}, found {s:?}")),
-    }
-}
-
-/// `send --rate`, `bench-runtime --rate`: Hz, as `[pipeline] rate_hz`.
-pub fn parse_rate(s: &str) -> Result<f64, String> {
-    in_range(s, 1e-3, 1e6, "Hz")
-}
-
-/// A duration on the command line (`send --duration`, `--wait`, `bench-runtime --seconds`).
-pub fn parse_seconds(s: &str) -> Result<f64, String> {
-    in_range(s, 1e-6, 1e7, "s")
-}
-
 /// `--wait`.
 pub fn parse_wait(s: &str) -> Result<WaitMode, String> {
     match s {

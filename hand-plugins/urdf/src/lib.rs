@@ -137,7 +137,11 @@ fn joint_elements(text: &str, file: &Path) -> Result<JointElements, HandError> {
     };
     let doc = roxmltree::Document::parse_with_options(text, opt).map_err(|e| {
         let p = e.pos();
-        model_err(file, Some(p.row as usize), format!("not well-formed XML: {e}"))
+        model_err(
+            file,
+            Some(p.row as usize),
+            format!("not well-formed XML: {e}"),
+        )
     })?;
     // Lines by binary search over the line starts (roxmltree's text_pos_at rescans the text
     // from the start each time, which made loading quadratic).
@@ -148,7 +152,10 @@ fn joint_elements(text: &str, file: &Path) -> Result<JointElements, HandError> {
     // Depth of every node, from its parent's (document order visits parents first).
     let mut depth = vec![0usize; doc.descendants().count() + 1];
     for n in doc.descendants() {
-        let d = n.parent().map(|p| depth[p.id().get_usize()] + 1).unwrap_or(0);
+        let d = n
+            .parent()
+            .map(|p| depth[p.id().get_usize()] + 1)
+            .unwrap_or(0);
         depth[n.id().get_usize()] = d;
         if d > MAX_XML_DEPTH {
             return Err(model_err(
@@ -165,14 +172,19 @@ fn joint_elements(text: &str, file: &Path) -> Result<JointElements, HandError> {
         return Err(model_err(
             file,
             Some(line(root)),
-            format!("the root element is <{}>; a URDF's is <robot>", root.tag_name().name()),
+            format!(
+                "the root element is <{}>; a URDF's is <robot>",
+                root.tag_name().name()
+            ),
         ));
     }
     let mut joints = std::collections::HashMap::new();
     for j in root.children().filter(|n| n.has_tag_name("joint")) {
         if let Some(name) = j.attribute("name") {
             let has_limit = j.children().any(|c| c.has_tag_name("limit"));
-            joints.entry(name.to_string()).or_insert((line(j), has_limit));
+            joints
+                .entry(name.to_string())
+                .or_insert((line(j), has_limit));
         }
     }
     Ok(JointElements(joints))
@@ -207,7 +219,11 @@ fn too_deep(text: &str, max: usize) -> Option<(usize, usize)> {
             // DOCTYPE, with an optional internal subset in brackets.
             let gt = find(i + 2, b">");
             let br = b[i..gt].iter().position(|&c| c == b'[');
-            i = if br.is_some() { find(i, b"]>").max(gt) } else { gt };
+            i = if br.is_some() {
+                find(i, b"]>").max(gt)
+            } else {
+                gt
+            };
         } else {
             let closing = rest.get(1) == Some(&b'/');
             // To the end of the tag, outside quoted values.
@@ -448,7 +464,10 @@ mod tests {
                  <!-- <limit lower="-1" upper="1" effort="1" velocity="1"/> --></joint>"#,
         );
         let e = load(&only_comment).unwrap_err().to_string();
-        assert!(e.contains("t.urdf:5") && e.contains("has no <limit>"), "{e}");
+        assert!(
+            e.contains("t.urdf:5") && e.contains("has no <limit>"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -459,9 +478,17 @@ mod tests {
             "</x>".repeat(200_000)
         );
         let e = load(&deep).unwrap_err().to_string();
-        assert!(e.contains("nested") && e.contains(&MAX_XML_DEPTH.to_string()), "{e}");
-        let e = load("<robot name=\"r\"><link></robot>").unwrap_err().to_string();
-        assert!(e.contains("t.urdf:1") && e.contains("not well-formed XML"), "{e}");
+        assert!(
+            e.contains("nested") && e.contains(&MAX_XML_DEPTH.to_string()),
+            "{e}"
+        );
+        let e = load("<robot name=\"r\"><link></robot>")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("t.urdf:1") && e.contains("not well-formed XML"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -480,6 +507,10 @@ mod tests {
         assert_eq!(t.joints().len(), n);
         // Not a timing assertion (benchmarks measure time): the quadratic loader took tens of
         // seconds here; linear work is well under this bound even in a debug build under load.
-        assert!(t0.elapsed() < std::time::Duration::from_secs(60), "{:?}", t0.elapsed());
+        assert!(
+            t0.elapsed() < std::time::Duration::from_secs(60),
+            "{:?}",
+            t0.elapsed()
+        );
     }
 }

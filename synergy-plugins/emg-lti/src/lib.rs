@@ -135,7 +135,10 @@ pub fn identify_recording(
     }
     // The two recordings share the `t` clock: keep the time both cover, and refuse two that
     // never overlap (their samples would be paired with no relation in time).
-    let (from, to) = (emg.start_s.max(glove.start_s), emg.end_s().min(glove.end_s()));
+    let (from, to) = (
+        emg.start_s.max(glove.start_s),
+        emg.end_s().min(glove.end_s()),
+    );
     if to - from < 1.0 {
         return Err(format!(
             "the EMG ({:.3} to {:.3} s) and the glove ({:.3} to {:.3} s) recordings {}: they \
@@ -147,7 +150,10 @@ pub fn identify_recording(
             if to <= from {
                 "never overlap in time".to_string()
             } else {
-                format!("overlap for {:.3} s only; at least 1 s is needed", to - from)
+                format!(
+                    "overlap for {:.3} s only; at least 1 s is needed",
+                    to - from
+                )
             }
         ));
     }

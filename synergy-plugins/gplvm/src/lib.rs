@@ -66,7 +66,8 @@ pub struct GplvmParams {
     #[serde(default = "two", alias = "components")]
     pub latent_dim: usize,
     /// Where the GP's zero mean sits: the data mean (Eq. 6, the default) or, as an option, the
-    /// joint-range midpoints (what a midpoint-centred PCA config carries over).
+    /// joint-range midpoints (what a midpoint-centred PCA config carries over). Honoured by
+    /// the fit: the centred data `Y` and the decoder's mean are taken about this point.
     #[serde(default)]
     pub centre: synhand_pca::Centring,
     #[serde(default = "iters")]
@@ -152,6 +153,9 @@ pub struct GplvmModel {
     /// Final negative log marginal likelihood, and iterations run.
     pub nll: f64,
     pub iterations_run: u64,
+    /// What was poor about the data it was fitted on ([`PostureSet::warnings`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 fn rbf(a: &[f64], b: &[f64], gamma: f64) -> f64 {
@@ -421,9 +425,25 @@ fn prepare(
             opts.gamma_bc
         )));
     }
-    let mean: Vec<f64> = (0..d)
-        .map(|c| rows.iter().map(|r| r[c]).sum::<f64>() / n as f64)
-        .collect();
+    // The GP's zero mean: the data mean (Eq. 6), or the joint-range midpoints when asked.
+    let mean: Vec<f64> = match opts.centre {
+        synhand_pca::Centring::Mean => (0..d)
+            .map(|c| rows.iter().map(|r| r[c]).sum::<f64>() / n as f64)
+            .collect(),
+        synhand_pca::Centring::Midpoint => {
+            let mut m = Vec::with_capacity(d);
+            for (a, &sc) in hand.actuators().iter().zip(&scale) {
+                if !(a.limits[0].is_finite() && a.limits[1].is_finite()) {
+                    return Err(fit_err(format!(
+                        "centre = \"midpoint\" needs finite limits, but actuator `{}` is unbounded",
+                        a.name
+                    )));
+                }
+                m.push(0.5 * (a.limits[0] + a.limits[1]) * sc);
+            }
+            m
+        }
+    };
     let y = Mat::from_fn(n, d, |i, c| rows[i][c] - mean[c]);
     let kbc = Mat::from_fn(n, n, |i, j| rbf(&rows[i], &rows[j], opts.gamma_bc));
     Ok((
@@ -533,6 +553,7 @@ pub fn fit(
         labels: set.labels.clone(),
         nll,
         iterations_run: iters,
+        warnings: set.warnings(),
     })
 }
 
@@ -721,6 +742,7 @@ impl SynergySource for GplvmSource {
     fn fit_report(&self) -> Option<serde_json::Value> {
         Some(serde_json::json!({
             "method": "gplvm",
+            "warnings": self.model.warnings,
             "postures": self.model.original,
             "rows_fitted": self.model.postures.len(),
             "latent_dim": self.model.options.latent_dim,

@@ -97,6 +97,9 @@ pub struct PcaModel {
     pub training_errors: Vec<(String, f64)>,
     /// `ξ` over the fitted postures (Eq. 18), radians.
     pub xi: f64,
+    /// What was poor about the data it was fitted on ([`PostureSet::warnings`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// Fits PCA on `set` (postures of `hand`), keeping `k` components.
@@ -191,6 +194,7 @@ pub fn fit(
     Ok(PcaModel {
         training_errors,
         xi,
+        warnings: set.warnings(),
         method: "pca".into(),
         hand: hand.name().to_string(),
         centre,
@@ -288,6 +292,7 @@ impl SynergySource for PcaSource {
         let k = self.model.synergies.basis.len();
         Some(serde_json::json!({
             "method": "pca",
+            "warnings": self.model.warnings,
             "centre": self.model.centre,
             "postures": self.model.postures,
             "components": k,

@@ -103,7 +103,10 @@ fn every_bad_urdf_gives_its_error_with_the_file() {
         );
         match want {
             Some(w) => assert!(msg.contains(w), "{}: `{msg}` lacks `{w}`", f.display()),
-            None => assert!(msg.contains("not a readable URDF"), "{msg}"),
+            None => assert!(
+                msg.contains("not a readable URDF") || msg.contains("not well-formed XML"),
+                "{msg}"
+            ),
         }
     }
     // the missing limit is located

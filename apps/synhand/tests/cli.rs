@@ -642,3 +642,199 @@ fn grasp_net_generates_trains_evaluates_predicts_and_reaches() {
         }
     }
 }
+
+/// `synhand` with the largest file it may write limited to `bytes` (RLIMIT_FSIZE, with
+/// SIGXFSZ ignored so that a write past it fails with EFBIG, as on a full disk).
+fn synhand_with_file_limit(args: &[&str], bytes: u64) -> Output {
+    use std::os::unix::process::CommandExt;
+    let mut c = Command::new(env!("CARGO_BIN_EXE_synhand"));
+    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .args(args);
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        c.pre_exec(move || {
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            let lim = libc::rlimit {
+                rlim_cur: bytes,
+                rlim_max: bytes,
+            };
+            if libc::setrlimit(libc::RLIMIT_FSIZE, &lim) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    c.output().unwrap()
+}
+
+#[test]
+fn a_write_that_fails_midway_leaves_the_old_output_whole() {
+    let d = tmp("disk-full");
+    let inputs = d.join("in.csv");
+    let mut s = String::from("z1,z2\n");
+    for i in 0..2000 {
+        s.push_str(&format!("{},0.5\n", (i as f64 * 0.01).sin()));
+    }
+    std::fs::write(&inputs, s).unwrap();
+    let out = d.join("cmd.csv");
+    let old = "step,t,an earlier result that must survive\n";
+    std::fs::write(&out, old).unwrap();
+    // 2,000 commands of 16 values are ~300 kB; the process may write 4 kB.
+    let o = synhand_with_file_limit(
+        &[
+            "map",
+            "apps/synhand/configs/demo.toml",
+            "--input",
+            inputs.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        4096,
+    );
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("cmd.csv") && e.contains("cannot write") && e.contains("unchanged"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), old);
+    let left: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left.len(), 2, "a temporary file was left: {left:?}");
+    // Without the limit the same command replaces it whole.
+    ok(&[
+        "map",
+        "apps/synhand/configs/demo.toml",
+        "--input",
+        inputs.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 2001);
+}
+
+#[test]
+fn an_output_that_is_one_of_the_inputs_is_refused() {
+    let d = tmp("output-is-input");
+    let inputs = d.join("x.csv");
+    std::fs::write(&inputs, "z1,z2\n0,0\n").unwrap();
+    let o = synhand(&[
+        "map",
+        "apps/synhand/configs/demo.toml",
+        "--input",
+        inputs.to_str().unwrap(),
+        "-o",
+        inputs.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is also an input"));
+    assert_eq!(std::fs::read_to_string(&inputs).unwrap(), "z1,z2\n0,0\n");
+    let cfg = d.join("cfg.toml");
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/demo.toml")).unwrap();
+    std::fs::write(&cfg, &text).unwrap();
+    let o = synhand(&["fit", cfg.to_str().unwrap(), "-o", cfg.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is also an input"));
+    assert_eq!(std::fs::read_to_string(&cfg).unwrap(), text);
+}
+
+#[test]
+fn cli_overrides_and_check_use_the_config_rules() {
+    // Every override goes through the field's own check, naming the flag.
+    for (args, want) in [
+        (
+            vec!["run", "apps/synhand/configs/demo.toml", "--rate", "0"],
+            "--rate",
+        ),
+        (
+            vec!["run", "apps/synhand/configs/demo.toml", "--rate", "nan"],
+            "--rate",
+        ),
+        (
+            vec!["run", "apps/synhand/configs/demo.toml", "--rate", "-1"],
+            "--rate",
+        ),
+        (
+            vec![
+                "run",
+                "apps/synhand/configs/demo.toml",
+                "--spin-before",
+                "nan",
+            ],
+            "--spin-before",
+        ),
+        (
+            vec![
+                "send",
+                "apps/synhand/configs/demo.toml",
+                "--sine",
+                "1,1",
+                "--duration",
+                "nan",
+            ],
+            "--duration",
+        ),
+        (
+            vec![
+                "send",
+                "apps/synhand/configs/demo.toml",
+                "--sine",
+                "1,1",
+                "--duration",
+                "-1",
+            ],
+            "--duration",
+        ),
+    ] {
+        let o = synhand(&args);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} was accepted");
+        assert!(
+            e.contains(want) && e.contains("expected a number from"),
+            "{args:?}: {e}"
+        );
+    }
+    // `check` refuses what `run` or `sim-hand` would.
+    let d = tmp("check-runtime");
+    let demo =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/demo.toml")).unwrap();
+    for (extra, want) in [
+        (
+            "[runtime]\nsafe_posture = [0.1, 0.2]\n",
+            "runtime.safe_posture",
+        ),
+        (
+            "[runtime]\nsafe_posture = [nan, 0.2]\n",
+            "runtime.safe_posture",
+        ),
+        ("[sim]\ninitial = [nan]\n", "sim.initial"),
+        ("[sim]\ninitial = [0.1]\n", "sim.initial"),
+        (
+            "[runtime.services]\ncommand = \"synhand/allegro/input\"\n",
+            "runtime.services.command",
+        ),
+        (
+            "[runtime.services]\nstatus = \"\"\n",
+            "runtime.services.status",
+        ),
+    ] {
+        let f = d.join("c.toml");
+        std::fs::write(&f, format!("{demo}\n{extra}")).unwrap();
+        let o = synhand(&["check", f.to_str().unwrap()]);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "check passed {extra}");
+        assert!(e.contains(want) && e.contains("c.toml:"), "{extra}: {e}");
+    }
+    // `status` without a node fails and says so.
+    let o = synhand(&[
+        "status",
+        "apps/synhand/configs/demo.toml",
+        "--prefix",
+        "nobody-runs-this",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no node is running"));
+}

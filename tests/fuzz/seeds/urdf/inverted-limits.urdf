@@ -1,0 +1,7 @@
+<?xml version="1.0"?>
+<!-- expect: limits [1, -1] must be finite with lower <= upper -->
+<robot name="bad">
+  <link name="a"/><link name="b"/>
+  <joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+    <limit lower="1" upper="-1" effort="1" velocity="1"/></joint>
+</robot>

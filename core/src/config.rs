@@ -261,7 +261,7 @@ impl Section {
         what: &str,
     ) -> Result<T, ConfigError> {
         let path = self.resolve_path(path);
-        let text = std::fs::read_to_string(&path)
+        let text = crate::output::read_input(&path)
             .map_err(|e| self.error(field, format!("cannot read {}: {e}", path.display())))?;
         serde_json::from_str(&text).map_err(|e| {
             self.error(
@@ -660,7 +660,7 @@ impl Config {
     /// Reads and parses a config file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+        let text = crate::output::read_input(path).map_err(|e| ConfigError {
             file: path.to_path_buf(),
             line: None,
             column: None,

@@ -5,11 +5,28 @@
 //! which is flushed to disk (`fsync`) and then renamed over the destination. On a full disk, a
 //! killed process or a failed generator the earlier file stays whole and the temporary file is
 //! removed. An output that names one of the command's inputs is refused before anything is
-//! written ([`refuse_inputs`]).
+//! written ([`refuse_inputs`]), and so is one that names any file this process has read through
+//! [`read_input`] (configs, tables, models, URDFs, programs, recordings): the writer itself knows
+//! the inputs, so no command can forget to check.
 
 use crate::Error;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+/// The files this process has read as inputs (canonical paths).
+static INPUTS: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Reads an input file as text and remembers it: no output of this process may replace it.
+pub fn read_input(path: &Path) -> std::io::Result<String> {
+    let text = std::fs::read_to_string(path)?;
+    let c = canonical(path);
+    if let Ok(mut v) = INPUTS.lock() {
+        if !v.contains(&c) {
+            v.push(c);
+        }
+    }
+    Ok(text)
+}
 
 /// Refuses `output` when it is one of `inputs` (the same file, through any path or link).
 pub fn refuse_inputs(output: &Path, inputs: &[&Path]) -> Result<(), Error> {
@@ -61,6 +78,9 @@ pub fn write_atomic_with(
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)
         .map_err(|e| Error::io(dir, format!("cannot create the folder: {e}")))?;
+    let read: Vec<PathBuf> = INPUTS.lock().map(|v| v.clone()).unwrap_or_default();
+    let read: Vec<&Path> = read.iter().map(|p| p.as_path()).collect();
+    refuse_inputs(path, &read)?;
     if path.is_dir() {
         return Err(Error::io(path, "is a folder; expected a file path"));
     }
@@ -221,5 +241,12 @@ mod tests {
         assert!(refuse_inputs(&d.join("y.csv"), &[&f]).is_ok());
         // A folder is not a file.
         assert!(write_atomic(&d, b"x").is_err());
+        // A file read as an input is never replaced by an output, whoever writes it.
+        let input = d.join("in.toml");
+        std::fs::write(&input, "x = 1\n").unwrap();
+        read_input(&input).unwrap();
+        let e = write_atomic(&input, b"y = 2\n").unwrap_err().to_string();
+        assert!(e.contains("also an input"), "{e}");
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), "x = 1\n");
     }
 }

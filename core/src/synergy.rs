@@ -169,7 +169,7 @@ pub fn load_model<T: serde::de::DeserializeOwned>(
     path: &std::path::Path,
     what: &str,
 ) -> Result<T, SynergyError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SynergyError::Model {
+    let text = crate::output::read_input(path).map_err(|e| SynergyError::Model {
         file: path.to_path_buf(),
         message: format!("cannot read: {e}"),
     })?;

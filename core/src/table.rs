@@ -200,7 +200,7 @@ impl PostureSet {
         unit: AngleUnit,
         hand: &dyn HandKinematics,
     ) -> Result<Self, SynergyError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::output::read_input(path)
             .map_err(|e| table_err(path, None, format!("cannot read: {e}")))?;
         Self::parse(&text, path, unit, hand)
     }

@@ -21,9 +21,19 @@ fn expectation<'a>(text: &'a str, key: &str) -> Option<&'a str> {
         .find_map(|l| l.strip_prefix(&format!("# expect-{key}: ")))
 }
 
+/// What `synhand check` does: the pipeline, and what `run` and `sim-hand` check before they
+/// touch the bus.
 fn build(path: &Path) -> Result<Pipeline, Error> {
     let c = Config::load(path)?;
-    Pipeline::from_config(&c, &synhand::registry())
+    let p = Pipeline::from_config(&c, &synhand::registry())?;
+    let rt = |e: synhand_runtime::RuntimeError| match e {
+        synhand_runtime::RuntimeError::Config(e) => Error::Config(e),
+        synhand_runtime::RuntimeError::Synhand(e) => e,
+        other => Error::io(path, other),
+    };
+    synhand_runtime::check_node(&c, &p).map_err(rt)?;
+    synhand_runtime::check_sim(&c, p.target_hand().as_ref()).map_err(rt)?;
+    Ok(p)
 }
 
 #[test]

@@ -247,7 +247,7 @@ impl ContactFile {
     /// Reads a contact file (`.json` as JSON, anything else as TOML); errors name the file and
     /// the line.
     pub fn load(path: &std::path::Path) -> Result<Self, GraspError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let text = synhand_core::output::read_input(path).map_err(|e| {
             GraspError::input("contacts", format!("cannot read {}: {e}", path.display()))
         })?;
         let at = |line: Option<usize>, m: String| {

@@ -274,7 +274,7 @@ impl Program {
 
     /// Reads a program file.
     pub fn load(path: &Path) -> Result<(Self, String), ProgramError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ProgramError {
+        let text = synhand_core::output::read_input(path).map_err(|e| ProgramError {
             file: path.into(),
             line: None,
             step: None,

@@ -359,7 +359,7 @@ fn parse_row(line: &str) -> Result<Vec<f64>, String> {
 type CsvRows = (Option<(usize, Vec<String>)>, Vec<(usize, Vec<f64>)>);
 
 fn read_csv(path: &Path) -> Result<CsvRows, RuntimeError> {
-    let text = std::fs::read_to_string(path)
+    let text = synhand_core::output::read_input(path)
         .map_err(|e| RuntimeError::Other(format!("{}: cannot read it: {e}", path.display())))?;
     let mut header = None;
     let mut rows = Vec::new();

@@ -24,7 +24,7 @@ fn err(what: &str, m: impl std::fmt::Display) -> Error {
 pub fn load_model(path: Option<&Path>) -> Result<GraspNetModel, Error> {
     let (text, name) = match path {
         Some(p) => (
-            std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?,
+            synhand_core::output::read_input(p).map_err(|e| Error::io(p, e))?,
             p.display().to_string(),
         ),
         None => (

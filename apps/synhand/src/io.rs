@@ -10,7 +10,7 @@ use synhand_core::Error;
 
 /// Reads an inputs CSV; returns one row per step, columns in `names` order.
 pub fn read_inputs(path: &Path, names: &[String]) -> Result<Vec<Vec<f64>>, Error> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = synhand_core::output::read_input(path).map_err(|e| Error::io(path, e))?;
     let mut rdr = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .trim(csv::Trim::All)

@@ -753,8 +753,8 @@ fn run(cli: Cli) -> Result<(), Error> {
         } => {
             let (hand, mut src): (_, Box<dyn SynergySource>) =
                 if source.extension().and_then(|e| e.to_str()) == Some("json") {
-                    let text =
-                        std::fs::read_to_string(&source).map_err(|e| Error::io(&source, e))?;
+                    let text = synhand_core::output::read_input(&source)
+                        .map_err(|e| Error::io(&source, e))?;
                     let v: serde_json::Value =
                         serde_json::from_str(&text).map_err(|e| Error::io(&source, e))?;
                     let hand_name = v["hand"]

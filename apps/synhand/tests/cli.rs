@@ -838,3 +838,48 @@ fn cli_overrides_and_check_use_the_config_rules() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("no node is running"));
 }
+
+#[test]
+fn eval_reads_every_model_fit_saves_and_nan_never_reaches_a_message() {
+    let d = tmp("eval-gplvm");
+    let cfg = d.join("g.toml");
+    std::fs::write(
+        &cfg,
+        "[source]\nhand = \"xu-prosthetic\"\n[synergy]\nmethod = \"gplvm\"\ndataset = \"xu2015\"\niterations = 20\n",
+    )
+    .unwrap();
+    let model = d.join("g.json");
+    ok(&["fit", cfg.to_str().unwrap(), "-o", model.to_str().unwrap()]);
+    let out = ok(&["eval", model.to_str().unwrap(), "--data", "xu2015"]);
+    assert!(out.contains("xi ="), "{out}");
+    // NaN is refused where it enters, naming the argument.
+    for (args, flag) in [
+        (
+            vec!["muscle", "grasp", "--scene", "tripod", "--at", "nan,0,0"],
+            "--at",
+        ),
+        (
+            vec![
+                "synergy-map",
+                "apps/synhand/configs/demo.toml",
+                "--qh",
+                "nan",
+            ],
+            "--qh",
+        ),
+        (vec!["grasp", "scenes", "--mass", "nan"], "--mass"),
+        (
+            vec!["grasp-net", "predict", "--diameter", "inf"],
+            "--diameter",
+        ),
+    ] {
+        let o = synhand(&args);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} was accepted");
+        assert!(
+            e.contains(flag) && (e.contains("finite") || e.contains("positive")),
+            "{args:?}: {e}"
+        );
+        assert!(!e.contains("inf mm") && !e.contains("NaN mm"), "{e}");
+    }
+}

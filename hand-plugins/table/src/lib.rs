@@ -53,7 +53,8 @@ pub fn hand_from_table(
         line: None,
         message: m,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    let text =
+        synhand_core::output::read_input(path).map_err(|e| err(format!("cannot read: {e}")))?;
     let mut rdr = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .trim(csv::Trim::All)

@@ -362,7 +362,7 @@ fn collision_radii(robot: &urdf_rs::Robot) -> std::collections::BTreeMap<String,
 
 /// Loads a URDF hand from a file.
 pub fn load_urdf(path: &Path, params: &UrdfHandParams) -> Result<KinematicTree, HandError> {
-    let text = std::fs::read_to_string(path)
+    let text = synhand_core::output::read_input(path)
         .map_err(|e| model_err(path, None, format!("cannot read the URDF: {e}")))?;
     tree_from_urdf(&text, path, params)
 }

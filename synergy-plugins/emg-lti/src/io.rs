@@ -49,7 +49,7 @@ impl Record {
 /// Reads one record; `min_rate` is the lowest rate accepted.
 pub fn read(path: &Path, min_rate: f64) -> Result<Record, String> {
     let here = |line: usize, m: String| format!("{}:{line}: {m}", path.display());
-    let text = std::fs::read_to_string(path)
+    let text = synhand_core::output::read_input(path)
         .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
     let mut rows = text
         .lines()

@@ -166,7 +166,7 @@ impl PrimaryConstraints {
 
     /// Reads a constraint file.
     pub fn load(path: &Path) -> Result<Self, PrimaryError> {
-        let text = std::fs::read_to_string(path).map_err(|e| PrimaryError {
+        let text = synhand_core::output::read_input(path).map_err(|e| PrimaryError {
             file: path.into(),
             line: None,
             message: format!("cannot read it: {e}"),

@@ -226,7 +226,7 @@ impl SecondLevel {
         let Some(path) = path else {
             return Self::shipped(muscles);
         };
-        let text = std::fs::read_to_string(path).map_err(|e| PrimaryError {
+        let text = synhand_core::output::read_input(path).map_err(|e| PrimaryError {
             file: path.into(),
             line: None,
             message: format!("cannot read it: {e}"),

@@ -156,9 +156,14 @@ mod tests {
         assert_eq!(r.names, ["a", "b"]);
         assert!((r.rate_hz - 1000.0).abs() < 1e-6);
         assert_eq!(r.data[(2, 1)], 6.0);
-        write(&f, &["a", "b"], 1000.0, &r.data).unwrap();
+        // Written to another file: a file this process read is never an output.
+        let g = d.join("emg-written.csv");
+        assert!(write(&f, &["a", "b"], 1000.0, &r.data)
+            .unwrap_err()
+            .contains("also an input"));
+        write(&g, &["a", "b"], 1000.0, &r.data).unwrap();
         assert_eq!(
-            read(&f, 1000.0).unwrap(),
+            read(&g, 1000.0).unwrap(),
             r,
             "write then read gives the record back"
         );

@@ -503,7 +503,7 @@ pub enum WireError {
 
 /// What an iceoryx2 error means for a synhand user, and what to do: the user never sees
 /// iceoryx2's bare variant names (`ExceedsMaxSupportedPublishers`, `IncompatibleTypes`, ...),
-/// only this (with the variant in brackets, for a bug report).
+/// only this. A variant not listed here is named as iceoryx2 names it.
 pub fn explain(e: &impl Debug) -> String {
     let raw = format!("{e:?}");
     let name = raw
@@ -569,7 +569,7 @@ pub fn explain(e: &impl Debug) -> String {
         "Interrupt" => "interrupted by a signal".into(),
         _ => return format!("iceoryx2 failed ({raw})"),
     };
-    format!("{what} [{raw}]")
+    what
 }
 
 fn service_error(service: &str, message: String) -> WireError {

@@ -51,7 +51,7 @@ pub fn synthesize(seed: u64, order: usize, trials: usize, dir: &Path) -> Result<
 }
 
 /// What `synhand emg-lti identify` is asked.
-#[derive(clap::Args)]
+#[derive(clap::Args, Debug, Clone)]
 pub struct IdentifyArgs {
     /// A seeded synthetic recording from a known system.
     #[arg(long)]
@@ -306,4 +306,41 @@ pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
         println!("model: {}", out.display());
     }
     Ok(())
+}
+
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum EmgCommand {
+    /// Write a seeded synthetic recording from a known system, in the real-data CSV format:
+    /// emg.csv (t, 8 raw channels at 1 kHz), glove.csv (t, 22 joints in radians at 90 Hz),
+    /// truth.json (the system and its glove basis).
+    Synthesize {
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 8)]
+        order: usize,
+        #[arg(long, default_value_t = 30)]
+        trials: usize,
+        /// The folder to write into (created).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Identify the model (subspace + prediction error, order chosen on validation data), report
+    /// its fit, and step the output-regulation controller.
+    Identify(crate::emg::IdentifyArgs),
+}
+
+impl EmgCommand {
+    /// Runs the subcommand.
+    pub fn run(self) -> Result<(), Error> {
+        match self {
+            EmgCommand::Synthesize {
+                seed,
+                order,
+                trials,
+                output,
+            } => crate::emg::synthesize(seed, order, trials, &output)?,
+            EmgCommand::Identify(args) => crate::emg::identify(&args)?,
+        }
+        Ok(())
+    }
 }

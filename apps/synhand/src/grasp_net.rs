@@ -2,7 +2,7 @@
 //! predict a grasp and play the reach to grasp through a config's pipeline (Ficuciello et al.).
 
 use serde_json::json;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use synhand_core::{Config, Error, HandKinematics, Pipeline, Section, SectionKind};
 use synhand_grasp_net::generator::GeneratedGrasp;
 use synhand_grasp_net::model::{self, GraspNetModel, REACH_PHASE_S};
@@ -576,4 +576,99 @@ pub fn reach(config: &Path, obj: &ObjectArgs, output: &Path) -> Result<(), Error
         output.display()
     );
     Ok(())
+}
+
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum GraspNetCommand {
+    /// Close the DEXMART-like hand on every object (36 synergy grasps, 48 training grasps, 8
+    /// held-out grasps), stopping each link at contact: grasps.csv (radians, contacts) and one
+    /// SVG contact sheet per set.
+    Generate {
+        /// The folder to write into (created).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Picture view: azimuth,elevation in degrees.
+        #[arg(long, default_value = "-60,25")]
+        view: String,
+    },
+    /// Generate the grasps, compute the synergies (PCA, 3), train the 3-5-3 net by
+    /// Levenberg-Marquardt, and report the held-out errors (Eq. 3).
+    Train {
+        /// Seeds the 70/15/15 split and the Nguyen-Widrow initial weights.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Save the model as JSON.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Held-out errors (Eq. 3) of a saved model (default: the shipped one), or their spread over
+    /// training seeds 1..=N.
+    Evaluate {
+        #[arg(long, conflicts_with = "seeds")]
+        model: Option<PathBuf>,
+        #[arg(long)]
+        seeds: Option<u64>,
+        /// Also draw the generated and the net's executed grasps of the held-out objects, side
+        /// by side, to this SVG (the paper's Fig. 6).
+        #[arg(long, conflicts_with = "seeds")]
+        svg: Option<PathBuf>,
+        /// Picture view: azimuth,elevation in degrees.
+        #[arg(long, default_value = "-60,25")]
+        view: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// The net's synergy weights and posture for one object (beside the generator's grasp).
+    Predict {
+        #[arg(long)]
+        model: Option<PathBuf>,
+        #[command(flatten)]
+        object: crate::grasp_net::ObjectArgs,
+        #[arg(long)]
+        json: bool,
+    },
+    /// The reach to grasp (c_bar -> open hand in 3 s -> grasp in 3 s, alpha linear) through a
+    /// config's pipeline onto its target hand, one sample per step at the config's rate, as CSV.
+    Reach {
+        #[arg(long, default_value = "apps/synhand/configs/grasp-net.toml")]
+        config: PathBuf,
+        #[command(flatten)]
+        object: crate::grasp_net::ObjectArgs,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+impl GraspNetCommand {
+    /// Runs the subcommand.
+    pub fn run(self) -> Result<(), Error> {
+        match self {
+            GraspNetCommand::Generate { output, view } => {
+                crate::grasp_net::generate(&output, &view)?
+            }
+            GraspNetCommand::Train { seed, output, json } => {
+                crate::grasp_net::train(seed, output.as_deref(), json)?
+            }
+            GraspNetCommand::Evaluate {
+                model,
+                seeds,
+                svg,
+                view,
+                json,
+            } => crate::grasp_net::evaluate(model.as_deref(), seeds, svg.as_deref(), &view, json)?,
+            GraspNetCommand::Predict {
+                model,
+                object,
+                json,
+            } => crate::grasp_net::predict(model.as_deref(), &object, json)?,
+            GraspNetCommand::Reach {
+                config,
+                object,
+                output,
+            } => crate::grasp_net::reach(&config, &object, &output)?,
+        }
+        Ok(())
+    }
 }

@@ -1,7 +1,7 @@
 //! `synhand muscle`: the muscle model's levels from the command line.
 
 use serde_json::json;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use synhand_core::Error;
 use synhand_muscle::{PrimaryConstraints, PrimarySolution};
 
@@ -409,4 +409,114 @@ fn report(
         println!("picture: {}", p.display());
     }
     Ok(())
+}
+
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum MuscleCommand {
+    /// Solve the primary synergy matrix (22 DoFs x 29 muscles) from its constraint file by LP,
+    /// and report which constraints bind.
+    Solve {
+        /// A constraint file (default: the shipped synergy-plugins/muscle/data/primary.toml).
+        #[arg(long)]
+        constraints: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// The 33 Feix taxonomy grasps through the muscle model on Shadow: a posture table (CSV) and
+    /// a contact sheet (SVG).
+    Grasps {
+        #[arg(short, long, default_value = "out/grasps")]
+        output: PathBuf,
+        /// `azimuth,elevation` in degrees.
+        #[arg(long, default_value = "30,25", allow_hyphen_values = true)]
+        view: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// The paper's §IV grasps (palmar pinch, tripod, tripod without the index, large diameter,
+    /// fixed hook) against a 33 mm can on Shadow: which digits touched, against the expected.
+    Scenes {
+        /// Also draw the final postures with the can (scenes.svg) here.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// `azimuth,elevation` in degrees (default: along the can's axis).
+        #[arg(long, default_value = "90,0", allow_hyphen_values = true)]
+        view: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Execute one grasp request against the can: from the open hand, linear in parameter
+    /// space, each finger stopping at its first contact.
+    Grasp {
+        /// A taxonomy grasp: id (1-33) or name ("tripod", "large diameter").
+        grasp: Option<String>,
+        /// Raw parameters instead: power,fingers,opposition,closure,adduction in [0, 1].
+        #[arg(long, allow_hyphen_values = true)]
+        parameters: Option<String>,
+        /// The contact scheme: the digits that must touch (`thumb,middle`); it also says which
+        /// fingers take part.
+        #[arg(long)]
+        contact: Option<String>,
+        /// Take a §IV scene's request and can (see `synhand muscle scenes`); flags override.
+        #[arg(long)]
+        scene: Option<String>,
+        /// The can's centre in the palm frame, millimetres: normal,distal,radial.
+        #[arg(long, allow_hyphen_values = true)]
+        at: Option<String>,
+        /// The palm axis the can's axis lies along: normal, distal or radial (default radial).
+        #[arg(long)]
+        axis: Option<String>,
+        /// Start parameters (default: the target's, with closure 0 and adduction 0).
+        #[arg(long, allow_hyphen_values = true)]
+        from: Option<String>,
+        /// Also draw the final posture with the can (scenes.svg) here.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// `azimuth,elevation` in degrees (default: along the can's axis).
+        #[arg(long, default_value = "90,0", allow_hyphen_values = true)]
+        view: String,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+impl MuscleCommand {
+    /// Runs the subcommand.
+    pub fn run(self) -> Result<(), Error> {
+        match self {
+            MuscleCommand::Solve { constraints, json } => {
+                crate::muscle::solve(constraints.as_deref(), json)?
+            }
+            MuscleCommand::Grasps { output, view, json } => {
+                crate::muscle::grasps(&output, &view, json)?
+            }
+            MuscleCommand::Scenes { output, view, json } => {
+                crate::muscle::scenes(output.as_deref(), &view, json)?
+            }
+            MuscleCommand::Grasp {
+                grasp,
+                parameters,
+                contact,
+                scene,
+                at,
+                axis,
+                from,
+                output,
+                view,
+                json,
+            } => crate::muscle::grasp(&crate::muscle::GraspArgs {
+                grasp,
+                parameters,
+                contact,
+                scene,
+                at,
+                axis,
+                from,
+                output,
+                view,
+                json,
+            })?,
+        }
+        Ok(())
+    }
 }

@@ -1,0 +1,165 @@
+//! `synhand hands`, `hand show|sheet`, `check`: what is registered, what a hand is, whether a
+//! config builds.
+
+use std::path::PathBuf;
+use synhand_core::{Config, Error, Pipeline};
+
+/// Build the pipeline a config describes and print the fully resolved config.
+#[derive(clap::Args, Debug, Clone)]
+pub struct CheckArgs {
+    pub config: PathBuf,
+}
+
+impl CheckArgs {
+    /// `synhand check`.
+    pub fn run(self) -> Result<(), Error> {
+        let reg = crate::registry();
+        let Self { config } = self;
+        let c = Config::load(&config)?;
+        let p = Pipeline::from_config(&c, &reg)?;
+        // What `run` and `sim-hand` check before they touch the bus, checked here too.
+        let rt = |e: synhand_runtime::RuntimeError| match e {
+            synhand_runtime::RuntimeError::Config(e) => Error::Config(e),
+            synhand_runtime::RuntimeError::Synhand(e) => e,
+            other => Error::io(&config, other),
+        };
+        synhand_runtime::check_node(&c, &p).map_err(rt)?;
+        synhand_runtime::check_sim(&c, p.target_hand().as_ref()).map_err(rt)?;
+        println!("# {}: OK. source hand `{}` ({} actuators) -> {} -> {} -> target hand `{}` ({} actuators)",
+            config.display(), p.source_hand().name(), p.source_hand().n_actuators(), p.source().method(), p.mapping().method(), p.target_hand().name(), p.target_hand().n_actuators());
+        println!("# resolved config:");
+        print!("{}", c.resolved());
+        Ok(())
+    }
+}
+
+/// `synhand hands`: the registered hands, synergy methods, mappings and datasets.
+pub fn list() -> Result<(), Error> {
+    let reg = crate::registry();
+    println!("hands:");
+    for (n, d) in reg.hands() {
+        println!("  {n:<16} {d}");
+    }
+    println!("synergy methods:");
+    for (n, d) in reg.synergies() {
+        println!("  {n:<16} {d}");
+    }
+    println!("mappings:");
+    for (n, d) in reg.mappings() {
+        println!("  {n:<16} {d}");
+    }
+    println!("datasets:");
+    for d in reg.datasets() {
+        println!("  {:<16} {} (hand `{}`)", d.name, d.description, d.hand);
+    }
+    Ok(())
+}
+
+/// `synhand hand`: inspect a hand.
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum HandCommand {
+    /// Draw several hands side by side, at one scale, to an SVG contact sheet.
+    Sheet {
+        /// Registered hand names, .urdf paths or configs.
+        #[arg(required = true)]
+        hands: Vec<String>,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// `azimuth,elevation` in degrees.
+        #[arg(long, default_value = "30,25", allow_hyphen_values = true)]
+        view: String,
+        /// `zero` (clamped into the limits) or `midpoint`.
+        #[arg(long, default_value = "midpoint")]
+        posture: String,
+        #[arg(long, default_value_t = 4)]
+        columns: usize,
+    },
+    /// Joints, limits, couplings, and the reference points at q = 0.
+    Show {
+        /// A registered hand name, a .urdf path, or a config (.toml; its target hand).
+        hand: String,
+        #[arg(long)]
+        json: bool,
+        /// Also draw the hand to this SVG file.
+        #[arg(long)]
+        render: Option<PathBuf>,
+        /// Viewpoint for --render: `azimuth,elevation` in degrees.
+        #[arg(long, default_value = "30,25", allow_hyphen_values = true)]
+        view: String,
+        /// Posture for --render: `zero` (clamped into the limits), `midpoint`, or actuator values in rad, comma-separated.
+        #[arg(long, default_value = "zero", allow_hyphen_values = true)]
+        posture: String,
+    },
+}
+
+impl HandCommand {
+    pub fn run(self) -> Result<(), Error> {
+        let reg = crate::registry();
+        match self {
+            HandCommand::Show {
+                hand,
+                json,
+                render,
+                view,
+                posture,
+            } => {
+                let h = crate::show::resolve_hand(&hand, &reg)?;
+                let s = crate::show::summarize(h.as_ref())?;
+                if let Some(out) = &render {
+                    let view =
+                        synhand_render::View::parse(&view).map_err(|e| Error::io("--view", e))?;
+                    let init = crate::cmd::parse_posture(&posture, true)?;
+                    let q = init
+                        .resolve(h.actuators())
+                        .map_err(|e| Error::io("--posture", e))?;
+                    let fig =
+                        synhand_render::figure(h.as_ref(), &q, format!("{hand} ({posture})"))?;
+                    if fig.segments.is_empty() && fig.points.is_empty() {
+                        return Err(Error::io(
+                            out,
+                            format!(
+                                "hand `{}` has no geometry to draw (a joint-space hand)",
+                                h.name()
+                            ),
+                        ));
+                    }
+                    synhand_core::output::write_atomic(out, synhand_render::svg(&fig, &view))?;
+                    eprintln!("drawing written to {}", out.display());
+                }
+                if json {
+                    crate::cmd::print_json(&s);
+                } else {
+                    print!("{}", crate::show::render(&s));
+                }
+            }
+            HandCommand::Sheet {
+                hands,
+                output,
+                view,
+                posture,
+                columns,
+            } => {
+                let view =
+                    synhand_render::View::parse(&view).map_err(|e| Error::io("--view", e))?;
+                let init = crate::cmd::parse_posture(&posture, false)?;
+                let mut frames = Vec::new();
+                for name in &hands {
+                    let h = crate::show::resolve_hand(name, &reg)?;
+                    let q = init
+                        .resolve(h.actuators())
+                        .map_err(|e| Error::io("--posture", e))?;
+                    frames.push(synhand_render::figure(h.as_ref(), &q, name.clone())?);
+                }
+                if let Some(d) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(d).map_err(|e| Error::io(d, e))?;
+                }
+                synhand_core::output::write_atomic(
+                    &output,
+                    synhand_render::contact_sheet(&frames, &view, columns),
+                )?;
+                println!("{} hands drawn to {}", frames.len(), output.display());
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,126 @@
+//! The subcommands of `synhand`, grouped by what they work on: each module holds a command's
+//! arguments (clap) and its body together. `main.rs` only lists the commands and dispatches.
+//! The groups with much code of their own keep their subcommands beside it: [`crate::emg`],
+//! [`crate::grasp`], [`crate::grasp_net`], [`crate::muscle`], [`crate::runtime`].
+
+pub mod bench;
+pub mod hands;
+pub mod mapping;
+pub mod node;
+pub mod play;
+pub mod synergies;
+
+use std::path::Path;
+use synhand_core::{AngleUnit, Error, PostureSet};
+
+/// `--posture`: `zero`, `midpoint`, or (with `allow_values`) comma-separated actuator values.
+pub fn parse_posture(arg: &str, allow_values: bool) -> Result<synhand_core::InitialPosture, Error> {
+    use synhand_core::{InitialPosture, NamedPosture};
+    match arg {
+        "zero" => Ok(InitialPosture::Named(NamedPosture::Zero)),
+        "midpoint" => Ok(InitialPosture::Named(NamedPosture::Midpoint)),
+        list if allow_values => list
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map(InitialPosture::Values)
+            .map_err(|_| {
+                Error::io(
+                    "--posture",
+                    format!("`{list}`: expected zero, midpoint or comma-separated numbers"),
+                )
+            }),
+        other => Err(Error::io(
+            "--posture",
+            format!("`{other}`: expected zero or midpoint"),
+        )),
+    }
+}
+
+/// `--data` (a shipped dataset name or a CSV path, in `--units`), restricted to `--sets`.
+pub fn read_table(
+    reg: &synhand_core::Registry,
+    data: &str,
+    units: Option<&str>,
+    sets: Option<&[i64]>,
+    hand: &dyn synhand_core::HandKinematics,
+) -> Result<PostureSet, Error> {
+    let set = match reg.dataset(data) {
+        Some(ds) => PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand)?,
+        None => PostureSet::read(
+            Path::new(data),
+            if units == Some("deg") {
+                AngleUnit::Deg
+            } else {
+                AngleUnit::Rad
+            },
+            hand,
+        )?,
+    };
+    let set = match sets {
+        Some(s) => set.select_sets(s)?,
+        None => set,
+    };
+    for w in set.warnings() {
+        eprintln!("warning: {w}");
+    }
+    Ok(set)
+}
+
+pub fn print_json(v: &impl serde::Serialize) {
+    println!("{}", serde_json::to_string_pretty(v).unwrap_or_default());
+}
+
+/// A report (a JSON object) as text, one `key: value` line each, for a person: numbers to four
+/// significant digits, lists of numbers on one line, nested objects indented. `--json` prints
+/// the same report as JSON.
+pub fn print_report(v: &serde_json::Value, indent: &str) {
+    fn scalar(v: &serde_json::Value) -> Option<String> {
+        match v {
+            serde_json::Value::Number(n) => Some(match n.as_f64() {
+                Some(x) if n.is_f64() => format!("{x:.4}"),
+                _ => n.to_string(),
+            }),
+            serde_json::Value::String(s) => Some(s.clone()),
+            serde_json::Value::Bool(b) => Some(b.to_string()),
+            serde_json::Value::Null => Some("none".into()),
+            _ => None,
+        }
+    }
+    let Some(o) = v.as_object() else {
+        println!("{indent}{}", scalar(v).unwrap_or_else(|| v.to_string()));
+        return;
+    };
+    for (k, x) in o {
+        if let Some(s) = scalar(x) {
+            println!("{indent}{k}: {s}");
+        } else if let Some(a) = x.as_array() {
+            if a.is_empty() {
+                println!("{indent}{k}: none");
+            } else if let Some(items) = a.iter().map(scalar).collect::<Option<Vec<_>>>() {
+                println!("{indent}{k}: {}", items.join(", "));
+            } else {
+                println!("{indent}{k}:");
+                for item in a {
+                    let row = item
+                        .as_array()
+                        .and_then(|p| p.iter().map(scalar).collect::<Option<Vec<_>>>())
+                        .or_else(|| {
+                            item.as_object().and_then(|o| {
+                                o.iter()
+                                    .map(|(k, x)| scalar(x).map(|s| format!("{k} {s}")))
+                                    .collect::<Option<Vec<_>>>()
+                            })
+                        });
+                    match row {
+                        Some(row) => println!("{indent}  {}", row.join(", ")),
+                        None => print_report(item, &format!("{indent}  ")),
+                    }
+                }
+            }
+        } else {
+            println!("{indent}{k}:");
+            print_report(x, &format!("{indent}  "));
+        }
+    }
+}

@@ -9,7 +9,13 @@ use synhand_emg_lti::{identify_recording, io, lti, synthetic, CYBERGLOVE_JOINTS,
 
 /// `synhand emg-lti synthesize`: a seeded recording from a known system of `order`, written as
 /// `emg.csv`, `glove.csv` (the [`io`] format a real recording comes in) and `truth.json`.
-pub fn synthesize(seed: u64, order: usize, trials: usize, dir: &Path) -> Result<(), Error> {
+pub fn synthesize(
+    seed: u64,
+    order: usize,
+    trials: usize,
+    dir: &Path,
+    json: bool,
+) -> Result<(), Error> {
     if !(1..=12).contains(&order) || trials < 5 {
         return Err(Error::io(
             "--order",
@@ -37,6 +43,18 @@ pub fn synthesize(seed: u64, order: usize, trials: usize, dir: &Path) -> Result<
         &truth,
         serde_json::to_string_pretty(&v).unwrap_or_default(),
     )?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({
+                "emg": emg, "emg_samples": rec.emg.nrows(), "emg_channels": rec.emg.ncols(),
+                "glove": glove, "glove_samples": rec.glove.nrows(), "glove_joints": rec.glove.ncols(),
+                "truth": truth,
+            }))
+            .unwrap_or_default()
+        );
+        return Ok(());
+    }
     println!(
         "{}: {} EMG samples x {} channels; {}: {} glove samples x {} joints; {}",
         emg.display(),
@@ -323,6 +341,8 @@ pub enum EmgCommand {
         /// The folder to write into (created).
         #[arg(short, long)]
         output: PathBuf,
+        #[arg(long)]
+        json: bool,
     },
     /// Identify the model (subspace + prediction error, order chosen on validation data), report
     /// its fit, and step the output-regulation controller.
@@ -338,7 +358,8 @@ impl EmgCommand {
                 order,
                 trials,
                 output,
-            } => crate::emg::synthesize(seed, order, trials, &output)?,
+                json,
+            } => crate::emg::synthesize(seed, order, trials, &output, json)?,
             EmgCommand::Identify(args) => crate::emg::identify(&args)?,
         }
         Ok(())

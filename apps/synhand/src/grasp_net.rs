@@ -55,12 +55,13 @@ fn contacts(g: &GeneratedGrasp) -> String {
 }
 
 /// `synhand grasp-net generate`: every generated grasp as a posture table and contact sheets.
-pub fn generate(output: &Path, view: &str) -> Result<(), Error> {
+pub fn generate(output: &Path, view: &str, json: bool) -> Result<(), Error> {
     let view = synhand_render::View::parse(view).map_err(|e| err("--view", e))?;
     let hand = dexmart()?;
     std::fs::create_dir_all(output).map_err(|e| Error::io(output, e))?;
     let csv_path = output.join("grasps.csv");
-    let mut w = csv::Writer::from_path(&csv_path).map_err(|e| Error::io(&csv_path, e))?;
+    // Written whole, then atomically (core::output): never a truncated file.
+    let mut w = csv::Writer::from_writer(Vec::new());
     let mut head: Vec<String> = [
         "id",
         "set",
@@ -116,7 +117,21 @@ pub fn generate(output: &Path, view: &str) -> Result<(), Error> {
         synhand_core::output::write_atomic(&svg, synhand_render::contact_sheet(&frames, &view, 8))?;
         summary.push((set, grasps.len(), svg));
     }
-    w.flush().map_err(|e| Error::io(&csv_path, e))?;
+    let bytes = w
+        .into_inner()
+        .map_err(|e| Error::io(&csv_path, e.to_string()))?;
+    synhand_core::output::write_atomic(&csv_path, bytes)?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({
+                "hand": hand.name(), "grasps_csv": csv_path,
+                "sets": summary.iter().map(|(set, n, svg)| json!({"set": set, "grasps": n, "svg": svg})).collect::<Vec<_>>(),
+            }))
+            .unwrap_or_default()
+        );
+        return Ok(());
+    }
     println!("grasps generated on `{}` (radians; id, set, object, contacts as digit:pieces, 3 = the fingertip's phalanx):\n  {}", hand.name(), csv_path.display());
     for (set, n, svg) in summary {
         println!("  {set:9} {n:3} grasps, pictures {}", svg.display());
@@ -512,7 +527,7 @@ pub fn predict(model_path: Option<&Path>, obj: &ObjectArgs, json_out: bool) -> R
 /// `synhand grasp-net reach`: the reach to grasp of §3.3 through `config`'s pipeline (its
 /// `[synergy]` must be `grasp-net`), one sample per pipeline step at the config's `rate_hz`,
 /// written as CSV: `t`, `alpha1..3`, then the command to each target actuator (radians).
-pub fn reach(config: &Path, obj: &ObjectArgs, output: &Path) -> Result<(), Error> {
+pub fn reach(config: &Path, obj: &ObjectArgs, output: &Path, json: bool) -> Result<(), Error> {
     let cfg = Config::load(config)?;
     let reg = crate::registry();
     let source_hand = reg.build_hand(&cfg.source)?;
@@ -540,7 +555,8 @@ pub fn reach(config: &Path, obj: &ObjectArgs, output: &Path) -> Result<(), Error
     let mut p = Pipeline::from_config_with_source(&cfg, &reg, source_hand, Box::new(lin))?;
     let names: Vec<String> = p.command_layout().iter().map(|a| a.name.clone()).collect();
     let mut cmd = vec![0.0; names.len()];
-    let mut w = csv::Writer::from_path(output).map_err(|e| Error::io(output, e))?;
+    // Written whole, then atomically (core::output): never a truncated file.
+    let mut w = csv::Writer::from_writer(Vec::new());
     let mut head = vec![
         "t".to_string(),
         "alpha1".into(),
@@ -560,7 +576,23 @@ pub fn reach(config: &Path, obj: &ObjectArgs, output: &Path) -> Result<(), Error
         rec.extend(cmd.iter().map(|v| format!("{v:.6}")));
         w.write_record(&rec).map_err(|e| Error::io(output, e))?;
     }
-    w.flush().map_err(|e| Error::io(output, e))?;
+    let bytes = w
+        .into_inner()
+        .map_err(|e| Error::io(output, e.to_string()))?;
+    synhand_core::output::write_atomic(output, bytes)?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({
+                "samples": steps + 1, "rate_hz": rate_hz, "seconds": 2.0 * REACH_PHASE_S,
+                "open_alpha": m.open_alpha, "alpha": alpha,
+                "target_hand": p.target_hand().name(), "mapping": p.mapping().method(),
+                "output": output,
+            }))
+            .unwrap_or_default()
+        );
+        return Ok(());
+    }
     println!(
         "reach to grasp ({} samples at {rate_hz} Hz, {} s): c_bar -> open (alpha_0 = [{:.3}, {:.3}, {:.3}]) -> grasp (alpha = [{:.3}, {:.3}, {:.3}]) on `{}` through `{}`:\n  {}",
         steps + 1,
@@ -590,6 +622,8 @@ pub enum GraspNetCommand {
         /// Picture view: azimuth,elevation in degrees.
         #[arg(long, default_value = "-60,25")]
         view: String,
+        #[arg(long)]
+        json: bool,
     },
     /// Generate the grasps, compute the synergies (PCA, 3), train the 3-5-3 net by
     /// Levenberg-Marquardt, and report the held-out errors (Eq. 3).
@@ -638,6 +672,8 @@ pub enum GraspNetCommand {
         object: crate::grasp_net::ObjectArgs,
         #[arg(short, long)]
         output: PathBuf,
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -645,8 +681,8 @@ impl GraspNetCommand {
     /// Runs the subcommand.
     pub fn run(self) -> Result<(), Error> {
         match self {
-            GraspNetCommand::Generate { output, view } => {
-                crate::grasp_net::generate(&output, &view)?
+            GraspNetCommand::Generate { output, view, json } => {
+                crate::grasp_net::generate(&output, &view, json)?
             }
             GraspNetCommand::Train { seed, output, json } => {
                 crate::grasp_net::train(seed, output.as_deref(), json)?
@@ -667,7 +703,8 @@ impl GraspNetCommand {
                 config,
                 object,
                 output,
-            } => crate::grasp_net::reach(&config, &object, &output)?,
+                json,
+            } => crate::grasp_net::reach(&config, &object, &output, json)?,
         }
         Ok(())
     }

@@ -19,7 +19,10 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// List the registered hands, synergy methods, mappings and datasets.
-    Hands,
+    Hands {
+        #[arg(long)]
+        json: bool,
+    },
     /// Inspect a hand.
     Hand {
         #[command(subcommand)]
@@ -46,7 +49,7 @@ enum Command {
     /// Play a grasp program offline (target commands as CSV and one picture per step), or
     /// online: publish its inputs in real time to a running `synhand run` node of the config.
     Play(synhand::cmd::play::PlayArgs),
-    /// Regenerate the README's example pictures: the reach-to-grasp program on every example hand.
+    /// The README's example pictures: the reach-to-grasp program on every example hand (`-o apps/synhand/docs` regenerates the README's own).
     Examples(synhand::cmd::play::ExamplesArgs),
     /// The PCA and GPLVM pictures (Xu et al. Fig. 3-4) on the shipped table's three sets, as SVG.
     SynergyFigures(synhand::cmd::synergies::SynergyFiguresArgs),
@@ -152,7 +155,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::BenchRuntime(a) => a.run(),
         Command::BenchEcho(a) => a.run(),
         Command::Bench(a) => a.run(),
-        Command::Hands => synhand::cmd::hands::list(),
+        Command::Hands { json } => synhand::cmd::hands::list(json),
         Command::Hand { what } => what.run(),
         Command::EmgLti { what } => what.run(),
         Command::GraspNet { what } => what.run(),

@@ -87,7 +87,8 @@ pub fn grasps(output: &Path, view: &str, json_out: bool) -> Result<(), Error> {
     let mut cmd = vec![0.0; p.command_layout().len()];
     std::fs::create_dir_all(output).map_err(|e| Error::io(output, e))?;
     let csv_path = output.join("grasps.csv");
-    let mut w = csv::Writer::from_path(&csv_path).map_err(|e| Error::io(&csv_path, e))?;
+    // Written whole, then atomically (core::output): never a truncated file.
+    let mut w = csv::Writer::from_writer(Vec::new());
     let mut head = vec!["id".to_string(), "label".to_string()];
     head.extend(
         synhand_muscle::PARAMETERS
@@ -113,7 +114,10 @@ pub fn grasps(output: &Path, view: &str, json_out: bool) -> Result<(), Error> {
         )?);
         rows.push(json!({"id": g.id, "name": g.name, "parameters": g.parameters, "contact": g.contact, "posture_rad": q}));
     }
-    w.flush().map_err(|e| Error::io(&csv_path, e))?;
+    let bytes = w
+        .into_inner()
+        .map_err(|e| Error::io(&csv_path, e.to_string()))?;
+    synhand_core::output::write_atomic(&csv_path, bytes)?;
     let svg = output.join("grasps.svg");
     synhand_core::output::write_atomic(&svg, synhand_render::contact_sheet(&frames, &view, 6))?;
     if json_out {

@@ -112,6 +112,8 @@ pub struct SendArgs {
     pub unchecked: bool,
     pub hand_id: Option<String>,
     pub prefix: Option<String>,
+    /// Print the summary as JSON on stdout.
+    pub json: bool,
 }
 
 fn numbers(flag: &str, s: &str, n: usize, what: &str) -> Result<Vec<f64>, Error> {
@@ -166,7 +168,14 @@ pub fn send(path: &Path, a: &SendArgs) -> Result<(), Error> {
         unchecked: a.unchecked,
     };
     let r = synhand_runtime::send::run(&config, &opts).map_err(err(path))?;
-    eprintln!("synhand send: {} inputs in {:.2} s", r.sent, r.seconds);
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({"config": path, "sent": r.sent, "seconds": r.seconds})
+        );
+    } else {
+        eprintln!("synhand send: {} inputs in {:.2} s", r.sent, r.seconds);
+    }
     Ok(())
 }
 

@@ -883,3 +883,50 @@ fn eval_reads_every_model_fit_saves_and_nan_never_reaches_a_message() {
         assert!(!e.contains("inf mm") && !e.contains("NaN mm"), "{e}");
     }
 }
+
+#[test]
+fn map_reads_headerless_inputs_and_honours_a_t_column() {
+    let d = tmp("map-t");
+    let out = d.join("cmd.csv");
+    let run = |text: &str| {
+        let f = d.join("in.csv");
+        std::fs::write(&f, text).unwrap();
+        synhand(&[
+            "map",
+            "apps/synhand/configs/demo.toml",
+            "--input",
+            f.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--json",
+        ])
+    };
+    // Headerless, inputs in the source's order.
+    let o = run("0.1,0.2\n0.3,0.4\n");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["steps"], 2);
+    assert_eq!(v["input_times"], false);
+    // Headerless with t first; the commands carry the input's times (the demo runs at 1 kHz).
+    let o = run("5.000,0.1,0.2\n5.001,0.3,0.4\n5.002,0.3,0.4\n");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.lines().nth(3).unwrap().starts_with("2,5.002000,"),
+        "{text}"
+    );
+    // A t that does not rise by the pipeline's period is refused, naming the line.
+    let o = run("t,z1,z2\n0,0,0\n0.01,0,0\n");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("line 3") && e.contains("rate_hz"),
+        "{e}"
+    );
+    // A headerless row of the wrong width says what it expected.
+    let o = run("0.1,0.2,0.3,0.4\n");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("no header, and 4 columns"),
+        "{e}"
+    );
+}

@@ -8,13 +8,16 @@ use synhand_core::{Config, Error, Pipeline};
 #[derive(clap::Args, Debug, Clone)]
 pub struct CheckArgs {
     pub config: PathBuf,
+    /// Print the summary and the resolved config (as TOML text) as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 impl CheckArgs {
     /// `synhand check`.
     pub fn run(self) -> Result<(), Error> {
         let reg = crate::registry();
-        let Self { config } = self;
+        let Self { config, json } = self;
         let c = Config::load(&config)?;
         let p = Pipeline::from_config(&c, &reg)?;
         // What `run` and `sim-hand` check before they touch the bus, checked here too.
@@ -25,6 +28,16 @@ impl CheckArgs {
         };
         synhand_runtime::check_node(&c, &p).map_err(rt)?;
         synhand_runtime::check_sim(&c, p.target_hand().as_ref()).map_err(rt)?;
+        if json {
+            crate::cmd::print_json(&serde_json::json!({
+                "config": config, "ok": true,
+                "source_hand": p.source_hand().name(), "source_actuators": p.source_hand().n_actuators(),
+                "method": p.source().method(), "mapping": p.mapping().method(),
+                "target_hand": p.target_hand().name(), "target_actuators": p.target_hand().n_actuators(),
+                "resolved": c.resolved(),
+            }));
+            return Ok(());
+        }
         println!("# {}: OK. source hand `{}` ({} actuators) -> {} -> {} -> target hand `{}` ({} actuators)",
             config.display(), p.source_hand().name(), p.source_hand().n_actuators(), p.source().method(), p.mapping().method(), p.target_hand().name(), p.target_hand().n_actuators());
         println!("# resolved config:");
@@ -34,8 +47,22 @@ impl CheckArgs {
 }
 
 /// `synhand hands`: the registered hands, synergy methods, mappings and datasets.
-pub fn list() -> Result<(), Error> {
+pub fn list(json: bool) -> Result<(), Error> {
     let reg = crate::registry();
+    if json {
+        let named = |v: Vec<(&str, &str)>| {
+            v.into_iter()
+                .map(|(n, d)| serde_json::json!({"name": n, "description": d}))
+                .collect::<Vec<_>>()
+        };
+        crate::cmd::print_json(&serde_json::json!({
+            "hands": named(reg.hands().map(|(n, d)| (n.as_ref(), d.as_ref())).collect()),
+            "synergy_methods": named(reg.synergies().map(|(n, d)| (n.as_ref(), d.as_ref())).collect()),
+            "mappings": named(reg.mappings().map(|(n, d)| (n.as_ref(), d.as_ref())).collect()),
+            "datasets": reg.datasets().map(|d| serde_json::json!({"name": d.name, "description": d.description, "hand": d.hand})).collect::<Vec<_>>(),
+        }));
+        return Ok(());
+    }
     println!("hands:");
     for (n, d) in reg.hands() {
         println!("  {n:<16} {d}");
@@ -73,6 +100,8 @@ pub enum HandCommand {
         posture: String,
         #[arg(long, default_value_t = 4)]
         columns: usize,
+        #[arg(long)]
+        json: bool,
     },
     /// Joints, limits, couplings, and the reference points at q = 0.
     Show {
@@ -138,6 +167,7 @@ impl HandCommand {
                 view,
                 posture,
                 columns,
+                json,
             } => {
                 let view =
                     synhand_render::View::parse(&view).map_err(|e| Error::io("--view", e))?;
@@ -157,7 +187,13 @@ impl HandCommand {
                     &output,
                     synhand_render::contact_sheet(&frames, &view, columns),
                 )?;
-                println!("{} hands drawn to {}", frames.len(), output.display());
+                if json {
+                    crate::cmd::print_json(
+                        &serde_json::json!({"hands": hands, "output": output, "drawn": frames.len()}),
+                    );
+                } else {
+                    println!("{} hands drawn to {}", frames.len(), output.display());
+                }
             }
         }
         Ok(())

@@ -8,6 +8,9 @@ use synhand_core::{Config, Error, Pipeline};
 /// Run a config's pipeline over an inputs CSV and write the target commands.
 #[derive(clap::Args, Debug, Clone)]
 pub struct MapArgs {
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
     pub config: PathBuf,
     #[arg(long)]
     pub input: PathBuf,
@@ -20,6 +23,7 @@ impl MapArgs {
     pub fn run(self) -> Result<(), Error> {
         let reg = crate::registry();
         let Self {
+            json,
             config,
             input,
             output,
@@ -28,11 +32,11 @@ impl MapArgs {
         let c = Config::load(&config)?;
         let mut p = Pipeline::from_config(&c, &reg)?;
         let names = p.source().input_names().to_vec();
-        let inputs = crate::io::read_inputs(&input, &names)?;
+        let inputs = crate::io::read_inputs(&input, &names, p.dt())?;
         let mut cmd = vec![0.0; p.target_hand().n_actuators()];
-        let mut rows = Vec::with_capacity(inputs.len());
+        let mut rows = Vec::with_capacity(inputs.rows.len());
         let mut clamped = 0;
-        for (i, u) in inputs.iter().enumerate() {
+        for (i, u) in inputs.rows.iter().enumerate() {
             let r = p
                 .step(u, &mut cmd)
                 .map_err(|e| Error::io(&input, format!("data row {}: {e}", i + 1)))?;
@@ -45,14 +49,32 @@ impl MapArgs {
             .iter()
             .map(|a| a.name.clone())
             .collect();
-        crate::io::write_commands(&output, &acts, p.dt(), &rows)?;
-        println!(
-            "{} steps -> {} ({} steps clamped to the limits of `{}`)",
-            rows.len(),
-            output.display(),
-            clamped,
-            p.target_hand().name()
-        );
+        let dt = p.dt();
+        match &inputs.t {
+            // The input's own times, which rise by dt (checked when read).
+            Some(t) => crate::io::write_commands_at(&output, &acts, |i| t[i], &rows)?,
+            None => crate::io::write_commands(&output, &acts, dt, &rows)?,
+        }
+        if json {
+            super::print_json(&json!({
+                "config": config, "input": input, "output": output, "steps": rows.len(),
+                "steps_clamped": clamped, "target_hand": p.target_hand().name(),
+                "dt": dt, "input_times": inputs.t.is_some(),
+            }));
+        } else {
+            println!(
+                "{} steps -> {} ({} steps clamped to the limits of `{}`; t {})",
+                rows.len(),
+                output.display(),
+                clamped,
+                p.target_hand().name(),
+                if inputs.t.is_some() {
+                    "from the input"
+                } else {
+                    "from the pipeline's rate"
+                }
+            );
+        }
         Ok(())
     }
 }

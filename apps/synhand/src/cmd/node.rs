@@ -130,6 +130,9 @@ pub struct SendArgs {
     pub hand_id: Option<String>,
     #[arg(long)]
     pub prefix: Option<String>,
+    /// Print what was sent as JSON (stdout) when done.
+    #[arg(long)]
+    pub json: bool,
 }
 
 impl SendArgs {
@@ -148,6 +151,7 @@ impl SendArgs {
             unchecked,
             hand_id,
             prefix,
+            json,
         } = self;
         let a = crate::runtime::SendArgs {
             csv,
@@ -161,6 +165,7 @@ impl SendArgs {
             unchecked,
             hand_id,
             prefix,
+            json,
         };
         crate::runtime::send(&config, &a)?;
         Ok(())

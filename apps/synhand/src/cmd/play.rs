@@ -200,10 +200,10 @@ impl PlayArgs {
     }
 }
 
-/// Regenerate the README's example pictures: the reach-to-grasp program on every example hand.
+/// The README's example pictures: the reach-to-grasp program on every example hand (`-o apps/synhand/docs` regenerates the README's own).
 #[derive(clap::Args, Debug, Clone)]
 pub struct ExamplesArgs {
-    #[arg(short, long, default_value = "apps/synhand/docs")]
+    #[arg(short, long, default_value = "out/examples")]
     pub output: PathBuf,
 }
 
@@ -238,7 +238,8 @@ impl ExamplesArgs {
             .run()?;
             std::fs::create_dir_all(&output).map_err(|e| Error::io(&output, e))?;
             let dest = output.join(format!("reach-to-grasp-{name}.svg"));
-            std::fs::copy(out.join("steps.svg"), &dest).map_err(|e| Error::io(&dest, e))?;
+            let svg = std::fs::read(out.join("steps.svg")).map_err(|e| Error::io(&dest, e))?;
+            synhand_core::output::write_atomic(&dest, svg)?;
             let _ = std::fs::remove_dir_all(&out);
             println!("  -> {}", dest.display());
         }

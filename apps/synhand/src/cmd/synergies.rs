@@ -262,17 +262,21 @@ impl CompareArgs {
 /// The PCA and GPLVM pictures (Xu et al. Fig. 3-4) on the shipped table's three sets, as SVG.
 #[derive(clap::Args, Debug, Clone)]
 pub struct SynergyFiguresArgs {
-    #[arg(short, long, default_value = "apps/synhand/docs")]
+    #[arg(short, long, default_value = "out/synergy-figures")]
     pub output: PathBuf,
+    /// Print the files written as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 impl SynergyFiguresArgs {
     /// `synhand synergy-figures`.
     pub fn run(self) -> Result<(), Error> {
         let reg = crate::registry();
-        let Self { output } = self;
+        let Self { output, json } = self;
         std::fs::create_dir_all(&output).map_err(|e| Error::io(&output, e))?;
         let mut svs = Vec::new();
+        let mut written = Vec::new();
         for (tag, sets) in [
             ("sets1", vec![1]),
             ("sets12", vec![1, 2]),
@@ -331,12 +335,20 @@ impl SynergyFiguresArgs {
                     )
                 };
                 synhand_core::output::write_atomic(&file, svg)?;
-                println!("  -> {}", file.display());
+                if !json {
+                    println!("  -> {}", file.display());
+                }
+                written.push(file);
             }
         }
         let file = output.join("pca-singular-values.svg");
         synhand_core::output::write_atomic(&file, crate::figures::singular_values(&svs))?;
-        println!("  -> {}", file.display());
+        written.push(file);
+        if json {
+            super::print_json(&json!({ "written": written }));
+        } else {
+            println!("  -> {}", written[written.len() - 1].display());
+        }
         Ok(())
     }
 }

@@ -930,3 +930,39 @@ fn map_reads_headerless_inputs_and_honours_a_t_column() {
         "{e}"
     );
 }
+
+/// Every subcommand that prints results prints JSON that parses with `--json` (the daemons
+/// `run` and `sim-hand`, and `send` and `status`, which need a node, are covered in
+/// tests/runtime.rs; `examples` only writes pictures).
+#[test]
+fn every_json_output_parses() {
+    let d = tmp("json");
+    let o = |name: &str| d.join(name).to_str().unwrap().to_string();
+    let inputs = d.join("in.csv");
+    std::fs::write(&inputs, "z1,z2\n0,0\n0.1,0.2\n").unwrap();
+    let model = o("model.json");
+    let cases: Vec<Vec<String>> = vec![
+        vec!["hands".into()],
+        vec!["hand".into(), "show".into(), "allegro".into()],
+        vec!["hand".into(), "sheet".into(), "allegro".into(), "leap".into(), "-o".into(), o("sheet.svg")],
+        vec!["check".into(), "apps/synhand/configs/demo.toml".into()],
+        vec!["fit".into(), "apps/synhand/configs/demo.toml".into(), "-o".into(), model.clone()],
+        vec!["eval".into(), model.clone(), "--data".into(), "xu2015".into()],
+        vec!["compare".into(), "apps/synhand/configs/demo.toml".into(), "--data".into(), "xu2015".into()],
+        vec!["map".into(), "apps/synhand/configs/demo.toml".into(), "--input".into(), inputs.to_str().unwrap().into(), "-o".into(), o("cmd.csv")],
+        vec!["synergy-map".into(), "apps/synhand/configs/mapping/dlr-hit2-virtual-sphere.toml".into()],
+        vec!["play".into(), "apps/synhand/programs/reach-to-grasp.toml".into(), "--config".into(), "apps/synhand/configs/demo.toml".into(), "-o".into(), o("play")],
+        vec!["demo".into(), "-o".into(), o("demo")],
+        vec!["muscle".into(), "solve".into()],
+        vec!["emg-lti".into(), "synthesize".into(), "--order".into(), "4".into(), "--trials".into(), "6".into(), "-o".into(), o("emg")],
+        vec!["grasp-net".into(), "predict".into(), "--diameter".into(), "0.05".into()],
+        vec!["grasp-net".into(), "reach".into(), "--diameter".into(), "0.05".into(), "-o".into(), o("reach.csv")],
+    ];
+    for mut args in cases {
+        args.push("--json".into());
+        let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        let out = ok(&a);
+        let v: Result<serde_json::Value, _> = serde_json::from_str(&out);
+        assert!(v.is_ok(), "synhand {args:?} printed no JSON: {out}");
+    }
+}

@@ -291,6 +291,10 @@ pub struct GraspLibrary {
     pub grasps: BTreeMap<String, Vec<f64>>,
     /// Datasets the grasps were encoded from.
     pub sources: Vec<String>,
+    /// The source-hand posture (radians) each encoded grasp was encoded from, by the same
+    /// key: what its inputs should reproduce (`synhand grasps` reports how closely they do).
+    /// Empty for grasps a method defines by its own inputs.
+    pub definitions: BTreeMap<String, Vec<f64>>,
 }
 
 /// Where each grasp name is known (keys in [`grasp_key`] form), for error messages: the hands
@@ -380,6 +384,7 @@ impl GraspLibrary {
         let mut z0 = vec![0.0; src.synergy_dim()];
         if src.encode(&q0, &mut z0).is_ok() {
             lib.grasps.insert("open".into(), z0);
+            lib.definitions.insert("open".into(), q0.clone());
         }
         for d in registry.datasets().filter(|d| d.hand == hand.name()) {
             let Ok(set) = PostureSet::parse(d.csv, Path::new(d.origin), d.unit, hand.as_ref())
@@ -398,8 +403,10 @@ impl GraspLibrary {
                 }
                 ok = true;
                 lib.grasps.insert(grasp_key(&set.labels[n]), z.clone());
+                lib.definitions.insert(grasp_key(&set.labels[n]), q.clone());
                 if let Some(l) = &labels {
                     lib.grasps.insert(grasp_key(&l[n]), z);
+                    lib.definitions.insert(grasp_key(&l[n]), q);
                 }
             }
             if ok {

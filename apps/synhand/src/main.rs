@@ -49,6 +49,9 @@ enum Command {
     /// Play a grasp program offline (target commands as CSV and one picture per step), or
     /// online: publish its inputs in real time to a running `synhand run` node of the config.
     Play(synhand::cmd::play::PlayArgs),
+    /// A config's grasp library: the grasps a program can name, their inputs, and how closely
+    /// they reproduce the postures they were defined by.
+    Grasps(synhand::cmd::play::GraspsArgs),
     /// The README's example pictures: the reach-to-grasp program on every example hand (`-o apps/synhand/docs` regenerates the README's own).
     Examples(synhand::cmd::play::ExamplesArgs),
     /// The PCA and GPLVM pictures (Xu et al. Fig. 3-4) on the shipped table's three sets, as SVG.
@@ -146,6 +149,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Fidelity(a) => a.run(),
         Command::SynergyMap(a) => a.run(),
         Command::Play(a) => a.run(),
+        Command::Grasps(a) => a.run(),
         Command::Examples(a) => a.run(),
         Command::SynergyFigures(a) => a.run(),
         Command::Run(a) => a.run(),

@@ -246,3 +246,84 @@ impl ExamplesArgs {
         Ok(())
     }
 }
+
+/// A source's grasp library: every grasp a program can name under this config, its inputs, and
+/// how closely its inputs reproduce the posture it was defined by (decoded, then compared
+/// joint by joint on the source hand).
+#[derive(clap::Args, Debug, Clone)]
+pub struct GraspsArgs {
+    pub config: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl GraspsArgs {
+    /// `synhand grasps`.
+    pub fn run(self) -> Result<(), Error> {
+        let reg = crate::registry();
+        let cfg = Config::load(&self.config)?;
+        let mut p = Pipeline::from_config(&cfg, &reg)?;
+        let lib = synhand_program::GraspLibrary::for_pipeline(&p, &reg);
+        let na = p.source_hand().n_actuators();
+        let nz = p.source().synergy_dim();
+        let mut rows = Vec::new();
+        for (name, u) in &lib.grasps {
+            let (mut z, mut q) = (vec![0.0; nz], vec![0.0; na]);
+            let decoded = p.source_mut().decode(u, &mut z, &mut q).is_ok();
+            let err = match (lib.definitions.get(name), decoded) {
+                (Some(def), true) => {
+                    let d: Vec<f64> = def.iter().zip(&q).map(|(a, b)| (a - b).abs()).collect();
+                    let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
+                    Some((rms, d.iter().copied().fold(0.0, f64::max)))
+                }
+                _ => None,
+            };
+            rows.push((name.clone(), u.clone(), err));
+        }
+        if self.json {
+            super::print_json(&json!({
+                "config": self.config,
+                "method": p.source().method(),
+                "source_hand": p.source_hand().name(),
+                "sources": lib.sources,
+                "grasps": rows.iter().map(|(n, u, e)| json!({
+                    "name": n, "inputs": u,
+                    "rms_error_rad": e.map(|e| e.0), "max_error_rad": e.map(|e| e.1),
+                })).collect::<Vec<_>>(),
+            }));
+            return Ok(());
+        }
+        println!(
+            "{} grasps of `{}` on `{}` (from {}):",
+            rows.len(),
+            p.source().method(),
+            p.source_hand().name(),
+            if lib.sources.is_empty() {
+                "the method itself".to_string()
+            } else {
+                lib.sources.join(", ")
+            }
+        );
+        println!(
+            "  {:<28} {:>12} {:>12}  inputs",
+            "grasp", "rms (deg)", "max (deg)"
+        );
+        for (n, u, e) in &rows {
+            let (a, b) = match e {
+                Some((r, m)) => (
+                    format!("{:.2}", r.to_degrees()),
+                    format!("{:.2}", m.to_degrees()),
+                ),
+                None => ("-".into(), "-".into()),
+            };
+            println!(
+                "  {n:<28} {a:>12} {b:>12}  [{}]",
+                u.iter()
+                    .map(|v| format!("{v:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        Ok(())
+    }
+}

@@ -994,7 +994,10 @@ fn every_json_output_parses() {
         vec!["demo".into(), "-o".into(), o("demo")],
         vec!["muscle".into(), "solve".into()],
         vec!["grasps".into(), "apps/synhand/configs/demo.toml".into()],
-        vec!["grasps".into(), "apps/synhand/configs/muscle-shadow.toml".into()],
+        vec![
+            "grasps".into(),
+            "apps/synhand/configs/muscle-shadow.toml".into(),
+        ],
         vec![
             "emg-lti".into(),
             "synthesize".into(),

@@ -154,7 +154,10 @@ impl Plugin for JointMapPlugin {
                     let field = format!("joints[{i}]");
                     let Some(sj) = sh.joint_index(&pair.source) else {
                         let names: Vec<String> = sh.joints().iter().map(|j| j.name.clone()).collect();
-                        let hint = nearest(&pair.source, &names).map(|n| format!(" Did you mean `{n}`?")).unwrap_or_default();
+                        let hint = nearest(&pair.source, &names)
+                            .map(|n| format!(" Did you mean `{n}`?"))
+                            .unwrap_or_default();
+                        let hint = format!("{hint} Its joints: {}.", names.join(", "));
                         return Err(ctx
                             .section
                             .error("joints", format!("{field}.source: `{}` is not a joint of source hand `{}`.{hint}", pair.source, sh.name()))
@@ -170,7 +173,10 @@ impl Plugin for JointMapPlugin {
                             ),
                             None => {
                                 let names: Vec<String> = th.actuators().iter().map(|a| a.name.clone()).collect();
-                                let hint = nearest(&pair.target, &names).map(|n| format!(" Did you mean `{n}`?")).unwrap_or_default();
+                                let hint = nearest(&pair.target, &names)
+                                    .map(|n| format!(" Did you mean `{n}`?"))
+                                    .unwrap_or_default();
+                                let hint = format!("{hint} Its actuators: {}.", names.join(", "));
                                 format!("{field}.target: `{}` is not an actuator of target hand `{}`.{hint}", pair.target, th.name())
                             }
                         };

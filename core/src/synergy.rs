@@ -214,6 +214,30 @@ pub fn check_model_hand(
     Ok(())
 }
 
+/// The one check of the slices a [`SynergySource::decode`] receives: the input, the synergy
+/// coordinates and the posture each of the source's own length. Every source calls it first;
+/// the pipeline checks the values (finite, in range) before it calls the source.
+pub fn check_decode<S: SynergySource + ?Sized>(
+    source: &S,
+    input: &[f64],
+    z: &[f64],
+    posture: &[f64],
+) -> Result<(), SynergyError> {
+    check_dim(source.method(), "input", input.len(), source.input_dim())?;
+    check_dim(
+        source.method(),
+        "synergy coordinates",
+        z.len(),
+        source.synergy_dim(),
+    )?;
+    check_dim(
+        source.method(),
+        "posture",
+        posture.len(),
+        source.posture_dim(),
+    )
+}
+
 /// Checks a slice length for a source.
 pub fn check_dim(
     source: &str,

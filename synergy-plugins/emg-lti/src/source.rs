@@ -14,7 +14,6 @@ use crate::lti::Lti;
 use faer::MatMut;
 use nalgebra::{DMatrix, DVector};
 use synhand_core::error::SynergyError;
-use synhand_core::synergy::check_dim;
 use synhand_core::{InputKind, SynergySource};
 
 /// A fitted EMG-driven model, as saved to JSON.
@@ -164,9 +163,7 @@ impl SynergySource for EmgLtiSource {
         z: &mut [f64],
         posture: &mut [f64],
     ) -> Result<(), SynergyError> {
-        check_dim("emg-lti", "input", input.len(), self.model.channels.len())?;
-        check_dim("emg-lti", "z", z.len(), self.synergy_dim())?;
-        check_dim("emg-lti", "posture", posture.len(), self.posture_dim())?;
+        synhand_core::synergy::check_decode(self, input, z, posture)?;
         for (c, &v) in input.iter().enumerate() {
             let e = self.conditioners[c].process(v);
             self.envelope[c] = self.anti_alias[c].process(e);

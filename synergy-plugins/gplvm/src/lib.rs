@@ -672,10 +672,7 @@ impl SynergySource for GplvmSource {
         z: &mut [f64],
         posture: &mut [f64],
     ) -> Result<(), SynergyError> {
-        let q = self.synergy_dim();
-        check_dim("gplvm", "input", input.len(), q)?;
-        check_dim("gplvm", "synergy coordinates", z.len(), q)?;
-        check_dim("gplvm", "posture", posture.len(), self.posture_dim())?;
+        synhand_core::synergy::check_decode(self, input, z, posture)?;
         z.copy_from_slice(input);
         posture.copy_from_slice(&self.model.mean);
         let d = self.posture_dim();

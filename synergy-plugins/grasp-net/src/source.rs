@@ -2,9 +2,7 @@
 //! the posture `ĉ = c̄ + E α` (Eq. 4). Stateless and allocation-free per step.
 
 use crate::model::{GraspNetModel, SYNERGIES};
-use crate::net::INPUTS;
 use faer::MatMut;
-use synhand_core::synergy::check_dim;
 use synhand_core::{InputKind, LinearSynergies, SynergyError, SynergySource};
 
 /// A trained grasp net as a synergy source.
@@ -57,9 +55,7 @@ impl SynergySource for GraspNetSource {
         z: &mut [f64],
         posture: &mut [f64],
     ) -> Result<(), SynergyError> {
-        check_dim("grasp-net", "input", input.len(), INPUTS)?;
-        check_dim("grasp-net", "synergy coordinates", z.len(), SYNERGIES)?;
-        check_dim("grasp-net", "posture", posture.len(), self.posture_dim())?;
+        synhand_core::synergy::check_decode(self, input, z, posture)?;
         let alpha = self.model.net.predict(&[input[0], input[1], input[2]]);
         z.copy_from_slice(&alpha);
         self.synergies.reconstruct(z, posture);

@@ -242,6 +242,7 @@ impl SynergySource for MuscleSource {
         z: &mut [f64],
         posture: &mut [f64],
     ) -> Result<(), SynergyError> {
+        synhand_core::synergy::check_decode(self, input, z, posture)?;
         self.posture_into(input, posture)?;
         z.copy_from_slice(input);
         Ok(())

@@ -24,7 +24,9 @@ pub const DEFAULT_FINGER_RADIUS: f64 = 0.009;
 pub const SEGMENT_SAMPLES: usize = 33;
 
 /// An object's shape, in its own frame (centred at the origin; a cylinder's axis is z).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(tag = "shape", rename_all = "lowercase", deny_unknown_fields)]
 pub enum Shape {
     Sphere { radius: f64 },
@@ -196,7 +198,7 @@ impl Object {
 /// ```
 ///
 /// The physical properties are read into [`ObjectProperties`](crate::grasp::ObjectProperties).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectSettings {
     pub shape: ShapeKind,
@@ -219,7 +221,9 @@ pub struct ObjectSettings {
 }
 
 /// The shapes an `[object]` can have.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum ShapeKind {
     Sphere,

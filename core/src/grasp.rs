@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// The physical properties of the config's object (`[object]`), all optional.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ObjectProperties {
     /// kg.
     pub mass: Option<f64>,
@@ -82,7 +82,9 @@ impl ObjectProperties {
 
 /// How a contact transmits force (Prattichizzo and Trinkle, "Grasping", Springer Handbook of
 /// Robotics, §28.2.2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum ContactModel {
     /// Point contact without friction: a normal force only (1 component).
@@ -107,7 +109,9 @@ impl ContactModel {
 }
 
 /// What a squeeze is commanded through.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum SqueezeSpace {
     /// The source's synergies (`Δq_r = S Δz_r`), where the target is the source hand; the
@@ -120,7 +124,7 @@ pub enum SqueezeSpace {
 }
 
 /// A value for every actuator, or a default with per-actuator exceptions.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum PerActuator {
     All(f64),
@@ -156,7 +160,7 @@ impl PerActuator {
 }
 
 /// The `[grasp]` section.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GraspSettings {
     #[serde(default)]

@@ -29,6 +29,7 @@ pub mod pipeline;
 pub mod registry;
 pub mod rng;
 pub mod runtime;
+pub mod schema;
 pub mod synergy;
 pub mod table;
 pub mod tree;

@@ -205,7 +205,16 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// How small a singular value may be before a pseudo-inverse treats it as zero.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum RankTolerance {
     /// `max(rows, cols) · σ_max · ε`, the default of Octave's and numpy's `pinv`.

@@ -100,6 +100,8 @@ pub struct Registry {
     datasets: BTreeMap<String, Dataset>,
     named_grasps: BTreeMap<String, NamedGrasps>,
     duplicates: Vec<String>,
+    /// The JSON Schema of each plugin's parameters, by (section kind, name).
+    params: BTreeMap<(&'static str, String), serde_json::Value>,
 }
 
 /// The registered name nearest to `name`, if any is close.
@@ -242,6 +244,44 @@ impl Registry {
     /// Names registered twice (the second registration was ignored).
     pub fn duplicates(&self) -> &[String] {
         &self.duplicates
+    }
+
+    /// Describes the parameters the plugin `name` of `kind` reads (its `params::<T>()` type),
+    /// for the config's JSON Schema ([`config_schema`](Self::config_schema)).
+    pub fn describe_params<T: schemars::JsonSchema>(
+        &mut self,
+        kind: crate::SectionKind,
+        name: &str,
+    ) -> &mut Self {
+        let k = match kind {
+            crate::SectionKind::Source | crate::SectionKind::Target => "hand",
+            crate::SectionKind::Synergy => "synergy",
+            crate::SectionKind::Mapping => "mapping",
+        };
+        self.params
+            .insert((k, name.to_string()), crate::schema::of::<T>());
+        self
+    }
+
+    /// The JSON Schema of a config with these plugins ([`crate::schema`]).
+    pub fn config_schema(&self) -> serde_json::Value {
+        let list = |k: &'static str, names: Vec<(&String, &str)>| {
+            names
+                .into_iter()
+                .map(|(n, d)| {
+                    (
+                        n.clone(),
+                        d.to_string(),
+                        self.params.get(&(k, n.clone())).cloned(),
+                    )
+                })
+                .collect::<Vec<_>>()
+        };
+        crate::schema::config(
+            list("hand", self.hands().collect()),
+            list("synergy", self.synergies().collect()),
+            list("mapping", self.mappings().collect()),
+        )
     }
 
     pub fn hands(&self) -> impl Iterator<Item = (&String, &str)> {

@@ -34,7 +34,9 @@ use crate::config::InitialPosture;
 use serde::{Deserialize, Serialize};
 
 /// How the node waits for its next input.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum WaitMode {
     /// Spin on the subscriber: about 1 µs from publish to receipt, one core kept busy.
@@ -46,7 +48,9 @@ pub enum WaitMode {
 }
 
 /// What the node does when its input goes stale.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum StaleBehaviour {
     /// Keep sending the last valid command.
@@ -57,7 +61,7 @@ pub enum StaleBehaviour {
 }
 
 /// Service-name overrides; an absent one is `<prefix>/<hand_id>/<name>`.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ServiceOverrides {
     pub input: Option<String>,
@@ -70,7 +74,7 @@ pub struct ServiceOverrides {
 }
 
 /// The `[runtime]` section.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RuntimeSettings {
     /// The hand's id on the bus (also hashed into every message). Default: the target hand's
@@ -111,7 +115,7 @@ pub struct RuntimeSettings {
 /// real-time controller (ros2_control's `lock_memory`, `thread_priority`, `cpu_affinity`;
 /// cyclictest's `/dev/cpu_dma_latency`) does. Every field is off by default: each needs
 /// privileges (root, or `CAP_SYS_NICE` and `CAP_IPC_LOCK`) and each costs something.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RealtimeSettings {
     /// `SCHED_FIFO` priority (1–99) of the control-loop thread. The supervisor thread keeps the
@@ -179,7 +183,7 @@ impl RealtimeSettings {
 }
 
 /// The `[sim]` section: the simulated hand.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimSettings {
     /// Time constant of the first-order servo, seconds.

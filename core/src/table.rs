@@ -16,7 +16,17 @@ use crate::hand::HandKinematics;
 use std::path::{Path, PathBuf};
 
 /// The unit of angles in a posture table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum AngleUnit {
     #[default]

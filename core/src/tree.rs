@@ -47,7 +47,7 @@ pub struct TreeJoint {
 }
 
 /// Where a reference point is wanted: a link and an offset in its frame.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ReferencePointSpec {
     /// Defaults to the link name.
@@ -1090,7 +1090,16 @@ mod tests {
 /// A base pose in config: `base = { xyz = [x, y, z], rpy = [r, p, y] }` (metres, radians; URDF
 /// conventions). It places the model's root link in the hand's base frame, the frame in which
 /// reference points and Jacobians are expressed.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(deny_unknown_fields)]
 pub struct BasePose {
     #[serde(default)]

@@ -62,7 +62,9 @@ pub use synhand_core::registry::grasp_key;
 use synhand_core::{InputKind, Pipeline, PostureSet, Registry, StepError};
 
 /// How a step moves from where it starts to its target.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Interpolation {
     #[default]
@@ -82,7 +84,7 @@ impl Interpolation {
 }
 
 /// One step of a program.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Step {
     Grasp {
@@ -144,7 +146,7 @@ impl Step {
 }
 
 /// A program file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Program {
     #[serde(default)]

@@ -30,6 +30,8 @@ enum Command {
     },
     /// Build the pipeline a config describes and print the fully resolved config.
     Check(synhand::cmd::hands::CheckArgs),
+    /// The JSON Schema of configs (with every plugin's parameters) or of grasp programs.
+    Schema(synhand::cmd::hands::SchemaArgs),
     /// Fit the config's synergy source and save its model.
     Fit(synhand::cmd::synergies::FitArgs),
     /// Reconstruct a posture table through a fitted source: per-posture errors and xi (Eq. 18).
@@ -141,6 +143,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<(), Error> {
     match cli.command {
         Command::Check(a) => a.run(),
+        Command::Schema(a) => a.run(),
         Command::Fit(a) => a.run(),
         Command::Eval(a) => a.run(),
         Command::Compare(a) => a.run(),

@@ -383,13 +383,14 @@ impl HandKinematics for DynamicHand {
 }
 
 /// Parameters of a `dynamic` hand section.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DynamicHandParams {
     /// The shared library, relative to the config file.
     pub library: String,
     /// Passed to the plugin's `create` as JSON.
     #[serde(default)]
+    #[schemars(with = "serde_json::Map<String, serde_json::Value>")]
     pub config: toml::Table,
 }
 
@@ -398,6 +399,7 @@ pub struct DynamicHandsPlugin;
 
 impl Plugin for DynamicHandsPlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<DynamicHandParams>(synhand_core::SectionKind::Source, "dynamic");
         registry.register_hand(
             "dynamic",
             "a hand from a shared library: `library = \"path\"` (C ABI v1, see hand-plugins/abi)",

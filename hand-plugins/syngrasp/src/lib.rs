@@ -101,7 +101,7 @@ pub const SHIPPED: &[ShippedDhHand] = &[
 ];
 
 /// Parameters of a SynGrasp hand section.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DhHandParams {
     /// Reference points; the fingertips (`<finger>_tip`) when absent.
@@ -280,6 +280,7 @@ impl Plugin for SynGraspHandsPlugin {
     fn build(&self, registry: &mut Registry) {
         for h in SHIPPED {
             let name = h.name;
+            registry.describe_params::<DhHandParams>(synhand_core::SectionKind::Source, name);
             registry.register_hand(
                 name,
                 h.description,

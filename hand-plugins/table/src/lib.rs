@@ -22,7 +22,9 @@ use synhand_core::registry::{HandContext, Plugin, Registry};
 use synhand_core::{AngleUnit, Coupling, HandKinematics, JointInfo, JointKind, JointSpaceHand};
 
 /// Where the limits of a table hand come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum TableLimits {
     #[default]
@@ -30,7 +32,7 @@ pub enum TableLimits {
     Pi,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct TableHandParams {
     table: String,
@@ -122,6 +124,7 @@ pub struct TableHandPlugin;
 
 impl Plugin for TableHandPlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<TableHandParams>(synhand_core::SectionKind::Source, "table");
         registry.register_hand(
             "table",
             "a joint-space hand whose joints are a posture table's columns: `table = \"path.csv\"`",

@@ -86,7 +86,7 @@ pub const SHIPPED: &[ShippedHand] = &[
 ];
 
 /// Parameters of a URDF hand section.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct UrdfHandParams {
     /// The URDF file (only for `hand = "urdf"`), relative to the config file.
@@ -396,8 +396,10 @@ impl Plugin for UrdfHandsPlugin {
                 Ok(Arc::new(t) as Arc<dyn HandKinematics>)
             }),
         );
+        registry.describe_params::<UrdfHandParams>(synhand_core::SectionKind::Source, "urdf");
         for h in SHIPPED {
             let name = h.name;
+            registry.describe_params::<UrdfHandParams>(synhand_core::SectionKind::Source, name);
             registry.register_hand(
                 name,
                 h.description,

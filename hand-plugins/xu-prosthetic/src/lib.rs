@@ -80,12 +80,16 @@ pub fn xu_prosthetic_hand() -> Result<JointSpaceHand, HandError> {
 /// Registers the hand `xu-prosthetic` and the dataset `xu2015`.
 pub struct XuProstheticPlugin;
 
-#[derive(serde::Deserialize, serde::Serialize)]
+#[derive(serde::Deserialize, serde::Serialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct NoParams {}
 
 impl Plugin for XuProstheticPlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<synhand_core::schema::NoParams>(
+            synhand_core::SectionKind::Source,
+            "xu-prosthetic",
+        );
         registry.register_hand(
             "xu-prosthetic",
             "13-actuator prosthetic hand of Xu et al. 2016 (joint space, 19 joints; DIP = PIP, cam-coupled abduction)",

@@ -228,7 +228,7 @@ pub fn synthetic_model(
     Ok((model, id, rec.into_truth()))
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct Synthetic {
     seed: u64,
@@ -244,7 +244,7 @@ fn default_trials() -> usize {
     30
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct EmgLtiParams {
     #[serde(default)]
@@ -258,6 +258,11 @@ pub struct EmgLtiPlugin;
 
 impl Plugin for EmgLtiPlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<synhand_core::schema::NoParams>(
+            synhand_core::SectionKind::Source,
+            "cyberglove",
+        );
+        registry.describe_params::<EmgLtiParams>(synhand_core::SectionKind::Synergy, "emg-lti");
         registry.register_hand(
             "cyberglove",
             "the CyberGlove II's 22 sensors as a joint-space hand (the EMG-LTI model's glove)",

@@ -45,9 +45,19 @@ use synhand_core::{AngleUnit, HandKinematics, InputKind, PostureSet, SynergySour
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
 
+/// The schema of [`GplvmParams`] names `components`, the alias of `latent_dim`, too.
+fn components_alias(schema: &mut schemars::Schema) {
+    if let Some(props) = schema.get_mut("properties").and_then(|p| p.as_object_mut()) {
+        if let Some(l) = props.get("latent_dim").cloned() {
+            props.insert("components".into(), l);
+        }
+    }
+}
+
 /// Parameters of the `gplvm` section.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(transform = components_alias)]
 pub struct GplvmParams {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dataset: Option<String>,
@@ -756,6 +766,7 @@ pub struct GplvmPlugin;
 
 impl Plugin for GplvmPlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<GplvmParams>(synhand_core::SectionKind::Synergy, "gplvm");
         registry.register_synergy(
             "gplvm",
             "nonlinear postural synergies: back-constrained GPLVM (Xu et al. 2016, sec. 3.2)",

@@ -40,13 +40,13 @@ use serde::{Deserialize, Serialize};
 use synhand_core::registry::{Plugin, Registry, SynergyContext};
 use synhand_core::{HandKinematics, SynergySource};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct Train {
     seed: u64,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct GraspNetParams {
     #[serde(default)]
@@ -81,6 +81,7 @@ pub fn hand_matches(model: &GraspNetModel, hand: &dyn HandKinematics) -> Result<
 
 impl Plugin for GraspNetPlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<GraspNetParams>(synhand_core::SectionKind::Synergy, "grasp-net");
         registry.register_synergy(
             "grasp-net",
             "neural grasp synthesis (Ficuciello et al. 2013): diameter, height, precision flag -> 3-5-3 net -> 3 synergy weights -> DEXMART-like hand posture",

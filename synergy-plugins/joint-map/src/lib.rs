@@ -45,7 +45,7 @@ impl MappingStrategy for Identity {
 }
 
 /// One row of the correspondence table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct JointPair {
     /// A joint of the source hand.
@@ -63,7 +63,7 @@ fn one() -> f64 {
     1.0
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct JointToJointParams {
     joints: Vec<JointPair>,
@@ -113,12 +113,20 @@ impl MappingStrategy for JointToJoint {
 /// Registers `identity` and `joint-to-joint`.
 pub struct JointMapPlugin;
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct NoParams {}
 
 impl Plugin for JointMapPlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<synhand_core::schema::NoParams>(
+            synhand_core::SectionKind::Mapping,
+            "identity",
+        );
+        registry.describe_params::<JointToJointParams>(
+            synhand_core::SectionKind::Mapping,
+            "joint-to-joint",
+        );
         registry.register_mapping(
             "identity",
             "target posture = source posture (same hand)",

@@ -50,7 +50,7 @@ use synhand_core::registry::{NamedGrasps, Plugin, Registry, SynergyContext};
 pub const OPEN: [f64; 5] = [0.0, 1.0, 0.0, 0.0, 0.0];
 use synhand_core::SynergySource;
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct MuscleParams {
     /// A primary constraint file (relative to the config), instead of the shipped one.
@@ -66,6 +66,7 @@ pub struct MusclePlugin;
 
 impl Plugin for MusclePlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<MuscleParams>(synhand_core::SectionKind::Synergy, "muscle");
         registry.register_synergy(
             "muscle",
             "learning-free two-level muscle model (Flavigne & Perdereau): 5 grasp parameters -> 29 muscles -> 22 DoFs -> Shadow",

@@ -37,7 +37,9 @@ use synhand_core::{
 };
 
 /// Where PCA centres the postures.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Centring {
     /// The mean posture of the data.
@@ -48,7 +50,7 @@ pub enum Centring {
 }
 
 /// Parameters of the `pca` section.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PcaParams {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -428,6 +430,7 @@ pub struct PcaPlugin;
 
 impl Plugin for PcaPlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<PcaParams>(synhand_core::SectionKind::Synergy, "pca");
         registry.register_synergy(
             "pca",
             "linear postural synergies by PCA of a posture table (Xu et al. 2016)",

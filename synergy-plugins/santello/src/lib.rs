@@ -84,7 +84,7 @@ pub fn santello_synergies() -> Result<LinearSynergies, SynergyError> {
     )
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct SantelloParams {
     #[serde(default = "fifteen")]
@@ -100,6 +100,7 @@ pub struct SantelloPlugin;
 
 impl Plugin for SantelloPlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<SantelloParams>(synhand_core::SectionKind::Synergy, "santello");
         registry.register_synergy(
             "santello",
             "fixed Santello synergy basis on the paradigmatic hand (SynGrasp's 20x15 S and mean posture)",

@@ -18,7 +18,7 @@ use synhand_core::linalg::{PseudoInverseSolver, RankTolerance};
 use synhand_core::{HandKinematics, MappingStrategy, SourceMotion};
 
 /// Parameters of the `fingertip` mapping.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FingertipParams {
     /// `[[human point, robot point], ...]`; by default points are paired by name, else by order

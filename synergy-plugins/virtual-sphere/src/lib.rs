@@ -35,6 +35,12 @@ pub struct VirtualSpherePlugin;
 
 impl Plugin for VirtualSpherePlugin {
     fn build(&self, registry: &mut Registry) {
+        registry.describe_params::<VirtualSphereParams>(
+            synhand_core::SectionKind::Mapping,
+            "virtual-sphere",
+        );
+        registry
+            .describe_params::<FingertipParams>(synhand_core::SectionKind::Mapping, "fingertip");
         registry.register_mapping(
             "virtual-sphere",
             "object-based mapping through virtual spheres (HANDS.DVI, Eq. 13), velocity level",

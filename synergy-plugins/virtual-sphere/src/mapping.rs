@@ -38,7 +38,16 @@ use synhand_core::linalg::{PseudoInverseSolver, RankTolerance};
 use synhand_core::{HandKinematics, MappingStrategy, SourceMotion};
 
 /// Parameters of the `virtual-sphere` mapping.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(deny_unknown_fields)]
 pub struct VirtualSphereParams {
     /// Rank tolerance of every pseudo-inverse.

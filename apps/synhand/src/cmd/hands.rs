@@ -199,3 +199,40 @@ impl HandCommand {
         Ok(())
     }
 }
+
+/// The JSON Schema of configs (every registered plugin's parameters included) or of grasp
+/// programs, for editors and validators.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SchemaArgs {
+    /// The grasp program format instead of the config.
+    #[arg(long)]
+    pub program: bool,
+    /// Write it here instead of stdout.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+impl SchemaArgs {
+    /// `synhand schema`.
+    pub fn run(self) -> Result<(), Error> {
+        let schema = if self.program {
+            let mut s = synhand_core::schema::of::<synhand_program::Program>();
+            if let Some(o) = s.as_object_mut() {
+                o.insert(
+                    "$schema".into(),
+                    "https://json-schema.org/draft/2020-12/schema".into(),
+                );
+                o.insert("title".into(), "synhand grasp program".into());
+            }
+            s
+        } else {
+            crate::registry().config_schema()
+        };
+        let text = serde_json::to_string_pretty(&schema).unwrap_or_default() + "\n";
+        match &self.output {
+            Some(o) => synhand_core::output::write_atomic(o, text)?,
+            None => print!("{text}"),
+        }
+        Ok(())
+    }
+}

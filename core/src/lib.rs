@@ -26,6 +26,7 @@ pub mod linear;
 pub mod mapping;
 pub mod output;
 pub mod pipeline;
+pub mod progress;
 pub mod registry;
 pub mod rng;
 pub mod runtime;

@@ -112,19 +112,20 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let cli = Cli::parse();
-    // Long GPLVM fits show a progress bar on a terminal.
+    // Long jobs (GPLVM fits, EMG-LTI order selection, grasp generation) show a progress bar,
+    // on a terminal only.
     if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        synhand_gplvm::set_progress_factory(Box::new(|n| {
+        synhand_core::progress::set_factory(Box::new(|job, n| {
             let bar = indicatif::ProgressBar::new(n);
             bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "GPLVM fit {bar:40} {pos}/{len} iterations, -log L per datum = {msg}",
-                )
+                indicatif::ProgressStyle::with_template(&format!(
+                    "{job} {{bar:40}} {{pos}}/{{len}} {{msg}}"
+                ))
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
-            Box::new(move |i, nll| {
+            Box::new(move |i, msg| {
                 bar.set_position(i);
-                bar.set_message(format!("{nll:.4}"));
+                bar.set_message(msg.to_string());
                 if i >= n {
                     bar.finish_and_clear();
                 }

@@ -116,7 +116,9 @@ pub fn identify(
     let proj = Projection::new(&u_tr, &y_tr, BLOCK_ROWS)?;
     let mut errors = Vec::with_capacity(max_order);
     let mut models = Vec::with_capacity(max_order);
+    let mut job = synhand_core::progress::start("EMG-LTI order selection", max_order as u64);
     for n in 1..=max_order {
+        job.tick(n as u64 - 1, &format!("order {n}"));
         match moesp(&proj, n, &u_tr, &y_tr, dt) {
             Ok((m, x0)) if m.is_stable() => {
                 errors.push(relative_error(&predict(&m, &u_va, &y_va), &y_va));

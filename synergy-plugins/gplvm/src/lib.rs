@@ -510,17 +510,6 @@ fn initial_params(obj: &Objective) -> Result<Vec<f64>, SynergyError> {
 /// A progress callback: `(iteration, negative log-likelihood per datum, NLL / (N·D))`.
 pub type Progress = Box<dyn FnMut(u64, f64) + Send>;
 
-/// Makes the progress callback for fits started from config (through the registry), given the
-/// iteration count; applications set it once (the CLI draws a progress bar).
-pub type ProgressFactory = Box<dyn Fn(u64) -> Progress + Send + Sync>;
-
-static PROGRESS: std::sync::OnceLock<ProgressFactory> = std::sync::OnceLock::new();
-
-/// Sets the progress factory for fits started from config; the first call wins.
-pub fn set_progress_factory(f: ProgressFactory) {
-    let _ = PROGRESS.set(f);
-}
-
 /// Fits the model on `set` (postures of `hand`), reporting each iteration to `progress`.
 pub fn fit(
     set: &PostureSet,
@@ -792,7 +781,13 @@ impl Plugin for GplvmPlugin {
                             interpolants: if p.augment { p.interpolants } else { 0 },
                             centre: p.centre,
                         };
-                        let progress = PROGRESS.get().map(|f| f(opts.iterations));
+                        // Reported through core's progress hook (a bar in the CLI).
+                        let mut job = synhand_core::progress::start("GPLVM fit", opts.iterations);
+                        let progress: Option<Progress> = job.shown().then(|| {
+                            Box::new(move |i: u64, nll: f64| {
+                                job.tick(i, &format!("-log L per datum {nll:.4}"))
+                            }) as Progress
+                        });
                         let model = fit(&set, ctx.hand.as_ref(), opts, progress)
                             .map_err(|e| ctx.section.error("latent_dim", e.to_string()))?;
                         GplvmSource::new(model, ctx.hand.as_ref())?

@@ -164,7 +164,15 @@ pub fn generate(
     specs: &[GraspSpec],
 ) -> Result<Vec<GeneratedGrasp>, String> {
     let g = Generator::new(hand)?;
-    specs.iter().map(|s| g.generate(s)).collect()
+    let mut job = synhand_core::progress::start("grasp generation", specs.len() as u64);
+    specs
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            job.tick(i as u64, &s.label());
+            g.generate(s)
+        })
+        .collect()
 }
 
 /// A posture table of generated grasps (for PCA and for writing out).

@@ -174,7 +174,7 @@ impl Senders {
             *slot = (sender, seq, step);
             return seq.saturating_sub(last + 1);
         }
-        // A free slot (step 0 never occurs for a used one), else the least recently heard.
+        // A free slot (id 0), else the one heard from least recently.
         let mut oldest = 0;
         for i in 1..Self::SLOTS {
             let (id, _, heard) = self.slots[i];

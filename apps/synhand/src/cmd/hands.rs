@@ -56,9 +56,9 @@ pub fn list(json: bool) -> Result<(), Error> {
                 .collect::<Vec<_>>()
         };
         crate::cmd::print_json(&serde_json::json!({
-            "hands": named(reg.hands().map(|(n, d)| (n.as_ref(), d.as_ref())).collect()),
-            "synergy_methods": named(reg.synergies().map(|(n, d)| (n.as_ref(), d.as_ref())).collect()),
-            "mappings": named(reg.mappings().map(|(n, d)| (n.as_ref(), d.as_ref())).collect()),
+            "hands": named(reg.hands().map(|(n, d)| (n.as_str(), d)).collect()),
+            "synergy_methods": named(reg.synergies().map(|(n, d)| (n.as_str(), d)).collect()),
+            "mappings": named(reg.mappings().map(|(n, d)| (n.as_str(), d)).collect()),
             "datasets": reg.datasets().map(|d| serde_json::json!({"name": d.name, "description": d.description, "hand": d.hand})).collect::<Vec<_>>(),
         }));
         return Ok(());

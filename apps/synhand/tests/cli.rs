@@ -932,8 +932,8 @@ fn map_reads_headerless_inputs_and_honours_a_t_column() {
 }
 
 /// Every subcommand that prints results prints JSON that parses with `--json` (the daemons
-/// `run` and `sim-hand`, and `send` and `status`, which need a node, are covered in
-/// tests/runtime.rs; `examples` only writes pictures).
+/// `run` and `sim-hand` report on stderr; `send` needs a node; `status` prints its JSON even
+/// when no node runs, then fails).
 #[test]
 fn every_json_output_parses() {
     let d = tmp("json");
@@ -994,6 +994,7 @@ fn every_json_output_parses() {
         vec!["demo".into(), "-o".into(), o("demo")],
         vec!["muscle".into(), "solve".into()],
         vec!["grasps".into(), "apps/synhand/configs/demo.toml".into()],
+        vec!["examples".into(), "-o".into(), o("examples")],
         vec![
             "grasps".into(),
             "apps/synhand/configs/muscle-shadow.toml".into(),
@@ -1030,4 +1031,14 @@ fn every_json_output_parses() {
         let v: Result<serde_json::Value, _> = serde_json::from_str(&out);
         assert!(v.is_ok(), "synhand {args:?} printed no JSON: {out}");
     }
+    let o = synhand(&[
+        "status",
+        "apps/synhand/configs/demo.toml",
+        "--prefix",
+        "nobody-here",
+        "--json",
+    ]);
+    assert!(!o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["status"].is_null(), "{v}");
 }

@@ -32,6 +32,11 @@ pub struct PlayArgs {
 impl PlayArgs {
     /// `synhand play`.
     pub fn run(self) -> Result<(), Error> {
+        self.play(true)
+    }
+
+    /// Plays the program; prints its report when `report` (`examples` plays quietly).
+    fn play(self, report: bool) -> Result<(), Error> {
         let reg = crate::registry();
         let Self {
             program,
@@ -121,6 +126,9 @@ impl PlayArgs {
                 synhand_render::contact_sheet(&frames, &view, frames.len().min(5)),
             )?;
         }
+        if !report {
+            return Ok(());
+        }
         if json {
             let steps: Vec<_> = segs
                 .iter()
@@ -205,13 +213,17 @@ impl PlayArgs {
 pub struct ExamplesArgs {
     #[arg(short, long, default_value = "out/examples")]
     pub output: PathBuf,
+    /// Print the pictures written as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 impl ExamplesArgs {
     /// `synhand examples`.
     pub fn run(self) -> Result<(), Error> {
-        let Self { output } = self;
+        let Self { output, json } = self;
         let program = PathBuf::from("apps/synhand/programs/reach-to-grasp.toml");
+        let mut written = Vec::new();
         for (name, view) in [
             ("paradigmatic", "200,40"),
             ("allegro", "30,25"),
@@ -235,13 +247,19 @@ impl ExamplesArgs {
                 view: view.into(),
                 json: false,
             }
-            .run()?;
+            .play(false)?;
             std::fs::create_dir_all(&output).map_err(|e| Error::io(&output, e))?;
             let dest = output.join(format!("reach-to-grasp-{name}.svg"));
             let svg = std::fs::read(out.join("steps.svg")).map_err(|e| Error::io(&dest, e))?;
             synhand_core::output::write_atomic(&dest, svg)?;
             let _ = std::fs::remove_dir_all(&out);
-            println!("  -> {}", dest.display());
+            if !json {
+                println!("  -> {}", dest.display());
+            }
+            written.push(dest);
+        }
+        if json {
+            super::print_json(&json!({ "program": program, "written": written }));
         }
         Ok(())
     }

@@ -170,23 +170,58 @@ pub fn place(
         )));
     }
     let lam = pole_matrix(poles)?;
-    let eye = DMatrix::<f64>::identity(n, n);
-    // (I ⊗ A − Λᵀ ⊗ I) vec X = vec(B H)
-    let kron = |p: &DMatrix<f64>, q: &DMatrix<f64>| p.kronecker(q);
-    let sys = kron(&eye, a) - kron(&lam.transpose(), &eye);
-    let lu = sys.lu();
+    // A X − X Λ = B H, solved block by block of Λ (1 × 1 for a real pole, 2 × 2 for a complex
+    // pair): `(A − λ I) x_i = r_i`, or for `re ± im j` on columns i, i + 1
+    // `[[A − re I, im I], [−im I, A − re I]] [x_i; x_i+1] = [r_i; r_i+1]`. Each block is
+    // factored once for all the trial parameter matrices: n solves of order n (or 2n) instead
+    // of one of order n² (the Kronecker form `(I ⊗ A − Λᵀ ⊗ I) vec X = vec(B H)`).
+    let singular = || {
+        ControlError::Place(
+            "A and the desired poles share an eigenvalue (the Sylvester equation is singular)"
+                .into(),
+        )
+    };
+    let mut blocks = Vec::new();
+    let mut i = 0;
+    while i < n {
+        let re = lam[(i, i)];
+        let size = if i + 1 < n && lam[(i, i + 1)] != 0.0 {
+            2
+        } else {
+            1
+        };
+        let mut sys = DMatrix::<f64>::zeros(size * n, size * n);
+        for bk in 0..size {
+            let mut d = sys.view_mut((bk * n, bk * n), (n, n));
+            d.copy_from(a);
+            for r in 0..n {
+                d[(r, r)] -= re;
+            }
+        }
+        if size == 2 {
+            let im = lam[(i, i + 1)];
+            for r in 0..n {
+                sys[(r, n + r)] = im;
+                sys[(n + r, r)] = -im;
+            }
+        }
+        blocks.push((i, size, sys.lu()));
+        i += size;
+    }
     let mut best: Option<(f64, DMatrix<f64>)> = None;
     for seed in 1..=12u64 {
         let mut r = lcg(seed);
         let h = DMatrix::from_fn(m, n, |_, _| r());
         let rhs = b * &h;
-        let Some(vx) = lu.solve(&DVector::from_column_slice(rhs.as_slice())) else {
-            return Err(ControlError::Place(
-                "A and the desired poles share an eigenvalue (the Sylvester equation is singular)"
-                    .into(),
-            ));
-        };
-        let x = DMatrix::from_column_slice(n, n, vx.as_slice());
+        let mut x = DMatrix::<f64>::zeros(n, n);
+        for (start, size, lu) in &blocks {
+            let cols = DVector::from_column_slice(
+                rhs.view((0, *start), (n, *size)).into_owned().as_slice(),
+            );
+            let sol = lu.solve(&cols).ok_or_else(singular)?;
+            x.view_mut((0, *start), (n, *size))
+                .copy_from_slice(sol.as_slice());
+        }
         let sv = x.clone().singular_values();
         let cond = sv.max() / sv.min();
         if !cond.is_finite() {

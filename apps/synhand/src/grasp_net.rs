@@ -666,7 +666,8 @@ pub enum GraspNetCommand {
     /// The reach to grasp (c_bar -> open hand in 3 s -> grasp in 3 s, alpha linear) through a
     /// config's pipeline onto its target hand, one sample per step at the config's rate, as CSV.
     Reach {
-        #[arg(long, default_value = "apps/synhand/configs/grasp-net.toml")]
+        /// Default: the shipped grasp-net config.
+        #[arg(long, default_value_os_t = crate::shipped("apps/synhand/configs/grasp-net.toml"))]
         config: PathBuf,
         #[command(flatten)]
         object: crate::grasp_net::ObjectArgs,

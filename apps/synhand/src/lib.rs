@@ -18,6 +18,19 @@ pub mod show;
 
 use synhand_core::Registry;
 
+/// A file shipped in the repository (a config, a program), by its path from the repository root:
+/// found from any working directory (the checkout the binary was built from, as
+/// `cargo install --path apps/synhand` builds it), or as given when that checkout is gone.
+pub fn shipped(rel: &str) -> std::path::PathBuf {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let p = root.join(rel);
+    if p.exists() {
+        p.canonicalize().unwrap_or(p)
+    } else {
+        std::path::PathBuf::from(rel)
+    }
+}
+
 /// A registry with every plugin that ships with synhand.
 pub fn registry() -> Registry {
     let mut r = Registry::new();

@@ -201,8 +201,8 @@ impl StatusArgs {
 /// Measure the runtime across processes: end-to-end latency and the highest sustained step rate.
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchRuntimeArgs {
-    /// The node's config.
-    #[arg(default_value = "apps/synhand/configs/demo.toml")]
+    /// The node's config (default: the shipped demo config).
+    #[arg(default_value_os_t = crate::shipped("apps/synhand/configs/demo.toml"))]
     pub config: PathBuf,
     /// Seconds of the latency run.
     #[arg(long, default_value = "10", value_parser = crate::args::seconds)]

@@ -222,7 +222,7 @@ impl ExamplesArgs {
     /// `synhand examples`.
     pub fn run(self) -> Result<(), Error> {
         let Self { output, json } = self;
-        let program = PathBuf::from("apps/synhand/programs/reach-to-grasp.toml");
+        let program = crate::shipped("apps/synhand/programs/reach-to-grasp.toml");
         let mut written = Vec::new();
         for (name, view) in [
             ("paradigmatic", "200,40"),
@@ -232,7 +232,7 @@ impl ExamplesArgs {
             ("dlr-hit2", "30,25"),
             ("gplvm-allegro", "30,25"),
         ] {
-            let config = PathBuf::from(match name {
+            let config = crate::shipped(&match name {
                 "allegro" => "apps/synhand/configs/demo.toml".to_string(),
                 n => format!("apps/synhand/configs/xu-{n}.toml"),
             });

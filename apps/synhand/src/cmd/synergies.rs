@@ -285,7 +285,7 @@ impl SynergyFiguresArgs {
             let mut parts = Vec::new();
             for m in ["pca", "gplvm"] {
                 let path =
-                    PathBuf::from(format!("apps/synhand/configs/synergies/xu-{m}-{tag}.toml"));
+                    crate::shipped(&format!("apps/synhand/configs/synergies/xu-{m}-{tag}.toml"));
                 let cfg = Config::load(&path)?;
                 let hand = reg.build_hand(&cfg.source)?;
                 let src = reg.build_synergy(&cfg.synergy, &hand)?;
@@ -306,9 +306,9 @@ impl SynergyFiguresArgs {
             for (m, hand, mut src, set) in parts {
                 let file = output.join(format!("{m}-{tag}.svg"));
                 let svg = if m == "gplvm" {
-                    let cfgp = Config::load(format!(
+                    let cfgp = Config::load(crate::shipped(&format!(
                         "apps/synhand/configs/synergies/xu-gplvm-{tag}.toml"
-                    ))?;
+                    )))?;
                     let h = reg.build_hand(&cfgp.source)?;
                     let model: synhand_gplvm::GplvmModel =
                         serde_json::from_value(src.model_json().unwrap_or_default())

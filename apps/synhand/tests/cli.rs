@@ -1042,3 +1042,37 @@ fn every_json_output_parses() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["status"].is_null(), "{v}");
 }
+
+/// The shipped defaults are found from any working directory, not only the repository root.
+#[test]
+fn shipped_defaults_work_from_another_directory() {
+    let d = tmp("elsewhere");
+    for args in [
+        vec!["examples", "-o", "pictures", "--json"],
+        vec![
+            "grasp-net",
+            "reach",
+            "--diameter",
+            "0.05",
+            "-o",
+            "reach.csv",
+            "--json",
+        ],
+        vec!["demo", "-o", "demo", "--json"],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_synhand"))
+            .current_dir(&d)
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "synhand {args:?} from {}: {}",
+            d.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(serde_json::from_slice::<serde_json::Value>(&o.stdout).is_ok());
+    }
+    assert!(d.join("pictures/reach-to-grasp-allegro.svg").exists());
+    assert!(d.join("reach.csv").exists() && d.join("demo/commands.csv").exists());
+}

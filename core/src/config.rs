@@ -336,13 +336,12 @@ impl Section {
         if read {
             return Ok(());
         }
-        #[derive(Deserialize, serde::Serialize)]
-        #[serde(deny_unknown_fields)]
-        struct NoParams {}
-        self.params::<NoParams>().map(|_| ()).map_err(|mut e| {
-            e.message = format!("{} (`{}` takes no parameters)", e.message, self.name);
-            e
-        })
+        self.params::<crate::schema::NoParams>()
+            .map(|_| ())
+            .map_err(|mut e| {
+                e.message = format!("{} (`{}` takes no parameters)", e.message, self.name);
+                e
+            })
     }
 
     /// Reads the plugin's parameters: the whole section except the name field.

@@ -374,6 +374,21 @@ impl SimSettings {
     }
 }
 
+/// What is wrong with `v` when it is not finite and within `[lo, hi]` (in `unit`): the one
+/// range message, for config fields and command-line values alike.
+pub fn range_error(v: f64, lo: f64, hi: f64, unit: &str) -> Option<String> {
+    if v.is_finite() && v >= lo && v <= hi {
+        None
+    } else {
+        Some(format!(
+            "expected a number from {} to {} {unit}, found {}",
+            number(lo),
+            number(hi),
+            number(v)
+        ))
+    }
+}
+
 /// `v` must be finite and within `[lo, hi]` (in `unit`).
 pub(crate) fn in_range(
     field: &'static str,
@@ -382,18 +397,9 @@ pub(crate) fn in_range(
     hi: f64,
     unit: &str,
 ) -> Result<(), (&'static str, String)> {
-    if v.is_finite() && v >= lo && v <= hi {
-        Ok(())
-    } else {
-        Err((
-            field,
-            format!(
-                "expected a number from {} to {} {unit}, found {}",
-                number(lo),
-                number(hi),
-                number(v)
-            ),
-        ))
+    match range_error(v, lo, hi, unit) {
+        None => Ok(()),
+        Some(m) => Err((field, m)),
     }
 }
 

@@ -347,21 +347,19 @@ pub struct Services {
 }
 
 impl Services {
-    /// `<prefix>/<hand_id>/<name>` for each, unless `[runtime.services]` overrides it.
+    /// `<prefix>/<hand_id>/<name>` for each, unless `[runtime.services]` overrides it
+    /// ([`service_names`](crate::runtime::service_names), the one place these names are made).
     pub fn new(settings: &crate::runtime::RuntimeSettings, hand_id: &str) -> Self {
-        let o = &settings.services;
-        let n = |over: &Option<String>, name: &str| {
-            over.clone()
-                .unwrap_or_else(|| format!("{}/{}/{}", settings.prefix, hand_id, name))
-        };
+        let [input, input_event, command, posture, state, status, schema] =
+            crate::runtime::service_names(settings, hand_id).map(|(_, name)| name);
         Self {
-            input: n(&o.input, "input"),
-            input_event: n(&o.input_event, "input-event"),
-            command: n(&o.command, "command"),
-            posture: n(&o.posture, "posture"),
-            state: n(&o.state, "state"),
-            status: n(&o.status, "status"),
-            schema: n(&o.schema, "schema"),
+            input,
+            input_event,
+            command,
+            posture,
+            state,
+            status,
+            schema,
         }
     }
 }

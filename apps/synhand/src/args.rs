@@ -2,19 +2,15 @@
 //! it enters, so that no NaN, infinity or out-of-range number reaches a computation (or a
 //! message as arithmetic, "cuts inf mm into the palm").
 
-use synhand_core::runtime::number;
-
-/// A finite number in `[lo, hi]`, in `unit`.
+/// A finite number in `[lo, hi]`, in `unit` (the config fields' own check and message).
 fn in_range(s: &str, lo: f64, hi: f64, unit: &str) -> Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= lo && v <= hi => Ok(v),
-        Ok(v) => Err(format!(
-            "expected a number from {} to {} {unit}, found {}",
-            number(lo),
-            number(hi),
-            number(v)
-        )),
-        Err(_) => Err(format!("expected a number ({unit}), found {s:?}")),
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number ({unit}), found {s:?}"))?;
+    match synhand_core::runtime::range_error(v, lo, hi, unit) {
+        None => Ok(v),
+        Some(m) => Err(m),
     }
 }
 

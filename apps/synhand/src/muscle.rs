@@ -155,21 +155,36 @@ pub(crate) fn shadow_model() -> Result<
 }
 
 /// What `synhand muscle grasp` is asked.
+#[derive(clap::Args, Debug, Clone)]
 pub struct GraspArgs {
-    /// A taxonomy id or name.
+    /// A taxonomy grasp: id (1-33) or name ("tripod", "large diameter").
     pub grasp: Option<String>,
+    /// Raw parameters instead: power,fingers,opposition,closure,adduction in [0, 1].
+    #[arg(long, allow_hyphen_values = true)]
     pub parameters: Option<String>,
-    /// Digits, comma-separated.
+    /// The contact scheme: the digits that must touch (`thumb,middle`); it also says which
+    /// fingers take part.
+    #[arg(long)]
     pub contact: Option<String>,
-    /// A §IV scene: its request and can pose, each overridable.
+    /// Take a §IV scene's request and can (see `synhand muscle scenes`); flags override.
+    #[arg(long)]
     pub scene: Option<String>,
-    /// The can's centre in the palm frame, millimetres.
+    /// The can's centre in the palm frame, millimetres: normal,distal,radial.
+    #[arg(long, allow_hyphen_values = true)]
     pub at: Option<String>,
+    /// The palm axis the can's axis lies along: normal, distal or radial (default radial).
+    #[arg(long)]
     pub axis: Option<String>,
-    /// Start parameters (default: the target's with closure 0 and adduction 0).
+    /// Start parameters (default: the target's, with closure 0 and adduction 0).
+    #[arg(long, allow_hyphen_values = true)]
     pub from: Option<String>,
-    pub output: Option<std::path::PathBuf>,
+    /// Also draw the final posture with the can (scenes.svg) here.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// `azimuth,elevation` in degrees (default: along the can's axis).
+    #[arg(long, default_value = "90,0", allow_hyphen_values = true)]
     pub view: String,
+    #[arg(long)]
     pub json: bool,
 }
 
@@ -451,37 +466,7 @@ pub enum MuscleCommand {
     },
     /// Execute one grasp request against the can: from the open hand, linear in parameter
     /// space, each finger stopping at its first contact.
-    Grasp {
-        /// A taxonomy grasp: id (1-33) or name ("tripod", "large diameter").
-        grasp: Option<String>,
-        /// Raw parameters instead: power,fingers,opposition,closure,adduction in [0, 1].
-        #[arg(long, allow_hyphen_values = true)]
-        parameters: Option<String>,
-        /// The contact scheme: the digits that must touch (`thumb,middle`); it also says which
-        /// fingers take part.
-        #[arg(long)]
-        contact: Option<String>,
-        /// Take a §IV scene's request and can (see `synhand muscle scenes`); flags override.
-        #[arg(long)]
-        scene: Option<String>,
-        /// The can's centre in the palm frame, millimetres: normal,distal,radial.
-        #[arg(long, allow_hyphen_values = true)]
-        at: Option<String>,
-        /// The palm axis the can's axis lies along: normal, distal or radial (default radial).
-        #[arg(long)]
-        axis: Option<String>,
-        /// Start parameters (default: the target's, with closure 0 and adduction 0).
-        #[arg(long, allow_hyphen_values = true)]
-        from: Option<String>,
-        /// Also draw the final posture with the can (scenes.svg) here.
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// `azimuth,elevation` in degrees (default: along the can's axis).
-        #[arg(long, default_value = "90,0", allow_hyphen_values = true)]
-        view: String,
-        #[arg(long)]
-        json: bool,
-    },
+    Grasp(GraspArgs),
 }
 
 impl MuscleCommand {
@@ -497,29 +482,7 @@ impl MuscleCommand {
             MuscleCommand::Scenes { output, view, json } => {
                 crate::muscle::scenes(output.as_deref(), &view, json)?
             }
-            MuscleCommand::Grasp {
-                grasp,
-                parameters,
-                contact,
-                scene,
-                at,
-                axis,
-                from,
-                output,
-                view,
-                json,
-            } => crate::muscle::grasp(&crate::muscle::GraspArgs {
-                grasp,
-                parameters,
-                contact,
-                scene,
-                at,
-                axis,
-                from,
-                output,
-                view,
-                json,
-            })?,
+            MuscleCommand::Grasp(a) => crate::muscle::grasp(&a)?,
         }
         Ok(())
     }

@@ -97,22 +97,40 @@ pub fn sim_hand(path: &Path, hand_id: Option<String>, prefix: Option<String>) ->
 }
 
 /// The signal of `synhand send`, from its flags.
-#[derive(Debug, Clone, Default)]
-pub struct SendArgs {
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct SignalArgs {
+    /// One input per row, in the node's input order (optional header row of names).
+    #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// One input per line of stdin, comma-separated.
+    #[arg(long)]
     pub stdin: bool,
     /// `AMPLITUDE,FREQUENCY_HZ`
+    #[arg(long, allow_hyphen_values = true)]
     pub sine: Option<String>,
     /// `FROM,TO,SECONDS`
+    #[arg(long, allow_hyphen_values = true)]
     pub ramp: Option<String>,
+    /// Drive only this input component (0-based) with --sine or --ramp; the others stay 0.
+    #[arg(long)]
     pub component: Option<usize>,
+    #[arg(long = "rate", value_name = "RATE", default_value = "1000", allow_hyphen_values = true, value_parser = crate::args::rate)]
     pub rate_hz: f64,
+    /// Seconds a generator runs.
+    #[arg(long = "duration", value_name = "DURATION", allow_hyphen_values = true, value_parser = crate::args::seconds)]
     pub duration_s: Option<f64>,
+    /// Seconds to wait for the node.
+    #[arg(long = "wait", value_name = "WAIT", default_value = "10", allow_hyphen_values = true, value_parser = crate::args::seconds)]
     pub wait_s: f64,
+    /// Send rows of the wrong length or with non-finite values (to test a node's defences).
+    #[arg(long)]
     pub unchecked: bool,
+    #[arg(long)]
     pub hand_id: Option<String>,
+    #[arg(long)]
     pub prefix: Option<String>,
-    /// Print the summary as JSON on stdout.
+    /// Print what was sent as JSON (stdout) when done.
+    #[arg(long)]
     pub json: bool,
 }
 
@@ -125,7 +143,7 @@ fn numbers(flag: &str, s: &str, n: usize, what: &str) -> Result<Vec<f64>, Error>
 }
 
 /// `synhand send`.
-pub fn send(path: &Path, a: &SendArgs) -> Result<(), Error> {
+pub fn send(path: &Path, a: &SignalArgs) -> Result<(), Error> {
     signals::install();
     let config = load(path, a.hand_id.clone(), a.prefix.clone())?;
     let chosen = [a.csv.is_some(), a.stdin, a.sine.is_some(), a.ramp.is_some()];

@@ -80,10 +80,6 @@ pub fn xu_prosthetic_hand() -> Result<JointSpaceHand, HandError> {
 /// Registers the hand `xu-prosthetic` and the dataset `xu2015`.
 pub struct XuProstheticPlugin;
 
-#[derive(serde::Deserialize, serde::Serialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-struct NoParams {}
-
 impl Plugin for XuProstheticPlugin {
     fn build(&self, registry: &mut Registry) {
         registry.describe_params::<synhand_core::schema::NoParams>(
@@ -94,7 +90,7 @@ impl Plugin for XuProstheticPlugin {
             "xu-prosthetic",
             "13-actuator prosthetic hand of Xu et al. 2016 (joint space, 19 joints; DIP = PIP, cam-coupled abduction)",
             Box::new(|ctx: &HandContext<'_>| {
-                let _: NoParams = ctx.section.params()?;
+                let _: synhand_core::schema::NoParams = ctx.section.params()?;
                 Ok(Arc::new(xu_prosthetic_hand()?) as Arc<dyn HandKinematics>)
             }),
         );

@@ -113,10 +113,6 @@ impl MappingStrategy for JointToJoint {
 /// Registers `identity` and `joint-to-joint`.
 pub struct JointMapPlugin;
 
-#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-struct NoParams {}
-
 impl Plugin for JointMapPlugin {
     fn build(&self, registry: &mut Registry) {
         registry.describe_params::<synhand_core::schema::NoParams>(
@@ -131,7 +127,7 @@ impl Plugin for JointMapPlugin {
             "identity",
             "target posture = source posture (same hand)",
             Box::new(|ctx: &MappingContext<'_>| {
-                let _: NoParams = ctx.section.params()?;
+                let _: synhand_core::schema::NoParams = ctx.section.params()?;
                 let s: Vec<&str> = ctx.source_hand.actuators().iter().map(|a| a.name.as_str()).collect();
                 let t: Vec<&str> = ctx.target_hand.actuators().iter().map(|a| a.name.as_str()).collect();
                 if s != t {

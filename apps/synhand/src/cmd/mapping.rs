@@ -28,7 +28,6 @@ impl MapArgs {
             input,
             output,
         } = self;
-        crate::io::refuse_inputs(&output, &[&config, &input])?;
         let c = Config::load(&config)?;
         let mut p = Pipeline::from_config(&c, &reg)?;
         let names = p.source().input_names().to_vec();

@@ -37,34 +37,50 @@ pub fn parse_posture(arg: &str, allow_values: bool) -> Result<synhand_core::Init
     }
 }
 
-/// `--data` (a shipped dataset name or a CSV path, in `--units`), restricted to `--sets`.
-pub fn read_table(
-    reg: &synhand_core::Registry,
-    data: &str,
-    units: Option<&str>,
-    sets: Option<&[i64]>,
-    hand: &dyn synhand_core::HandKinematics,
-) -> Result<PostureSet, Error> {
-    let set = match reg.dataset(data) {
-        Some(ds) => PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand)?,
-        None => PostureSet::read(
-            Path::new(data),
-            if units == Some("deg") {
-                AngleUnit::Deg
-            } else {
-                AngleUnit::Rad
-            },
-            hand,
-        )?,
-    };
-    let set = match sets {
-        Some(s) => set.select_sets(s)?,
-        None => set,
-    };
-    for w in set.warnings() {
-        eprintln!("warning: {w}");
+/// The posture table a command reads: `--data`, `--units`, `--sets` (shared by `eval` and
+/// `compare`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct TableArgs {
+    /// A posture table (CSV path) or a shipped dataset name.
+    #[arg(long)]
+    pub data: String,
+    /// Unit of the table's angles (for CSV paths).
+    #[arg(long, value_parser = ["rad", "deg"])]
+    pub units: Option<String>,
+    /// Keep only rows whose `set` column is one of these.
+    #[arg(long, value_delimiter = ',')]
+    pub sets: Option<Vec<i64>>,
+}
+
+impl TableArgs {
+    /// The table (a shipped dataset or a CSV in `--units`), restricted to `--sets`, on `hand`;
+    /// what is poor about it is printed as warnings.
+    pub fn read(
+        &self,
+        reg: &synhand_core::Registry,
+        hand: &dyn synhand_core::HandKinematics,
+    ) -> Result<PostureSet, Error> {
+        let set = match reg.dataset(&self.data) {
+            Some(ds) => PostureSet::parse(ds.csv, Path::new(ds.origin), ds.unit, hand)?,
+            None => PostureSet::read(
+                Path::new(&self.data),
+                if self.units.as_deref() == Some("deg") {
+                    AngleUnit::Deg
+                } else {
+                    AngleUnit::Rad
+                },
+                hand,
+            )?,
+        };
+        let set = match &self.sets {
+            Some(s) => set.select_sets(s)?,
+            None => set,
+        };
+        for w in set.warnings() {
+            eprintln!("warning: {w}");
+        }
+        Ok(set)
     }
-    Ok(set)
 }
 
 pub fn print_json(v: &impl serde::Serialize) {

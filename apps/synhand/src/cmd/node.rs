@@ -100,75 +100,14 @@ impl SimHandArgs {
 #[derive(clap::Args, Debug, Clone)]
 pub struct SendArgs {
     pub config: PathBuf,
-    /// One input per row, in the node's input order (optional header row of names).
-    #[arg(long)]
-    pub csv: Option<PathBuf>,
-    /// One input per line of stdin, comma-separated.
-    #[arg(long)]
-    pub stdin: bool,
-    /// `AMPLITUDE,FREQUENCY_HZ`
-    #[arg(long, allow_hyphen_values = true)]
-    pub sine: Option<String>,
-    /// `FROM,TO,SECONDS`
-    #[arg(long, allow_hyphen_values = true)]
-    pub ramp: Option<String>,
-    /// Drive only this input component (0-based) with --sine or --ramp; the others stay 0.
-    #[arg(long)]
-    pub component: Option<usize>,
-    #[arg(long, default_value = "1000", allow_hyphen_values = true, value_parser = crate::args::rate)]
-    pub rate: f64,
-    /// Seconds a generator runs.
-    #[arg(long, allow_hyphen_values = true, value_parser = crate::args::seconds)]
-    pub duration: Option<f64>,
-    /// Seconds to wait for the node.
-    #[arg(long, default_value = "10", allow_hyphen_values = true, value_parser = crate::args::seconds)]
-    pub wait: f64,
-    /// Send rows of the wrong length or with non-finite values (to test a node's defences).
-    #[arg(long)]
-    pub unchecked: bool,
-    #[arg(long)]
-    pub hand_id: Option<String>,
-    #[arg(long)]
-    pub prefix: Option<String>,
-    /// Print what was sent as JSON (stdout) when done.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub signal: crate::runtime::SignalArgs,
 }
 
 impl SendArgs {
     /// `synhand send`.
     pub fn run(self) -> Result<(), Error> {
-        let Self {
-            config,
-            csv,
-            stdin,
-            sine,
-            ramp,
-            component,
-            rate,
-            duration,
-            wait,
-            unchecked,
-            hand_id,
-            prefix,
-            json,
-        } = self;
-        let a = crate::runtime::SendArgs {
-            csv,
-            stdin,
-            sine,
-            ramp,
-            component,
-            rate_hz: rate,
-            duration_s: duration,
-            wait_s: wait,
-            unchecked,
-            hand_id,
-            prefix,
-            json,
-        };
-        crate::runtime::send(&config, &a)?;
-        Ok(())
+        crate::runtime::send(&self.config, &self.signal)
     }
 }
 

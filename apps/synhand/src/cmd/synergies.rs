@@ -61,15 +61,8 @@ impl FitArgs {
 pub struct EvalArgs {
     /// A config, or a model saved by `synhand fit`.
     pub source: PathBuf,
-    /// A posture table (CSV path) or a shipped dataset name.
-    #[arg(long)]
-    pub data: String,
-    /// Unit of the table's angles (for CSV paths).
-    #[arg(long, value_parser = ["rad", "deg"])]
-    pub units: Option<String>,
-    /// Keep only rows whose `set` column is one of these.
-    #[arg(long, value_delimiter = ',')]
-    pub sets: Option<Vec<i64>>,
+    #[command(flatten)]
+    pub table: super::TableArgs,
     /// Encode within the joint limits (Xu et al., Eq. 19).
     #[arg(long)]
     pub within_limits: bool,
@@ -83,9 +76,7 @@ impl EvalArgs {
         let reg = crate::registry();
         let Self {
             source,
-            data,
-            units,
-            sets,
+            table,
             within_limits,
             json,
         } = self;
@@ -125,13 +116,7 @@ impl EvalArgs {
                 let src = reg.build_synergy(&c.synergy, &hand)?;
                 (hand, src)
             };
-        let set = super::read_table(
-            &reg,
-            &data,
-            units.as_deref(),
-            sets.as_deref(),
-            hand.as_ref(),
-        )?;
+        let set = table.read(&reg, hand.as_ref())?;
         let limits: Vec<[f64; 2]> = hand.actuators().iter().map(|a| a.limits).collect();
         let r = reconstruct(src.as_mut(), &set, within_limits.then_some(&limits[..]))?;
         let report = src.fit_report().unwrap_or(json!({}));
@@ -139,7 +124,7 @@ impl EvalArgs {
             super::print_json(&json!({
                 "method": src.method(),
                 "hand": hand.name(),
-                "data": data,
+                "data": table.data,
                 "postures": set.len(),
                 "within_limits": within_limits,
                 "fit": report,
@@ -178,13 +163,8 @@ impl EvalArgs {
 pub struct CompareArgs {
     #[arg(required = true)]
     pub configs: Vec<PathBuf>,
-    /// A shipped dataset name or a CSV path.
-    #[arg(long)]
-    pub data: String,
-    #[arg(long, value_parser = ["rad", "deg"])]
-    pub units: Option<String>,
-    #[arg(long, value_delimiter = ',')]
-    pub sets: Option<Vec<i64>>,
+    #[command(flatten)]
+    pub table: super::TableArgs,
     #[arg(long)]
     pub json: bool,
 }
@@ -195,9 +175,7 @@ impl CompareArgs {
         let reg = crate::registry();
         let Self {
             configs,
-            data,
-            units,
-            sets,
+            table,
             json,
         } = self;
         let mut columns = Vec::new();
@@ -206,13 +184,7 @@ impl CompareArgs {
             let cfg = Config::load(c)?;
             let hand = reg.build_hand(&cfg.source)?;
             let mut src = reg.build_synergy(&cfg.synergy, &hand)?;
-            let set = super::read_table(
-                &reg,
-                &data,
-                units.as_deref(),
-                sets.as_deref(),
-                hand.as_ref(),
-            )?;
+            let set = table.read(&reg, hand.as_ref())?;
             let r = reconstruct(src.as_mut(), &set, None)?;
             labels = set
                 .labels

@@ -671,6 +671,50 @@ impl Config {
         Self::parse(&text, path)
     }
 
+    /// Replaces the config's object (shape, pose, mass, friction, stiffness) with the
+    /// `[object]` section of another TOML file, checked as a config's own `[object]` is
+    /// (errors name that file, the line and the field).
+    pub fn replace_object(&mut self, path: impl AsRef<Path>) -> Result<(), ConfigError> {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct ObjectFile {
+            object: crate::contact::ObjectSettings,
+        }
+        let path = path.as_ref();
+        let text = crate::output::read_input(path).map_err(|e| ConfigError {
+            file: path.to_path_buf(),
+            line: None,
+            column: None,
+            field: None,
+            message: format!("cannot read the object file: {e}"),
+        })?;
+        let doc = ConfigText {
+            file: path.to_path_buf(),
+            text: text.clone(),
+        };
+        let raw: ObjectFile = toml::from_str(&text).map_err(|e| {
+            let field = e.span().and_then(|sp| field_at(&text, sp.start));
+            doc.error_at(
+                e.span(),
+                field,
+                format!(
+                    "{} (an object file holds one [object] section, as a config's)",
+                    e.message()
+                ),
+            )
+        })?;
+        let error = |(field, message): (&'static str, String)| {
+            doc.error_at(
+                find_field_span(&text, "object", field),
+                Some(format!("object.{field}")),
+                message,
+            )
+        };
+        self.object = Some(raw.object.object().map_err(error)?);
+        self.object_properties = raw.object.properties().map_err(error)?;
+        Ok(())
+    }
+
     /// Parses config text; `file` is used for error messages and relative paths.
     pub fn parse(text: &str, file: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let doc = Arc::new(ConfigText {

@@ -19,6 +19,7 @@
 pub mod contacts;
 pub mod linalg;
 pub mod matrices;
+pub mod polytope;
 pub mod quality;
 pub mod quasistatic;
 pub mod squeeze;
@@ -127,7 +128,7 @@ pub struct Options {
     pub wrench: Option<[f64; 6]>,
     /// Compute the squeeze for the object's weight (needs a mass).
     pub squeeze: bool,
-    /// Compute ε for the L∞ grasp wrench space too (a Minkowski sum: slower).
+    /// Compute ε for the L∞ grasp wrench space too (about 1 ms for 5 contacts).
     pub linf: bool,
 }
 
@@ -143,8 +144,9 @@ pub struct Ranks {
     /// solution).
     pub controllable_internal_forces: Option<usize>,
     /// Rigid-body motions the hand can impose through its synergies without deforming any
-    /// contact (SynGrasp's `SGrbMotions`): the null space of `[J S, −Gᵀ]`; each given as its
-    /// object twist.
+    /// contact (SynGrasp's `SGrbMotions`: the null space of `[J S, −Gᵀ]`): an orthonormal basis
+    /// of the object twists `u` in it (`Gᵀ u = J S ż` for some `ż`). Synergy motions that move
+    /// no contact (`J S ż = 0`, `u = 0`) are not counted.
     pub rigid_body_motions: Vec<[f64; 6]>,
 }
 
@@ -239,28 +241,33 @@ pub fn analyze(
     let j = matrices::hand_jacobian(hand, &grasp.q, &grasp.contacts)?;
     let js = &j * s;
     let nz = s.ncols();
-    // Rigid-body motions: null space of [J S, −Gᵀ].
     let nl = g.ncols();
-    let mut jsg = Mat::zeros(nl, nz + 6);
-    for r in 0..nl {
-        for c in 0..nz {
-            jsg[(r, c)] = js[(r, c)];
-        }
-        for c in 0..6 {
-            jsg[(r, nz + c)] = -g[(c, r)];
-        }
-    }
-    let rb = linalg::null_space(jsg.as_ref());
-    let rigid_body_motions = (0..rb.ncols())
-        .map(|k| {
-            let mut t = [0.0; 6];
-            for (i, v) in t.iter_mut().enumerate() {
-                *v = rb[(nz + i, k)];
-            }
-            t
-        })
-        .collect();
-    let rank_g = linalg::rank(g.as_ref());
+    // One SVD each of G and J S serves the ranks, σ(G), the ellipsoid and the rigid-body motions.
+    let sigma_g = linalg::singular_values(g.as_ref());
+    let rank_g = linalg::rank_of(6, nl, &sigma_g);
+    let (sigma_js, u_js) = linalg::svd_left(js.as_ref());
+    let rank_js = linalg::rank_of(nl, nz, &sigma_js);
+    let identity_synergies =
+        nz == na && (0..na).all(|r| (0..na).all(|c| s[(r, c)] == if r == c { 1.0 } else { 0.0 }));
+    let rank_j = if identity_synergies {
+        rank_js
+    } else {
+        linalg::rank(j.as_ref())
+    };
+    // Rigid-body motions: object twists u with Gᵀ u in the range of J S, i.e. in the null
+    // space of U⊥ᵀ Gᵀ (U⊥: the left singular vectors of J S beyond its rank).
+    let rigid_body_motions: Vec<[f64; 6]> = {
+        let free = nl - rank_js;
+        let ugt = Mat::from_fn(free, 6, |r, c| {
+            (0..nl)
+                .map(|k| u_js[(k, rank_js + r)] * g[(c, k)])
+                .sum::<f64>()
+        });
+        let basis = linalg::null_space(ugt.as_ref());
+        (0..basis.ncols())
+            .map(|k| std::array::from_fn(|i| basis[(i, k)]))
+            .collect()
+    };
     let friction = object.friction_or_default();
     let cones = quality::ConeSettings {
         friction,
@@ -274,7 +281,7 @@ pub fn analyze(
     let epsilon_l1 = quality::epsilon_l1(&wrenches)?;
     // The origin lies strictly inside the L∞ space exactly when it does inside the L1 space
     // (both are force closure: the primitive wrenches positively span ℝ⁶), so without force
-    // closure ε_L∞ is 0 too and its (costly) Minkowski sum is not built.
+    // closure ε_L∞ is 0 too and is not computed.
     let epsilon_linf = if !options.linf {
         None
     } else if epsilon_l1.value <= 1e-9 {
@@ -285,7 +292,9 @@ pub fn analyze(
     } else {
         quality::epsilon_linf(&wrenches)?
     };
-    let (smin, smax) = quality::grasp_matrix_singular_values(g.as_ref());
+    let smax = sigma_g.first().copied().unwrap_or(0.0);
+    // G is 6 × n_l: σ_min is the sixth singular value (0 when n_l < 6).
+    let smin = sigma_g.get(5).copied().unwrap_or(0.0);
     let quality = Quality {
         force_closure: epsilon_l1.value > 1e-9,
         epsilon_l1,
@@ -293,7 +302,7 @@ pub fn analyze(
         sigma_min_g: smin,
         sigma_max_g: smax,
         isotropy: if smax > 0.0 { smin / smax } else { 0.0 },
-        js_ellipsoid: quality::ellipsoid(js.as_ref()),
+        js_ellipsoid: quality::ellipsoid_of(&sigma_js, u_js.as_ref(), rank_js),
         cones,
     };
     let stiffness = HandStiffness::resolve(hand, settings)?;
@@ -321,8 +330,8 @@ pub fn analyze(
         j: linalg::rows(j.as_ref()),
         ranks: Ranks {
             rank_g,
-            rank_j: linalg::rank(j.as_ref()),
-            rank_js: linalg::rank(js.as_ref()),
+            rank_j,
+            rank_js,
             internal_forces: nl - rank_g,
             controllable_internal_forces: None,
             rigid_body_motions,
@@ -350,10 +359,11 @@ pub fn analyze(
         Err(e) => return Err(e),
     };
     out.ranks.controllable_internal_forces = Some(qs.controllable_internal_forces().ncols());
-    for r in qs.unit_responses() {
-        out.synergy_energy.push(r.contact_energy);
-        out.object_motion.push(std::array::from_fn(|i| r.du[i]));
-    }
+    out.synergy_energy = qs.synergy_energies();
+    let du = qs.object_motion_map();
+    out.object_motion = (0..nz)
+        .map(|k| std::array::from_fn(|i| du[(i, k)]))
+        .collect();
     if options.dz_r.is_some() || options.wrench.is_some() {
         let dz = options.dz_r.clone().unwrap_or_else(|| vec![0.0; nz]);
         if dz.len() != nz || dz.iter().any(|v| !v.is_finite()) {

@@ -24,6 +24,7 @@
 
 use crate::contacts::Contact;
 use crate::linalg;
+use crate::polytope::{self, V6};
 use crate::GraspError;
 use faer::MatRef;
 use nalgebra::{Point3, Vector3};
@@ -100,8 +101,11 @@ pub struct Epsilon {
     pub dimension: usize,
     /// Facets of the hull (0 when it is flat).
     pub facets: usize,
-    /// Points the hull was computed from.
+    /// Points the hull was computed from (the inner polytope's vertices, for its method).
     pub points: usize,
+    /// How it was computed: `"inner polytope"` (the facet nearest the origin, certified by the
+    /// support function; [`crate::polytope`]) or `"qhull"` (every facet of the hull).
+    pub method: &'static str,
 }
 
 /// Ferrari–Canny ε of the convex hull of `points` about the origin (see the module docs).
@@ -119,6 +123,7 @@ pub fn epsilon_of_hull(points: &[Wrench]) -> Result<Epsilon, GraspError> {
             dimension: dim,
             facets: 0,
             points: n,
+            method: "qhull",
         });
     }
     let (eps, facets) = with_hull(points, |qh| {
@@ -135,6 +140,7 @@ pub fn epsilon_of_hull(points: &[Wrench]) -> Result<Epsilon, GraspError> {
         dimension: 6,
         facets,
         points: n,
+        method: "qhull",
     })
 }
 
@@ -187,21 +193,86 @@ pub fn affine_dimension(points: &[Wrench]) -> usize {
     linalg::rank(m.as_ref())
 }
 
-/// ε for the L1 grasp wrench space: the hull of every contact's primitive wrenches.
+/// ε for the L1 grasp wrench space: the hull of every contact's primitive wrenches, by the inner
+/// polytope ([`crate::polytope`]; about 0.15 ms for 5 hard contacts with 8-edge cones), or by
+/// Qhull's whole hull ([`epsilon_l1_qhull`]) where the set is flat or the inner polytope meets
+/// a degenerate configuration.
 pub fn epsilon_l1(wrenches: &[Vec<Wrench>]) -> Result<Epsilon, GraspError> {
+    let points: Vec<V6> = wrenches
+        .iter()
+        .flatten()
+        .map(|w| V6::from_column_slice(w))
+        .collect();
+    if points.len() >= 7 {
+        let scale = points.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        // No simplex (a flat set) or a degenerate step: Qhull's path, which also reports the
+        // set's dimension.
+        if let Ok(Some(e)) = polytope::epsilon(polytope::support_of_points(&points), scale) {
+            return Ok(inner(e, 6));
+        }
+    }
+    epsilon_l1_qhull(wrenches)
+}
+
+/// ε for the L1 grasp wrench space from every facet of its hull (Qhull): the reference the
+/// inner polytope is tested against.
+pub fn epsilon_l1_qhull(wrenches: &[Vec<Wrench>]) -> Result<Epsilon, GraspError> {
     let all: Vec<Wrench> = wrenches.iter().flatten().copied().collect();
     epsilon_of_hull(&all)
+}
+
+fn inner(e: polytope::InnerEpsilon, dimension: usize) -> Epsilon {
+    Epsilon {
+        value: e.value,
+        dimension,
+        facets: e.facets,
+        points: e.points,
+        method: "inner polytope",
+    }
+}
+
+/// ε for the L∞ grasp wrench space (every normal force at most 1): the Minkowski sum of each
+/// contact's `conv({0} ∪ W_c)`, by the inner polytope on its support function (the sum is never
+/// formed), or by Qhull ([`epsilon_linf_qhull`]) where the inner polytope meets a degenerate
+/// configuration. `None` when that fallback would pass [`LINF_MAX_POINTS`].
+pub fn epsilon_linf(wrenches: &[Vec<Wrench>]) -> Result<Option<Epsilon>, GraspError> {
+    let all: Vec<Wrench> = wrenches.iter().flatten().copied().collect();
+    // The sum contains the origin, so its affine hull is the span of the wrenches.
+    let mut with_origin = all.clone();
+    with_origin.push([0.0; 6]);
+    let dim = affine_dimension(&with_origin);
+    if dim < 6 {
+        return Ok(Some(Epsilon {
+            value: 0.0,
+            dimension: dim,
+            facets: 0,
+            points: all.len(),
+            method: "inner polytope",
+        }));
+    }
+    let per_contact: Vec<Vec<V6>> = wrenches
+        .iter()
+        .map(|c| c.iter().map(|w| V6::from_column_slice(w)).collect())
+        .collect();
+    let scale: f64 = per_contact
+        .iter()
+        .map(|c| c.iter().map(|p| p.norm()).fold(0.0, f64::max))
+        .sum();
+    match polytope::epsilon(polytope::support_of_sum(&per_contact), scale) {
+        Ok(Some(e)) => Ok(Some(inner(e, 6))),
+        _ => epsilon_linf_qhull(wrenches),
+    }
 }
 
 /// The most points an L∞ Minkowski sum may reach before its hull is given up.
 pub const LINF_MAX_POINTS: usize = 200_000;
 
-/// ε for the L∞ grasp wrench space, the Minkowski sum of each contact's hull of `{0} ∪` its
-/// primitive wrenches. The sum is built one contact at a time, keeping only the vertices of each
+/// ε for the L∞ grasp wrench space from every facet of the hull of the Minkowski sum of each
+/// contact's `conv({0} ∪ W_c)` (Qhull). The sum is built one contact at a time, keeping only the vertices of each
 /// partial sum's hull once it is full-dimensional (a point that is not a vertex of `A ⊕ B`'s
 /// hull is no vertex of `A ⊕ B ⊕ C`'s either). `None` when the sum would pass
 /// [`LINF_MAX_POINTS`].
-pub fn epsilon_linf(wrenches: &[Vec<Wrench>]) -> Result<Option<Epsilon>, GraspError> {
+pub fn epsilon_linf_qhull(wrenches: &[Vec<Wrench>]) -> Result<Option<Epsilon>, GraspError> {
     let mut sum: Vec<Wrench> = vec![[0.0; 6]];
     for c in wrenches {
         if sum.len() * (c.len() + 1) > LINF_MAX_POINTS {
@@ -251,6 +322,20 @@ pub struct Ellipsoid {
     /// The volume of the ellipsoid in the space its axes span (`rank` dimensions).
     pub volume: f64,
     pub rank: usize,
+}
+
+/// The ellipsoid `{A x : ‖x‖ ≤ 1}` from `A`'s singular values, left singular vectors and rank.
+pub fn ellipsoid_of(sigma: &[f64], u: MatRef<'_, f64>, rank: usize) -> Ellipsoid {
+    let semi = sigma[..rank].to_vec();
+    let axes = (0..rank)
+        .map(|i| (0..u.nrows()).map(|r| u[(r, i)]).collect())
+        .collect();
+    Ellipsoid {
+        volume: unit_ball_volume(rank) * semi.iter().product::<f64>(),
+        semi_axes: semi,
+        axes,
+        rank,
+    }
 }
 
 /// The ellipsoid `{A x : ‖x‖ ≤ 1}`.
@@ -481,5 +566,99 @@ mod textbook {
         let l1 = epsilon_l1(&w).unwrap().value;
         let linf = epsilon_linf(&w).unwrap().unwrap().value;
         assert!(l1 > 0.0 && linf >= l1 - 1e-12, "{l1} {linf}");
+    }
+}
+
+#[cfg(test)]
+mod inner_polytope_against_qhull {
+    use super::*;
+    use crate::contacts::Contact;
+    use synhand_core::rng::Rng;
+
+    /// Contacts at random points of a sphere of radius 3 cm, normals inward tilted by about
+    /// 0.1 rad, a mix of contact models.
+    fn random_grasp(rng: &mut Rng, n: usize) -> Vec<Contact> {
+        (0..n)
+            .map(|_| {
+                let d = Vector3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
+                let tilt = Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 0.1;
+                let model = match rng.next_u64() % 5 {
+                    0 => ContactModel::Frictionless,
+                    1 => ContactModel::SoftFinger,
+                    _ => ContactModel::HardFinger,
+                };
+                Contact {
+                    link: "l".into(),
+                    finger: None,
+                    point: Point3::from(d * 0.03),
+                    normal: (-d + tilt).normalize(),
+                    model,
+                    gap: 0.0,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn l1_epsilon_equals_qhulls_on_random_grasps() {
+        let mut rng = Rng::new(7);
+        let (mut inner, mut closure, mut full) = (0, 0, 0);
+        let cases = 300;
+        for case in 0..cases {
+            let n = 2 + (rng.next_u64() % 6) as usize;
+            let c = random_grasp(&mut rng, n);
+            let cones = ConeSettings {
+                friction: rng.range(0.1, 1.0),
+                edges: 3 + (rng.next_u64() % 8) as usize,
+                torsional_friction: 0.005,
+                torque_scale: 0.03,
+            };
+            let w = primitive_wrenches(&c, &Point3::origin(), &cones);
+            let a = epsilon_l1(&w).unwrap();
+            let b = epsilon_l1_qhull(&w).unwrap();
+            assert!(
+                (a.value - b.value).abs() < 1e-9,
+                "case {case}: {n} contacts, {} edges: inner {a:?}, Qhull {b:?}",
+                cones.edges
+            );
+            if b.dimension == 6 {
+                full += 1;
+                inner += (a.method == "inner polytope") as usize;
+            }
+            closure += (b.value > 0.0) as usize;
+        }
+        // The comparison means something: many grasps are force closure, and the inner
+        // polytope (not its Qhull fallback) answered nearly all full-dimensional ones.
+        assert!(
+            closure > cases / 4,
+            "{closure} force-closure grasps of {cases}"
+        );
+        assert!(inner > full * 9 / 10, "inner polytope on {inner} of {full}");
+    }
+
+    #[test]
+    fn linf_epsilon_equals_qhulls_on_small_random_grasps() {
+        let mut rng = Rng::new(11);
+        let mut closure = 0;
+        for case in 0..12 {
+            let n = 3 + (case % 2);
+            let c = random_grasp(&mut rng, n);
+            let cones = ConeSettings {
+                friction: rng.range(0.3, 1.0),
+                edges: 4,
+                torsional_friction: 0.005,
+                torque_scale: 0.03,
+            };
+            let w = primitive_wrenches(&c, &Point3::origin(), &cones);
+            let a = epsilon_linf(&w).unwrap().unwrap();
+            let b = epsilon_linf_qhull(&w).unwrap().unwrap();
+            assert!(
+                (a.value - b.value).abs() < 1e-9,
+                "case {case}: inner {a:?}, Qhull {b:?}"
+            );
+            assert_eq!(a.method, "inner polytope", "case {case}");
+            closure += (b.value > 0.0) as usize;
+        }
+        assert!(closure >= 3, "{closure} force-closure grasps");
     }
 }

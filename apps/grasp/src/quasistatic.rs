@@ -55,8 +55,8 @@ pub struct QuasiStatic {
     g_k: Mat<f64>,
     p_g: Mat<f64>,
     p_q: Mat<f64>,
-    /// `(U + K_q)⁻¹`.
-    m: Mat<f64>,
+    /// `T = (U + K_q)⁻¹ Jᵀ`.
+    t: Mat<f64>,
     x: Mat<f64>,
     /// `(Z + K_z)⁻¹` (soft synergies).
     n_z: Option<Mat<f64>>,
@@ -66,6 +66,13 @@ pub struct QuasiStatic {
     l_b: Mat<f64>,
     /// `K_c⁻¹`, for the contact energy and the object stiffness.
     kc_inv: Mat<f64>,
+    /// `(n_z × n_z)` how the synergies move under a reference change alone: `I`, or
+    /// `Y = (Z + K_z)⁻¹ K_z` with soft synergies (`Δz = Y Δz_r`).
+    y: Option<Mat<f64>>,
+    /// Orthonormal bases of the range of `E` (the controllable internal forces) and of its row
+    /// space (the reference changes that change a force), from one SVD.
+    e_range: Mat<f64>,
+    e_row_space: Mat<f64>,
 }
 
 /// The response to one input.
@@ -129,16 +136,24 @@ impl QuasiStatic {
         let p_q = &p_g * j;
         let u = j.transpose() * &p_q;
         let kq = Mat::from_fn(nq, nq, |r, c| if r == c { stiffness.joint[r] } else { 0.0 });
-        let m = linalg::inverse((&u + &kq).as_ref())
+        // X = (U + K_q)⁻¹ K_q and T = (U + K_q)⁻¹ Jᵀ from one factorisation.
+        let rhs = Mat::from_fn(nq, nq + nl, |r, c| {
+            if c < nq {
+                kq[(r, c)]
+            } else {
+                j[(c - nq, r)]
+            }
+        });
+        let xt = linalg::solve((&u + &kq).as_ref(), rhs.as_ref())
             .ok_or_else(|| GraspError::Solver("U + K_q is singular".into()))?;
-        let x = &m * &kq;
-        let t = &m * j.transpose();
+        let x = xt.subcols(0, nq).to_owned();
+        let t = xt.subcols(nq, nl).to_owned();
         let ident = Mat::<f64>::identity(nl, nl);
-        let (n_z, e, l_b) = match &stiffness.synergy {
+        let (n_z, y, e, l_b) = match &stiffness.synergy {
             None => {
                 let e = &p_q * &x * s;
                 let l_b = &p_q * &t - &ident;
-                (None, e, l_b)
+                (None, None, e, l_b)
             }
             Some(kz) => {
                 if kz.len() != nz {
@@ -154,9 +169,10 @@ impl QuasiStatic {
                 let y = &n_z * &kzm;
                 let e = &p_q * &x * s * &y;
                 let l_b = &p_q * (&x * s * &n_z * s.transpose() * &kq * &t + &t) - &ident;
-                (Some(n_z), e, l_b)
+                (Some(n_z), Some(y), e, l_b)
             }
         };
+        let (e_range, e_row_space) = linalg::range_and_row_space(e.as_ref());
         Ok(Self {
             g: g.to_owned(),
             j: j.to_owned(),
@@ -166,12 +182,15 @@ impl QuasiStatic {
             g_k,
             p_g,
             p_q,
-            m,
+            t,
             x,
             n_z,
             e,
             l_b,
             kc_inv,
+            y,
+            e_range,
+            e_row_space,
         })
     }
 
@@ -213,8 +232,7 @@ impl QuasiStatic {
     pub fn solve(&self, dz_r: &[f64], w: &[f64], gap: &[f64]) -> Response {
         let (j, s, g) = (self.j.as_ref(), self.s.as_ref(), self.g.as_ref());
         let b = self.b(w, gap);
-        let jtb = linalg::mul_vec(j.transpose(), &b);
-        let mjtb = linalg::mul_vec(self.m.as_ref(), &jtb);
+        let mjtb = linalg::mul_vec(self.t.as_ref(), &b);
         let dz = match &self.n_z {
             None => dz_r.to_vec(),
             Some(n_z) => {
@@ -270,8 +288,25 @@ impl QuasiStatic {
     }
 
     /// An orthonormal basis of the controllable internal forces (the range of `E`).
-    pub fn controllable_internal_forces(&self) -> Mat<f64> {
-        linalg::range(self.e.as_ref())
+    pub fn controllable_internal_forces(&self) -> MatRef<'_, f64> {
+        self.e_range.as_ref()
+    }
+
+    /// An orthonormal basis of the row space of `E`: the reference changes that change a
+    /// contact force (the rest move the hand and the object and leave every force as it is).
+    pub fn force_row_space(&self) -> MatRef<'_, f64> {
+        self.e_row_space.as_ref()
+    }
+
+    /// Per synergy, the contact energy `½ λᵀ K_c⁻¹ λ` of a unit reference change (HANDS.DVI
+    /// Eq. 19): its forces are the column of `E`.
+    pub fn synergy_energies(&self) -> Vec<f64> {
+        (0..self.e.ncols())
+            .map(|k| {
+                let col: Vec<f64> = self.e.col(k).iter().copied().collect();
+                self.contact_energy(&col)
+            })
+            .collect()
     }
 
     /// The object's stiffness seen through the hand, `G (K_c⁻¹ + J C_q Jᵀ)⁻¹ Gᵀ` with the
@@ -296,25 +331,16 @@ impl QuasiStatic {
         Some(&self.g * keq * self.g.transpose())
     }
 
-    /// The response to a unit reference change of each synergy in turn (no wrench, no gaps).
-    pub fn unit_responses(&self) -> Vec<Response> {
-        let nz = self.s.ncols();
-        let gap = vec![0.0; self.g.ncols()];
-        let mut e = vec![0.0; nz];
-        (0..nz)
-            .map(|k| {
-                e[k] = 1.0;
-                let r = self.solve(&e, &[0.0; 6], &gap);
-                e[k] = 0.0;
-                r
-            })
-            .collect()
-    }
-
-    /// `∂Δu/∂Δz_r` (6 × n_z): the object motion per unit of synergy reference.
+    /// `∂Δu/∂Δz_r` (6 × n_z): the object motion per unit of synergy reference, the columns of
+    /// [`QuasiStatic::solve`]'s `Δu` for unit references with no wrench and no gaps:
+    /// `A G K_c J X S Y` (`Δq = X S Δz`, `Δz = Y Δz_r`).
     pub fn object_motion_map(&self) -> Mat<f64> {
-        let r = self.unit_responses();
-        Mat::from_fn(6, r.len(), |i, k| r[k].du[i])
+        let xs = &self.x * &self.s;
+        let dq = match &self.y {
+            None => xs,
+            Some(y) => xs * y,
+        };
+        &self.a * (&self.g * (&self.stiffness.contact * (&self.j * dq)))
     }
 }
 

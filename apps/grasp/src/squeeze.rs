@@ -35,6 +35,7 @@ use crate::contacts::Contact;
 use crate::matrices::{blocks, normal_force, tangential_force};
 use crate::quasistatic::QuasiStatic;
 use crate::{linalg, GraspError};
+use faer::{Mat, MatRef};
 use nalgebra::Vector3;
 use serde::Serialize;
 use synhand_core::grasp::ContactModel;
@@ -199,56 +200,80 @@ impl Squeeze {
     }
 }
 
-/// Finds the squeeze (see the module docs). Where none exists within the joint limits, the
-/// programme is solved again without them, so that the verdict can say which of the two stops
-/// the grasp.
+/// Finds the squeeze (see the module docs).
+///
+/// The contact forces depend on `Δz_r` only through its part in the row space of `E`
+/// (`rank E ≤ 6 n_c − 6` directions; the rest moves the hand and the object without changing a
+/// force), so the programme is first solved over that row space alone and without the joint
+/// limits: a relaxation with fewer variables, whose least-norm answer `Δz_r = V_r x` is also
+/// optimal for the whole programme when it keeps the joints within their limits. Only when it
+/// does not is the whole programme (every `Δz_r`, the limits) solved; where that has no
+/// solution the relaxation's tells whether the limits or the friction cones stop the grasp.
 pub fn squeeze(
     qs: &QuasiStatic,
     contacts: &[Contact],
     gap: &[f64],
     p: &SqueezeProblem,
 ) -> Result<Squeeze, GraspError> {
-    let s = solve(qs, contacts, gap, p)?;
-    if s.holds || s.effort_ratio.is_some() || p.limits.is_empty() {
+    let relaxed = solve(qs, contacts, gap, p, qs.force_row_space(), false)?;
+    let feasible = |s: &Squeeze| s.holds || s.effort_ratio.is_some();
+    if !feasible(&relaxed) || p.limits.is_empty() || within_limits(&relaxed.dq_r, p) {
+        return Ok(relaxed);
+    }
+    let nz = qs.s.ncols();
+    let s = solve(
+        qs,
+        contacts,
+        gap,
+        p,
+        Mat::<f64>::identity(nz, nz).as_ref(),
+        true,
+    )?;
+    if feasible(&s) {
         return Ok(s);
     }
-    let free = SqueezeProblem {
-        limits: vec![],
-        posture: vec![],
-        ..p.clone()
-    };
-    let unlimited = solve(qs, contacts, gap, &free)?;
-    if unlimited.holds || unlimited.effort_ratio.is_some() {
-        let mut s = s;
-        s.reason = Some(format!(
-            "every squeeze that keeps the contact forces inside their friction cones (μ = {}, margin {}) would command joints past their limits{}: this grasp cannot hold this object on this hand",
-            p.friction,
-            p.friction_margin,
-            match unlimited.effort_ratio {
-                Some(r) => format!(" (without the limits, {:.2}× the effort limit)", r),
-                None => String::new(),
-            }
-        ));
-        return Ok(s);
-    }
+    let mut s = s;
+    s.reason = Some(format!(
+        "every squeeze that keeps the contact forces inside their friction cones (μ = {}, margin {}) would command joints past their limits{}: this grasp cannot hold this object on this hand",
+        p.friction,
+        p.friction_margin,
+        match relaxed.effort_ratio {
+            Some(r) => format!(" (without the limits, {:.2}× the effort limit)", r),
+            None => String::new(),
+        }
+    ));
     Ok(s)
 }
 
+/// Whether the squeezed reference `q + Δq_r` stays within the actuators' limits.
+fn within_limits(dq_r: &[f64], p: &SqueezeProblem) -> bool {
+    p.limits
+        .iter()
+        .zip(&p.posture)
+        .zip(dq_r)
+        .all(|((lim, q), dq)| q + dq >= lim[0] && q + dq <= lim[1])
+}
+
+/// The programme over `Δz_r = B x` (`basis`: `n_z × m`), with the joint limits or without.
 fn solve(
     qs: &QuasiStatic,
     contacts: &[Contact],
     gap: &[f64],
     p: &SqueezeProblem,
+    basis: MatRef<'_, f64>,
+    with_limits: bool,
 ) -> Result<Squeeze, GraspError> {
     use clarabel::solver::{
         DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
     };
-    let nz = qs.s.ncols();
+    let nz = basis.ncols();
     let nq = qs.j.ncols();
-    let n = nz + 1; // Δz_r, then t
-    let e = qs.e.as_ref();
+    let n = nz + 1; // x, then t
+    let e_b = &qs.e * basis;
+    let e = e_b.as_ref();
     let jt = qs.j.transpose();
     let jte = jt * e;
+    let s_b = &qs.s * basis;
     let lw = qs.wrench_map();
     let lg = qs.gap_forces(gap);
     let bounded = p.efforts.iter().any(|e| e.is_some());
@@ -289,11 +314,11 @@ fn solve(
     } else {
         1.0
     };
-    // Joint limits on the squeezed reference: lo − q ≤ S Δz_r ≤ hi − q.
-    if !p.limits.is_empty() {
+    // Joint limits on the squeezed reference: lo − q ≤ S B x ≤ hi − q.
+    if with_limits && !p.limits.is_empty() {
         let mut rows = Vec::new();
         for (a, lim) in p.limits.iter().enumerate().take(nq) {
-            let sa: Vec<f64> = (0..nz).map(|c| qs.s[(a, c)]).collect();
+            let sa: Vec<f64> = (0..nz).map(|c| s_b[(a, c)]).collect();
             if sa.iter().all(|v| *v == 0.0) {
                 continue;
             }
@@ -316,20 +341,25 @@ fn solve(
     let mut tr = vec![0.0; n];
     tr[nz] = -1.0;
     conic.push(vec![(tr, 0.0)], NonnegativeConeT(1));
-    for w in &p.wrenches {
+    // The rows that bound a contact's normal force or torsion and a joint's torque have the
+    // same coefficients under every wrench (the wrench only moves their constant), so each is
+    // posed once with its tightest constant over the wrenches: an exact reduction (6 wrenches:
+    // 176 rows instead of 401). Only the friction cones differ per wrench.
+    let mut nonneg: Vec<(Vec<f64>, f64)> = Vec::new();
+    for (k, w) in p.wrenches.iter().enumerate() {
         let lw_w = linalg::mul_vec(lw.as_ref(), w);
         let l0: Vec<f64> = lg.iter().zip(lw_w).map(|(a, b)| a + b).collect();
-        let mut nonneg = Vec::new();
+        let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
         for (c, r) in contacts.iter().zip(&blk) {
             let r0 = r.start;
             match c.model {
                 ContactModel::Frictionless => {
                     // s = λ − f_min ≥ 0
-                    let (a, k) = neg(comb(&[(r0, 1.0)], &l0));
+                    let (a, b) = neg(comb(&[(r0, 1.0)], &l0));
                     for (o, v) in objective.iter_mut().zip(&a).take(nz) {
                         *o -= force_weight * v;
                     }
-                    nonneg.push((a, k - f_min));
+                    rows.push((a, b - f_min));
                 }
                 ContactModel::HardFinger | ContactModel::SoftFinger => {
                     let nrm = c.normal;
@@ -341,7 +371,7 @@ fn solve(
                     for (o, v) in objective.iter_mut().zip(&an).take(nz) {
                         *o -= force_weight * v;
                     }
-                    nonneg.push((an.clone(), kn - f_min));
+                    rows.push((an.clone(), kn - f_min));
                     // (μ' f_n, t₁·f, t₂·f) in the second-order cone.
                     let cone = vec![
                         (an.iter().map(|v| mu * v).collect(), mu * kn),
@@ -354,7 +384,7 @@ fn solve(
                         for sign in [1.0, -1.0] {
                             let mut k = along(nrm * gamma);
                             k.push((r0 + 3, -sign));
-                            nonneg.push(neg(comb(&k, &l0)));
+                            rows.push(neg(comb(&k, &l0)));
                         }
                     }
                 }
@@ -364,53 +394,93 @@ fn solve(
         let tau0 = linalg::mul_vec(jt, &l0);
         for (a, lim) in p.efforts.iter().enumerate().take(nq) {
             let Some(lim) = lim else { continue };
-            let r: Vec<f64> = (0..nz).map(|c| jte[(a, c)]).collect();
-            if r.iter().all(|v| v.abs() <= 1e-10) && tau0[a].abs() <= 1e-10 {
-                continue;
-            }
             for sign in [1.0, -1.0] {
-                let mut row: Vec<f64> = r.iter().map(|v| sign * v).collect();
+                let mut row: Vec<f64> = (0..nz).map(|c| sign * jte[(a, c)]).collect();
                 row.push(-INSIDE * lim);
-                nonneg.push((row, -sign * tau0[a]));
+                rows.push((row, -sign * tau0[a]));
             }
         }
-        let k = nonneg.len();
+        if k == 0 {
+            nonneg = rows;
+        } else {
+            for ((_, b), (_, nb)) in nonneg.iter_mut().zip(rows) {
+                *b = b.min(nb);
+            }
+        }
+    }
+    // A torque row of a joint the squeeze cannot load (no coefficient on Δz_r, no load from
+    // any wrench) says only t ≥ 0.
+    nonneg.retain(|(row, b)| {
+        row[..nz].iter().any(|v| v.abs() > 1e-10) || *b < -1e-10 || row[nz] == 0.0
+    });
+    let k = nonneg.len();
+    if k > 0 {
         conic.push(nonneg, NonnegativeConeT(k));
     }
-    let none = Squeeze::refused;
     let pm = clarabel::algebra::CscMatrix::<f64>::zeros((n, n));
     let a = conic.matrix();
-    let settings = DefaultSettings::<f64> {
-        verbose: false,
-        max_iter: 400,
-        ..Default::default()
-    };
-    let mut solver = DefaultSolver::new(&pm, &objective, &a, &conic.b, &conic.cones, settings)
-        .map_err(|e| GraspError::Solver(format!("the squeeze programme: {e}")))?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            return Ok(none(format!(
+    // Clarabel runs first without iterative refinement of its KKT solves (a third of its time
+    // here); an answer that is not cleanly solved, or that misses a constraint as stated, is
+    // computed again with it.
+    let mut verdict = None;
+    for refine in [false, true] {
+        let settings = DefaultSettings::<f64> {
+            verbose: false,
+            max_iter: 400,
+            iterative_refinement_enable: refine,
+            ..Default::default()
+        };
+        let mut solver = DefaultSolver::new(&pm, &objective, &a, &conic.b, &conic.cones, settings)
+            .map_err(|e| GraspError::Solver(format!("the squeeze programme: {e}")))?;
+        solver.solve();
+        let status = solver.solution.status;
+        let v = &solver.solution.x;
+        let found = match status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                let dz_r = linalg::mul_vec(basis, &v[..nz]);
+                answer(qs, contacts, gap, p, dz_r, bounded.then(|| v[nz])).map_err(|v| {
+                    format!(
+                        "the squeeze programme's answer misses its constraints at {v} (solver accuracy): no verdict for this grasp"
+                    )
+                })
+            }
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Err(format!(
                 "no squeeze the synergies can command keeps every contact force inside its friction cone (μ = {}, margin {}) against all {} wrenches: this grasp cannot hold this object on this hand",
                 p.friction,
                 p.friction_margin,
                 p.wrenches.len()
-            )))
-        }
-        other => {
-            return Ok(none(format!(
+            )),
+            other => Err(format!(
                 "the squeeze programme ended {other:?}: no verdict for this grasp"
-            )))
+            )),
+        };
+        let clean = status == SolverStatus::Solved && found.is_ok();
+        verdict = Some(found);
+        if clean {
+            break;
         }
     }
-    let v = solver.solution.x.clone();
-    let x: Vec<usize> = (0..nz).collect();
-    let sol = |i: usize| v[i];
-    let t = nz;
-    let dz_r: Vec<f64> = x.iter().map(|&i| sol(i)).collect();
+    Ok(match verdict.expect("solved at least once") {
+        Ok(s) => s,
+        Err(reason) => Squeeze::refused(reason),
+    })
+}
+
+/// The squeeze `Δz_r` with its effort ratio `t` (where efforts bound it), its forces and
+/// torques under each wrench, checked against the constraints as stated (the solver's own
+/// accuracy is 1e-8 relative, and "almost solved" answers are less accurate still): `Err`
+/// names the constraint it misses.
+fn answer(
+    qs: &QuasiStatic,
+    contacts: &[Contact],
+    gap: &[f64],
+    p: &SqueezeProblem,
+    dz_r: Vec<f64>,
+    ratio: Option<f64>,
+) -> Result<Squeeze, String> {
+    let jt = qs.j.transpose();
+    let blk = blocks(contacts);
     let dq_r = linalg::mul_vec(qs.s.as_ref(), &dz_r);
-    let ratio = bounded.then(|| sol(t));
     let mut min_margin = f64::INFINITY;
     let mut cases = Vec::with_capacity(p.wrenches.len());
     for w in &p.wrenches {
@@ -452,8 +522,6 @@ fn solve(
             balance_residual: residual,
         });
     }
-    // The solution is checked against the constraints as stated (the solver's own accuracy
-    // is 1e-8 relative, and "almost solved" answers are less accurate still).
     let mut violated = None;
     for c in &cases {
         for f in &c.contacts {
@@ -474,9 +542,7 @@ fn solve(
         }
     }
     if let Some(v) = violated {
-        return Ok(none(format!(
-            "the squeeze programme's answer misses its constraints at {v} (solver accuracy): no verdict for this grasp"
-        )));
+        return Err(v);
     }
     let holds = ratio.is_none_or(|r| r <= 1.0 + 1e-9);
     Ok(Squeeze {

@@ -388,7 +388,7 @@ fn grasp_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error>
     let mut out = Vec::new();
     let opts = synhand_grasp::Options::default();
     out.push(time(
-        "grasp analysis: 5 hard-finger contacts on the paradigmatic hand (G, J, ranks, force closure and L1 epsilon with 8-edge cones by Qhull, the quasi-static maps)",
+        "grasp analysis: 5 hard-finger contacts on the paradigmatic hand (G, J, ranks, force closure and L1 epsilon with 8-edge cones, the quasi-static maps)",
         if quick { 2 } else { 200 },
         || {
             let _ = black_box(synhand_grasp::analyze(black_box(&grasp), &settings, &props, &opts));
@@ -401,11 +401,19 @@ fn grasp_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error>
         torque_scale: synhand_grasp::quality::default_torque_scale(&contacts, &centre),
     };
     out.push(time(
-        "grasp quality alone: force closure and L1 epsilon, 5 contacts x 8 edges (Qhull, 6-D)",
+        "grasp quality alone: force closure and L1 epsilon, 5 contacts x 8 edges (inner polytope, 6-D)",
         if quick { 2 } else { 200 },
         || {
             let w = synhand_grasp::quality::primitive_wrenches(&contacts, &centre, &cones);
             let _ = black_box(synhand_grasp::quality::epsilon_l1(black_box(&w)));
+        },
+    ));
+    out.push(time(
+        "grasp quality: L-inf epsilon, 5 contacts x 8 edges (inner polytope on the Minkowski sum's support function)",
+        if quick { 2 } else { 200 },
+        || {
+            let w = synhand_grasp::quality::primitive_wrenches(&contacts, &centre, &cones);
+            let _ = black_box(synhand_grasp::quality::epsilon_linf(black_box(&w)));
         },
     ));
     let g = synhand_grasp::matrices::grasp_matrix(&contacts, &centre);

@@ -97,7 +97,11 @@ pub struct AnalyzeArgs {
     /// An external wrench on the object, fx,fy,fz,mx,my,mz (N, N·m).
     #[arg(long)]
     pub wrench: Option<String>,
-    /// Also ε of the L∞ grasp wrench space (a Minkowski sum; slower).
+    /// The object instead of the config's: a TOML file with one `[object]` section (shape,
+    /// size and pose in the target's base frame, mass, friction, stiffness), as in a config.
+    #[arg(long)]
+    pub object: Option<PathBuf>,
+    /// Also ε of the L∞ grasp wrench space (every normal force at most 1; about 1 ms more).
     #[arg(long)]
     pub linf: bool,
     /// Draw the hand, the object, the contacts, normals and friction cones to this SVG.
@@ -110,7 +114,10 @@ pub struct AnalyzeArgs {
 /// The analysis `synhand grasp analyze` prints.
 pub fn analysis(a: &AnalyzeArgs) -> Result<(Analysis, String), Error> {
     let reg = crate::registry();
-    let cfg = Config::load(&a.config)?;
+    let mut cfg = Config::load(&a.config)?;
+    if let Some(o) = &a.object {
+        cfg.replace_object(o)?;
+    }
     let mut pipe = Pipeline::from_config(&cfg, &reg)?;
     let target = pipe.target_hand().clone();
     let na = target.n_actuators();

@@ -223,7 +223,7 @@ fn bench_quick_prints_its_figures() {
     let out = ok(&["bench", "--quick", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let figs = v["figures"].as_array().unwrap();
-    assert_eq!(figs.len(), 20);
+    assert_eq!(figs.len(), 21);
     assert!(figs.iter().all(|f| f["median_ns"].as_f64().unwrap() > 0.0));
     assert!(figs
         .iter()
@@ -270,6 +270,48 @@ fn grasp_analyze_reports_quality_and_the_squeeze_verdict_and_draws_it() {
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--grasp NAME"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn grasp_analyze_takes_the_object_from_a_file_and_names_its_bad_field() {
+    let dir = std::env::temp_dir().join(format!("synhand-cli-object-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // The config's can, with no mass: nothing to squeeze against.
+    let light = dir.join("can-no-mass.toml");
+    std::fs::write(
+        &light,
+        "[object]\nshape = \"cylinder\"\nradius = 0.033\nheight = 0.115\nxyz = [0.092, 0.041, 0.369]\nrpy = [-1.5707963267948966, 0.0, 0.0]\n",
+    )
+    .unwrap();
+    let args = |object: &std::path::Path| {
+        vec![
+            "grasp".to_string(),
+            "analyze".into(),
+            "apps/synhand/configs/muscle-shadow-can-0.2kg.toml".into(),
+            "--grasp".into(),
+            "tripod".into(),
+            "--object".into(),
+            object.to_str().unwrap().into(),
+            "--json".into(),
+        ]
+    };
+    let a: Vec<String> = args(&light);
+    let out = ok(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["contacts"].as_array().unwrap().len() >= 2, "{out}");
+    assert!(v["squeeze"].is_null(), "no mass, no squeeze: {out}");
+    // A bad radius is refused, naming the object file, its line and the field.
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[object]\nshape = \"sphere\"\nradius = -0.01\n").unwrap();
+    let a: Vec<String> = args(&bad);
+    let o = synhand(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("object.radius"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

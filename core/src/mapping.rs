@@ -1,7 +1,7 @@
 //! Mapping strategies: motion of the source hand to motion of the target hand.
 
 use crate::error::MappingError;
-use faer::MatRef;
+use faer::{MatMut, MatRef};
 
 /// What a mapping sees of the source hand at one step.
 #[derive(Debug, Clone, Copy)]
@@ -51,4 +51,19 @@ pub trait MappingStrategy: Send {
     /// Tells an incremental strategy what was actually commanded (after clamping), so that it
     /// integrates from the hand's real command rather than from its own unclamped state.
     fn commanded(&mut self, _command: &[f64]) {}
+
+    /// The mapped synergies `S_r = ∂q_r/∂z` (target actuators × synergies) at the current
+    /// state: how the target's posture moves per unit of synergy coordinate through this
+    /// mapping, given the source posture `q_h` and its `S_h = ∂q_h/∂z` (HANDS.DVI §3: the
+    /// robot's synergies are the human's mapped, `q̇_r = S_r ż`). Writes `s_r` and returns
+    /// `true`; `false` (the default) where the mapping cannot say, and then a grasp analysis
+    /// commands the target's joints instead. Not called in a control step (it may allocate).
+    fn target_synergy_matrix(
+        &mut self,
+        _source_posture: &[f64],
+        _s_h: MatRef<'_, f64>,
+        _s_r: MatMut<'_, f64>,
+    ) -> Result<bool, MappingError> {
+        Ok(false)
+    }
 }

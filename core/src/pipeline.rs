@@ -158,6 +158,19 @@ impl Pipeline {
     pub fn mapping(&self) -> &dyn MappingStrategy {
         self.mapping.as_ref()
     }
+    /// The mapped synergies `S_r = ∂q_r/∂z` at the last step's posture and synergy coordinates
+    /// ([`MappingStrategy::target_synergy_matrix`]; target actuators × synergies), or `None`
+    /// where the mapping cannot give them. Allocates: for analyses, not for control steps.
+    pub fn target_synergy_matrix(&mut self) -> Result<Option<Mat<f64>>, StepError> {
+        let nz = self.source.synergy_dim();
+        let mut s_h = Mat::zeros(self.source.posture_dim(), nz);
+        self.source.synergy_matrix(&self.z, s_h.as_mut())?;
+        let mut s_r = Mat::zeros(self.target_hand.n_actuators(), nz);
+        let given = self
+            .mapping
+            .target_synergy_matrix(&self.q_h, s_h.as_ref(), s_r.as_mut())?;
+        Ok(given.then_some(s_r))
+    }
     /// The target actuators (the command's layout).
     pub fn command_layout(&self) -> &[ActuatorInfo] {
         self.target_hand.actuators()

@@ -389,16 +389,24 @@ fn the_hands_dvi_object_motion_experiment_runs_from_shipped_configs() {
         dlr("joint-to-joint"),
         dlr("fingertip"),
     );
-    // The virtual sphere reproduces the cube's rotation far better than both baselines and its
-    // translation direction better than joint to joint and as well as fingertip IK (within 1°),
-    // which tracks the fingertips' positions.
-    assert!(
-        vs.rotation_error < jj.rotation_error && vs.rotation_error < ft.rotation_error,
-        "{} {} {}",
-        vs.rotation_error,
-        jj.rotation_error,
-        ft.rotation_error
-    );
+    // The virtual sphere moves the cube closer to the human hand's motion than both baselines:
+    // its final translation ends nearer the human cube's, and its rotation is far nearer.
+    for (name, base) in [("joint-to-joint", jj), ("fingertip", ft)] {
+        assert!(
+            vs.translation_error < base.translation_error,
+            "translation: virtual sphere {} m off, {name} {} m",
+            vs.translation_error,
+            base.translation_error
+        );
+        assert!(
+            vs.rotation_error < base.rotation_error,
+            "rotation: virtual sphere {}, {name} {}",
+            vs.rotation_error,
+            base.rotation_error
+        );
+    }
+    // Its translation direction is better than joint to joint's and as good as fingertip IK's
+    // (within 1°), which tracks the fingertips' positions.
     assert!(vs.final_angle_deg < jj.final_angle_deg);
     assert!(vs.final_angle_deg < ft.final_angle_deg + 1.0);
 }
@@ -554,4 +562,66 @@ fn a_played_close_until_contact_includes_the_squeeze_where_the_grasp_holds() {
         held > 0,
         "a held-out object's closing holds 0.2 kg with a joint squeeze"
     );
+}
+
+#[test]
+fn the_mapped_synergies_are_the_mappings_derivative() {
+    // S_r from the mapping (what a squeeze on a mapped config is commanded through) against a
+    // finite difference of the pipeline's own commands under a small step of each synergy.
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../apps/synhand/configs/mapping");
+    let reg = synhand::registry();
+    for name in [
+        "dlr-hit2-joint-to-joint",
+        "dlr-hit2-virtual-sphere",
+        "allegro-virtual-sphere",
+    ] {
+        let cfg = synhand_core::Config::load(dir.join(format!("{name}.toml"))).unwrap();
+        let settle = |p: &mut synhand_core::Pipeline, u: &[f64]| -> Vec<f64> {
+            let mut c = vec![0.0; p.target_hand().n_actuators()];
+            p.step(u, &mut c).unwrap();
+            p.step(u, &mut c).unwrap();
+            c
+        };
+        let mut p = synhand_core::Pipeline::from_config(&cfg, &reg).unwrap();
+        let nu = p.source().input_dim();
+        // Away from the mean, where every DLR joint is inside its limits.
+        let u0: Vec<f64> = (0..nu).map(|k| if k < 3 { 0.05 } else { 0.0 }).collect();
+        let c0 = settle(&mut p, &u0);
+        let s_r = p
+            .target_synergy_matrix()
+            .unwrap()
+            .expect("this mapping gives S_r");
+        assert_eq!(s_r.nrows(), c0.len());
+        let limits: Vec<[f64; 2]> = p
+            .target_hand()
+            .actuators()
+            .iter()
+            .map(|a| a.limits)
+            .collect();
+        let free = |a: usize| c0[a] > limits[a][0] + 1e-3 && c0[a] < limits[a][1] - 1e-3;
+        let h = 1e-6;
+        let (mut checked, mut moving) = (0, 0);
+        for k in 0..nu.min(s_r.ncols()).min(4) {
+            let mut q = synhand_core::Pipeline::from_config(&cfg, &reg).unwrap();
+            settle(&mut q, &u0);
+            let mut u = u0.clone();
+            u[k] += h;
+            let mut c = vec![0.0; c0.len()];
+            q.step(&u, &mut c).unwrap();
+            let scale = (0..c0.len()).map(|a| s_r[(a, k)].abs()).fold(0.0, f64::max);
+            moving += (scale > 1e-2) as usize;
+            for a in (0..c0.len()).filter(|a| free(*a)) {
+                let fd = (c[a] - c0[a]) / h;
+                assert!(
+                    (fd - s_r[(a, k)]).abs() <= 1e-4 * scale.max(1e-3),
+                    "{name}: ∂q_r[{a}]/∂z[{k}]: finite difference {fd}, S_r {}",
+                    s_r[(a, k)]
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 10, "{name}: {checked} entries checked");
+        assert!(moving >= 3, "{name}: the synergies move the robot's joints");
+    }
 }

@@ -402,43 +402,40 @@ pub fn analyze(
 
 /// The synergy matrix a squeeze on `pipe`'s target hand is commanded through, with its column
 /// names and what they are (`"synergies"` or `"joints"`), at the pipeline's current synergy
-/// coordinates. Where the target is the source hand (the `identity` mapping), it is the
-/// source's `S_h = ∂q_h/∂z`; otherwise the mapping's `S_r` is not available in closed form and
-/// the squeeze is commanded on the target's joints (`S = I`). Rows of actuators that `moves`
-/// marks false (the fingers out of contact) are zero: a squeeze moves only the fingers that
-/// touch.
+/// coordinates: the mapped synergies `S_r = ∂q_r/∂z` where the mapping gives them
+/// ([`synhand_core::Pipeline::target_synergy_matrix`]: `S_h` itself for `identity`, the
+/// coupled rows of `S_h` for `joint-to-joint`, the sphere map's linearisation for the virtual
+/// sphere), the target's joints (`S = I`) otherwise or when `through` asks for them. Rows of
+/// actuators that `moves` marks false (the fingers out of contact) are zero: a squeeze moves
+/// only the fingers that touch.
 pub fn pipeline_synergies(
-    pipe: &synhand_core::Pipeline,
+    pipe: &mut synhand_core::Pipeline,
     moves: &[bool],
     through: synhand_core::grasp::SqueezeSpace,
 ) -> Result<(Mat<f64>, Vec<String>, &'static str), GraspError> {
-    let target = pipe.target_hand();
-    let na = target.n_actuators();
-    if through == synhand_core::grasp::SqueezeSpace::Synergies
-        && pipe.mapping().method() == "identity"
-        && pipe.source().posture_dim() == na
-    {
-        let src = pipe.source();
-        let nz = src.synergy_dim();
-        let mut s = Mat::zeros(na, nz);
-        src.synergy_matrix(pipe.synergy_coordinates(), s.as_mut())
+    let target = pipe.target_hand().clone();
+    if through == synhand_core::grasp::SqueezeSpace::Synergies {
+        let s_r = pipe
+            .target_synergy_matrix()
             .map_err(|e| GraspError::Solver(format!("the synergy matrix: {e}")))?;
-        let s = masked(s, moves);
-        let names = if src.input_dim() == nz
-            && matches!(
-                src.input_kind(),
-                synhand_core::InputKind::SynergyCoordinates
-                    | synhand_core::InputKind::GraspParameters
-            ) {
-            src.input_names().to_vec()
-        } else {
-            (1..=nz).map(|k| format!("z{k}")).collect()
-        };
-        Ok((s, names, "synergies"))
-    } else {
-        let (s, names) = joint_synergies(target.as_ref(), moves);
-        Ok((s, names, "joints"))
+        if let Some(s) = s_r {
+            let src = pipe.source();
+            let nz = src.synergy_dim();
+            let names = if src.input_dim() == nz
+                && matches!(
+                    src.input_kind(),
+                    synhand_core::InputKind::SynergyCoordinates
+                        | synhand_core::InputKind::GraspParameters
+                ) {
+                src.input_names().to_vec()
+            } else {
+                (1..=nz).map(|k| format!("z{k}")).collect()
+            };
+            return Ok((masked(s, moves), names, "synergies"));
+        }
     }
+    let (s, names) = joint_synergies(target.as_ref(), moves);
+    Ok((s, names, "joints"))
 }
 
 /// `S` for a joint-space squeeze: one column per actuator that `moves` marks.
@@ -538,7 +535,7 @@ impl Summary {
 /// Analyses the grasp `pipe`'s target hand makes on `object` at posture `q`, where `pieces`
 /// touched (per finger), with the squeeze commanded through [`pipeline_synergies`].
 pub fn analyze_on_pipeline(
-    pipe: &synhand_core::Pipeline,
+    pipe: &mut synhand_core::Pipeline,
     q: &[f64],
     object: &synhand_core::contact::Object,
     pieces: &[Vec<usize>],
@@ -546,11 +543,19 @@ pub fn analyze_on_pipeline(
     properties: &ObjectProperties,
     options: &Options,
 ) -> Result<(Analysis, &'static str), GraspError> {
-    let hand = pipe.target_hand().as_ref();
-    let moves = contact_actuators(hand, q, pieces)?;
+    let hand = pipe.target_hand().clone();
+    let moves = contact_actuators(hand.as_ref(), q, pieces)?;
     let (s, names, space) = pipeline_synergies(pipe, &moves, settings.squeeze_through)?;
     let a = analyze_closing(
-        hand, q, object, pieces, s, names, settings, properties, options,
+        hand.as_ref(),
+        q,
+        object,
+        pieces,
+        s,
+        names,
+        settings,
+        properties,
+        options,
     )?;
     Ok((a, space))
 }

@@ -876,7 +876,7 @@ pub fn play_with_grasp(
 /// Analyses the grasp a hold ends with and, where it squeezes and the grasp can hold, commands
 /// the squeeze (see [`play_with_grasp`]).
 fn squeeze_step(
-    pipe: &Pipeline,
+    pipe: &mut Pipeline,
     pb: &mut Playback,
     hold: &mut ContactHold<'_>,
     object: &Object,

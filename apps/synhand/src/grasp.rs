@@ -154,7 +154,7 @@ pub fn analysis(a: &AnalyzeArgs) -> Result<(Analysis, String), Error> {
         let moves: Vec<bool> = (0..na)
             .map(|c| (0..j.nrows()).any(|r| j[(r, c)] != 0.0))
             .collect();
-        let (s, names, space) = squeeze_synergies(&pipe, &moves, &cfg, a, &mut options)?;
+        let (s, names, space) = squeeze_synergies(&mut pipe, &moves, &cfg, a, &mut options)?;
         let g = Grasp {
             hand: target.as_ref(),
             q,
@@ -208,7 +208,7 @@ pub fn analysis(a: &AnalyzeArgs) -> Result<(Analysis, String), Error> {
         let hand = target.as_ref();
         let moves = synhand_grasp::contact_actuators(hand, &c.contact_posture, &c.contact_pieces)
             .map_err(|e| err("grasp", e))?;
-        let (s, names, space) = squeeze_synergies(&pipe, &moves, &cfg, a, &mut options)?;
+        let (s, names, space) = squeeze_synergies(&mut pipe, &moves, &cfg, a, &mut options)?;
         let an = synhand_grasp::analyze_closing(
             hand,
             &c.contact_posture,
@@ -238,7 +238,7 @@ pub fn analysis(a: &AnalyzeArgs) -> Result<(Analysis, String), Error> {
 /// The synergy matrix the squeeze goes through ([`synhand_grasp::pipeline_synergies`]), and
 /// `--dz` read against its columns.
 fn squeeze_synergies(
-    pipe: &Pipeline,
+    pipe: &mut Pipeline,
     moves: &[bool],
     cfg: &Config,
     a: &AnalyzeArgs,
@@ -585,6 +585,9 @@ pub struct CubeMotion {
     pub final_angle_deg: f64,
     /// `‖Δp_robot‖ / ‖Δp_human‖`.
     pub length_ratio: f64,
+    /// `‖Δp_robot − Δp_human‖` of the final translations, metres: how far this cube ends from
+    /// where the human hand's went (both in their hands' base frames, unscaled).
+    pub translation_error: f64,
     /// `‖θ_robot − θ_human‖ / ‖θ_human‖` of the final rotation vectors (rotations are not
     /// scaled by the mapping, so they compare directly).
     pub rotation_error: f64,
@@ -758,6 +761,7 @@ pub fn experiment(dir: &Path) -> Result<Experiment, Error> {
                 mean_angle_deg: if n > 0 { angles / n as f64 } else { 0.0 },
                 final_angle_deg: angle_deg(&t, &th),
                 length_ratio: t.norm() / th.norm(),
+                translation_error: (t - th).norm(),
                 rotation_error: (Vector3::new(end[3], end[4], end[5]) - rot_h).norm()
                     / rot_h.norm(),
             }
@@ -826,7 +830,7 @@ fn print_experiment(e: &Experiment, json_out: bool) {
             _ => format!(" (paper, DLR/HIT II: {} mm)", e.paper_mm[2]),
         };
         println!(
-            "  {:<9} {:<15} cube moves {:6.2} mm{paper}, turns {:5.2} deg; direction off the human's by {:5.1} deg at the end, {:5.1} deg per step on average; length ratio {:.2}; rotation error {:.0}%",
+            "  {:<9} {:<15} cube moves {:6.2} mm{paper}, turns {:5.2} deg; direction off the human's by {:5.1} deg at the end, {:5.1} deg per step on average; length ratio {:.2}; ends {:.2} mm from the human's cube; rotation error {:.0}%",
             r.hand,
             r.mapping,
             mm(&r.translation),
@@ -834,6 +838,7 @@ fn print_experiment(e: &Experiment, json_out: bool) {
             r.final_angle_deg,
             r.mean_angle_deg,
             r.length_ratio,
+            1e3 * r.translation_error,
             100.0 * r.rotation_error
         );
     }

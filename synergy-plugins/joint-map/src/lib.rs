@@ -20,6 +20,7 @@
 
 use serde::{Deserialize, Serialize};
 use synhand_core::error::MappingError;
+use synhand_core::faer::{MatMut, MatRef};
 use synhand_core::registry::{nearest, MappingContext, Plugin, Registry};
 use synhand_core::{Coupling, MappingStrategy, SourceMotion};
 
@@ -41,6 +42,24 @@ impl MappingStrategy for Identity {
         }
         target.copy_from_slice(motion.posture);
         Ok(())
+    }
+    /// `S_r = S_h`.
+    fn target_synergy_matrix(
+        &mut self,
+        _source_posture: &[f64],
+        s_h: MatRef<'_, f64>,
+        mut s_r: MatMut<'_, f64>,
+    ) -> Result<bool, MappingError> {
+        if s_r.nrows() != s_h.nrows() || s_r.ncols() != s_h.ncols() {
+            return Err(MappingError::Dimension {
+                mapping: "identity".into(),
+                what: "target synergy matrix rows",
+                got: s_r.nrows(),
+                expected: s_h.nrows(),
+            });
+        }
+        s_r.copy_from(s_h);
+        Ok(true)
     }
 }
 
@@ -107,6 +126,31 @@ impl MappingStrategy for JointToJoint {
                 r.scale * r.source.apply(motion.posture[r.source.actuator]) + r.offset;
         }
         Ok(())
+    }
+    /// Row `t` of `S_r` is `scale · multiplier` times the row of `S_h` of the source actuator
+    /// that drives `t`'s source joint; targets without a row do not move.
+    fn target_synergy_matrix(
+        &mut self,
+        _source_posture: &[f64],
+        s_h: MatRef<'_, f64>,
+        mut s_r: MatMut<'_, f64>,
+    ) -> Result<bool, MappingError> {
+        if s_r.nrows() != self.rest.len() || s_r.ncols() != s_h.ncols() {
+            return Err(MappingError::Dimension {
+                mapping: "joint-to-joint".into(),
+                what: "target synergy matrix rows",
+                got: s_r.nrows(),
+                expected: self.rest.len(),
+            });
+        }
+        s_r.fill(0.0);
+        for r in &self.rows {
+            let k = r.scale * r.source.multiplier;
+            for c in 0..s_h.ncols() {
+                s_r[(r.target, c)] = k * s_h[(r.source.actuator, c)];
+            }
+        }
+        Ok(true)
     }
 }
 

@@ -30,7 +30,7 @@
 //! its hand section.
 
 use crate::sphere::{min_enclosing_sphere_ordered, Sphere};
-use faer::{Mat, MatRef};
+use faer::{Mat, MatMut, MatRef};
 use nalgebra::Point3;
 use std::sync::Arc;
 use synhand_core::error::MappingError;
@@ -442,6 +442,37 @@ impl MappingStrategy for VirtualSphereMapping {
     }
     fn commanded(&mut self, command: &[f64]) {
         self.q_r.copy_from_slice(command);
+    }
+    /// Column `c` of `S_r` is the robot's joint velocity for `q̇_h = S_h e_c` at the current
+    /// postures: the sphere map is linear in `q̇_h` (Eq. 1–10) when no joint limit saturates it.
+    fn target_synergy_matrix(
+        &mut self,
+        source_posture: &[f64],
+        s_h: MatRef<'_, f64>,
+        mut s_r: MatMut<'_, f64>,
+    ) -> Result<bool, MappingError> {
+        if s_r.nrows() != self.q_r.len() || s_h.nrows() != self.qdot_h.len() {
+            return Err(MappingError::Dimension {
+                mapping: "virtual-sphere".into(),
+                what: "synergy matrix rows (target, source)",
+                got: s_r.nrows(),
+                expected: self.q_r.len(),
+            });
+        }
+        let q_r = self.q_r.clone();
+        let mut column = vec![0.0; q_r.len()];
+        for c in 0..s_h.ncols() {
+            for (r, q) in self.qdot_h.iter_mut().enumerate() {
+                *q = s_h[(r, c)];
+            }
+            let qdot_h = self.qdot_h.clone();
+            self.map
+                .velocity(source_posture, &qdot_h, &q_r, None, &mut column)?;
+            for (r, v) in column.iter().enumerate() {
+                s_r[(r, c)] = *v;
+            }
+        }
+        Ok(true)
     }
 }
 

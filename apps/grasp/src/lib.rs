@@ -254,16 +254,13 @@ pub fn analyze(
     } else {
         linalg::rank(j.as_ref())
     };
-    // Rigid-body motions: object twists u with Gᵀ u in the range of J S, i.e. in the null
-    // space of U⊥ᵀ Gᵀ (U⊥: the left singular vectors of J S beyond its rank).
+    // Rigid-body motions: object twists u with Gᵀ u in the range of J S, i.e. the null space of
+    // (I − U_r U_rᵀ) Gᵀ (U_r: the left singular vectors of J S within its rank).
     let rigid_body_motions: Vec<[f64; 6]> = {
-        let free = nl - rank_js;
-        let ugt = Mat::from_fn(free, 6, |r, c| {
-            (0..nl)
-                .map(|k| u_js[(k, rank_js + r)] * g[(c, k)])
-                .sum::<f64>()
-        });
-        let basis = linalg::null_space(ugt.as_ref());
+        let ur = u_js.subcols(0, rank_js);
+        let gt = g.transpose();
+        let off_range = gt - ur * (ur.transpose() * gt);
+        let basis = linalg::null_space(off_range.as_ref());
         (0..basis.ncols())
             .map(|k| std::array::from_fn(|i| basis[(i, k)]))
             .collect()

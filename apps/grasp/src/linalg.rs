@@ -18,28 +18,38 @@ pub fn svd(a: MatRef<'_, f64>) -> (Vec<f64>, Mat<f64>) {
     }
 }
 
-/// The singular values of `a`, largest first (no singular vectors: cheaper than [`svd`]).
+/// The singular values of `a`, largest first (no singular vectors; nalgebra's SVD, which for
+/// the grasp's small matrices is cheaper than faer's).
 pub fn singular_values(a: MatRef<'_, f64>) -> Vec<f64> {
     if a.nrows() == 0 || a.ncols() == 0 {
         return vec![];
     }
-    a.singular_values()
-        .unwrap_or_else(|_| vec![0.0; a.nrows().min(a.ncols())])
+    let m = nalgebra::DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)]);
+    let mut sv: Vec<f64> = m.singular_values().iter().copied().collect();
+    sv.sort_by(|x, y| y.total_cmp(x));
+    sv
 }
 
-/// The singular values (largest first) and the full left singular vectors of `a` (`m × m`).
+/// The singular values (largest first) and the thin left singular vectors of `a`
+/// (`m × min(m, n)`), by nalgebra's SVD without right vectors: for the grasp's small matrices
+/// (15 × 20) about half of faer's time, which also forms `V`.
 pub fn svd_left(a: MatRef<'_, f64>) -> (Vec<f64>, Mat<f64>) {
     let (m, n) = (a.nrows(), a.ncols());
-    if m == 0 || n == 0 {
-        return (vec![], Mat::identity(m, m));
+    let k = m.min(n);
+    if k == 0 {
+        return (vec![], Mat::zeros(m, 0));
     }
-    match a.svd() {
-        Ok(s) => {
-            let d = s.S().column_vector();
-            ((0..m.min(n)).map(|i| d[i]).collect(), s.U().to_owned())
-        }
-        Err(_) => (vec![0.0; m.min(n)], Mat::identity(m, m)),
-    }
+    let svd = nalgebra::DMatrix::from_fn(m, n, |i, j| a[(i, j)]).svd(true, false);
+    let Some(u) = svd.u.as_ref() else {
+        return (vec![0.0; k], Mat::identity(m, k));
+    };
+    // nalgebra does not sort the singular values.
+    let mut order: Vec<usize> = (0..k).collect();
+    order.sort_by(|&x, &y| svd.singular_values[y].total_cmp(&svd.singular_values[x]));
+    (
+        order.iter().map(|&i| svd.singular_values[i]).collect(),
+        Mat::from_fn(m, k, |i, j| u[(i, order[j])]),
+    )
 }
 
 /// The numerical rank of a matrix of `rows × cols` with singular values `sigma`.
@@ -59,17 +69,25 @@ pub fn rank(a: MatRef<'_, f64>) -> usize {
     rank_of(a.nrows(), a.ncols(), &singular_values(a))
 }
 
-/// An orthonormal basis of the null space of `a` (`n × k`).
+/// An orthonormal basis of the null space of `a` (`n × k`): the right singular vectors beyond
+/// the numerical rank (nalgebra's SVD; `a` padded with zero rows to at least `n` rows, which
+/// keeps its null space, so that all `n` right vectors are formed).
 pub fn null_space(a: MatRef<'_, f64>) -> Mat<f64> {
-    let n = a.ncols();
-    if a.nrows() == 0 {
+    let (m, n) = (a.nrows(), a.ncols());
+    if m == 0 || n == 0 {
         return Mat::identity(n, n);
     }
-    let (s, v) = svd(a);
-    let tol = tolerance(a.nrows(), n, &s);
-    let r = s.iter().filter(|x| **x > tol).count();
-    let k = n - r;
-    Mat::from_fn(n, k, |i, j| v[(i, r + j)])
+    let padded =
+        nalgebra::DMatrix::from_fn(m.max(n), n, |i, j| if i < m { a[(i, j)] } else { 0.0 });
+    let svd = padded.svd(false, true);
+    let Some(v_t) = svd.v_t.as_ref() else {
+        return Mat::zeros(n, 0);
+    };
+    let sv: Vec<f64> = svd.singular_values.iter().copied().collect();
+    let smax = sv.iter().copied().fold(0.0, f64::max);
+    let tol = tolerance(m, n, &[smax]);
+    let null: Vec<usize> = (0..n).filter(|&i| sv[i] <= tol).collect();
+    Mat::from_fn(n, null.len(), |i, j| v_t[(null[j], i)])
 }
 
 /// An orthonormal basis of the range of `a` (`m × r`).
@@ -145,8 +163,14 @@ pub fn pivoted_range(a: MatRef<'_, f64>) -> Mat<f64> {
     Mat::from_fn(m, q.len(), |i, j| q[j][i])
 }
 
-/// The inverse of a symmetric positive definite matrix, or `None` when it is not.
+/// The inverse of a symmetric positive definite matrix, or `None` when it is not (a diagonal
+/// one, such as the contact stiffness, inverted entry by entry).
 pub fn spd_inverse(a: MatRef<'_, f64>) -> Option<Mat<f64>> {
+    let n = a.nrows();
+    if a.ncols() == n && (0..n).all(|i| (0..n).all(|j| i == j || a[(i, j)] == 0.0)) {
+        let ok = (0..n).all(|i| a[(i, i)] > 0.0 && a[(i, i)].is_finite());
+        return ok.then(|| Mat::from_fn(n, n, |i, j| if i == j { 1.0 / a[(i, i)] } else { 0.0 }));
+    }
     let llt = a.llt(faer::Side::Lower).ok()?;
     let inv = llt.inverse();
     let finite = inv.col_iter().all(|c| c.iter().all(|v| v.is_finite()));

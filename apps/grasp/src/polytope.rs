@@ -75,24 +75,13 @@ pub fn epsilon(
         return Ok(None);
     };
     let mut points: Vec<V6> = simplex.to_vec();
+    let mut facets = simplex_facets(&simplex, tol)?;
     let interior = points.iter().sum::<V6>() / 7.0;
-    let mut facets: Vec<Facet> = Vec::with_capacity(64);
-    for omit in 0..7u32 {
-        let mut v = [0u32; 6];
-        let mut k = 0;
-        for i in 0..7u32 {
-            if i != omit {
-                v[k] = i;
-                k += 1;
-            }
-        }
-        facets.push(facet(v, &points, &interior, tol)?);
-    }
     // Scratch buffers, reused across steps.
     let mut visible: Vec<usize> = Vec::new();
-    let mut ridges: Vec<u64> = Vec::new();
+    let mut ridges = Counts::default();
     let mut horizon: Vec<u64> = Vec::new();
-    let mut faces: Vec<u64> = Vec::new();
+    let mut faces = Counts::default();
     loop {
         let (nearest, f) = facets
             .iter()
@@ -119,41 +108,32 @@ pub fn epsilon(
                 .map(|(i, _)| i),
         );
         debug_assert!(visible.contains(&nearest));
-        ridges.clear();
+        ridges.reset(visible.len() * 6);
         for &i in &visible {
             let v = facets[i].v;
             for omit in 0..6 {
-                ridges.push(pack(without::<6, 5>(&v, omit)));
+                ridges.add(pack(without::<6, 5>(&v, omit)));
             }
         }
-        ridges.sort_unstable();
+        // A ridge of one visible facet is on the horizon; of two, inside the visible region;
+        // of more, the complex is broken.
         horizon.clear();
-        let mut i = 0;
-        while i < ridges.len() {
-            let mut j = i + 1;
-            while j < ridges.len() && ridges[j] == ridges[i] {
-                j += 1;
-            }
-            match j - i {
-                1 => horizon.push(ridges[i]),
+        for (key, count) in ridges.entries() {
+            match count {
+                1 => horizon.push(key),
                 2 => {}
                 _ => return Err(Degenerate),
             }
-            i = j;
         }
         // The horizon must be a closed 4-manifold: each of its 3-faces in exactly two ridges.
-        faces.clear();
+        faces.reset(horizon.len() * 5);
         for r in &horizon {
             let r: [u32; 5] = unpack(*r);
             for omit in 0..5 {
-                faces.push(pack(without::<5, 4>(&r, omit)));
+                faces.add(pack(without::<5, 4>(&r, omit)));
             }
         }
-        faces.sort_unstable();
-        if faces.is_empty() || faces.chunks(2).any(|c| c.len() != 2 || c[0] != c[1]) {
-            return Err(Degenerate);
-        }
-        if faces.windows(3).any(|w| w[0] == w[2]) {
+        if horizon.is_empty() || faces.entries().any(|(_, count)| count != 2) {
             return Err(Degenerate);
         }
         if points.len() >= MAX_POINTS {
@@ -166,14 +146,75 @@ pub fn epsilon(
         for &i in visible.iter().rev() {
             facets.swap_remove(i);
         }
-        for r in &horizon {
-            let r: [u32; 5] = unpack(*r);
-            let v = [r[0], r[1], r[2], r[3], r[4], si];
-            facets.push(facet(v, &points, &interior, tol)?);
+        for chunk in horizon.chunks(LANES) {
+            let mut v = [[0u32; 6]; LANES];
+            for (vk, r) in v.iter_mut().zip(chunk) {
+                let r: [u32; 5] = unpack(*r);
+                *vk = [r[0], r[1], r[2], r[3], r[4], si];
+            }
+            let normals = cofactor_normals(&v, &points);
+            for (vk, n) in v.iter().zip(normals).take(chunk.len()) {
+                facets.push(facet(*vk, n, &points, &interior, tol)?);
+            }
         }
         if facets.len() > MAX_FACETS {
             return Err(Degenerate);
         }
+    }
+}
+
+/// How often each key (a packed ridge or face) occurs in one step: an open-addressing table
+/// reused across steps (only the slots used are cleared), linear in the keys where sorting them
+/// was a fifth of the time.
+#[derive(Default)]
+struct Counts {
+    keys: Vec<u64>,
+    counts: Vec<u32>,
+    used: Vec<usize>,
+    shift: u32,
+}
+
+impl Counts {
+    const EMPTY: u64 = u64::MAX;
+
+    /// Empties the table, sized for `n` keys.
+    fn reset(&mut self, n: usize) {
+        let cap = (2 * n).next_power_of_two().max(16);
+        if self.keys.len() < cap {
+            self.keys = vec![Self::EMPTY; cap];
+            self.counts = vec![0; cap];
+            self.shift = 64 - cap.trailing_zeros();
+        } else {
+            for &i in &self.used {
+                self.keys[i] = Self::EMPTY;
+                self.counts[i] = 0;
+            }
+        }
+        self.used.clear();
+    }
+
+    fn add(&mut self, key: u64) {
+        let mask = self.keys.len() - 1;
+        // Fibonacci hashing: the top bits of key × 2⁶⁴/φ.
+        let mut i = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> self.shift) as usize & mask;
+        loop {
+            if self.keys[i] == key {
+                self.counts[i] += 1;
+                return;
+            }
+            if self.keys[i] == Self::EMPTY {
+                self.keys[i] = key;
+                self.counts[i] = 1;
+                self.used.push(i);
+                return;
+            }
+            i = (i + 1) & mask;
+        }
+    }
+
+    /// The keys with their counts, in the order they were first added.
+    fn entries(&self) -> impl Iterator<Item = (u64, u32)> + '_ {
+        self.used.iter().map(|&i| (self.keys[i], self.counts[i]))
     }
 }
 
@@ -207,27 +248,27 @@ fn unpack<const M: usize>(mut k: u64) -> [u32; M] {
 
 /// The facet through the points `v`, its normal pointing away from `interior`.
 ///
-/// The normal is the generalised cross product of the five edges `e_k = v_k − v₀`
-/// (`n_j = (−1)^j det E₋ⱼ`, the cofactors of the 5 × 6 edge matrix, computed by expanding the
-/// minors of the lower rows once for every column set: 180 multiply–adds, no division). It is
-/// accepted when it is orthogonal to every edge to 1e-12 of their lengths; otherwise (nearly
-/// dependent edges) it is computed again by Gram–Schmidt, and an edge whose residual is below
-/// `tol` means the six points are not affinely independent.
-fn facet(v: [u32; 6], points: &[V6], interior: &V6, tol: f64) -> Result<Facet, Degenerate> {
+/// `normal` is [`cofactor_normals`]' answer: the generalised cross product of the five edges
+/// `e_k = v_k − v₀` (`n_j = (−1)^j det E₋ⱼ`, the cofactors of the 5 × 6 edge matrix, computed by
+/// expanding the minors of the lower rows once for every column set: 180 multiply–adds, no
+/// division), unit, and whether it is orthogonal to every edge to 1e-12 of their lengths. Where
+/// it is not (nearly dependent edges) it is computed again by Gram–Schmidt, and an edge whose
+/// residual is below `tol` means the six points are not affinely independent.
+fn facet(
+    v: [u32; 6],
+    normal: (V6, bool),
+    points: &[V6],
+    interior: &V6,
+    tol: f64,
+) -> Result<Facet, Degenerate> {
     let p0 = points[v[0] as usize];
-    let e: [V6; 5] = std::array::from_fn(|k| points[v[k + 1] as usize] - p0);
-    let mut n = cofactor_normal(&e);
-    let norm2 = n.norm_squared();
-    let orthogonal = norm2 > 0.0
-        && e.iter().all(|ek| {
-            let d = n.dot(ek);
-            d * d <= 1e-24 * norm2 * ek.norm_squared()
-        });
-    if orthogonal {
-        n /= norm2.sqrt();
+    let (n, orthogonal) = normal;
+    let mut n = if orthogonal {
+        n
     } else {
-        n = gram_schmidt_normal(&e, tol)?;
-    }
+        let e: [V6; 5] = std::array::from_fn(|k| points[v[k + 1] as usize] - p0);
+        gram_schmidt_normal(&e, tol)?
+    };
     let mut b = n.dot(&p0);
     if n.dot(interior) > b {
         n = -n;
@@ -276,36 +317,104 @@ const TRIPLES: Expansion<3, 20> = expansion();
 const QUADS: Expansion<4, 15> = expansion();
 const QUINTS: Expansion<5, 6> = expansion();
 
-fn expand<const K: usize, const N: usize>(x: &Expansion<K, N>, row: &V6, minor: &mut [f64; 64]) {
+/// Facets whose normals are computed together, one per SIMD lane.
+const LANES: usize = 4;
+
+/// `minor[mask][l]` for every set `mask` of `K` columns: the expansion along `row` of each
+/// lane's smaller minors.
+#[inline(always)]
+fn expand<const K: usize, const N: usize>(
+    x: &Expansion<K, N>,
+    row: &[[f64; LANES]; 6],
+    minor: &mut [[f64; LANES]; 64],
+) {
     for (mask, terms) in x.mask.iter().zip(&x.terms) {
-        let mut sum = 0.0;
+        let mut sum = [0.0; LANES];
         for (t, (c, sub)) in terms.iter().enumerate() {
-            let term = row[*c as usize] * minor[*sub as usize];
-            sum += if t % 2 == 0 { term } else { -term };
+            let (r, m) = (&row[*c as usize], minor[*sub as usize]);
+            for l in 0..LANES {
+                let term = r[l] * m[l];
+                sum[l] += if t % 2 == 0 { term } else { -term };
+            }
         }
         minor[*mask as usize] = sum;
     }
 }
 
-/// `n_j = (−1)^j` times the minor of the edges without column `j` (see [`facet`]).
-fn cofactor_normal(e: &[V6; 5]) -> V6 {
-    // minor[mask]: the determinant of rows 5 − |mask| … 4 on the columns in mask.
-    let mut minor = [0.0f64; 64];
-    for c in 0..6 {
-        minor[1 << c] = e[4][c];
-    }
-    expand(&PAIRS, &e[3], &mut minor);
-    expand(&TRIPLES, &e[2], &mut minor);
-    expand(&QUADS, &e[1], &mut minor);
-    expand(&QUINTS, &e[0], &mut minor);
-    V6::from_fn(|j, _| {
-        let m = minor[(63 & !(1u8 << j)) as usize];
-        if j % 2 == 0 {
-            m
-        } else {
-            -m
+/// The cofactor normals (see [`facet`]) of up to [`LANES`] facets at once, lane by lane.
+#[inline(always)]
+fn cofactors(v: &[[u32; 6]; LANES], points: &[V6]) -> [(V6, bool); LANES] {
+    // rows[k][c][l]: edge k, coordinate c, facet l.
+    let mut rows = [[[0.0; LANES]; 6]; 5];
+    for (l, vl) in v.iter().enumerate() {
+        let p0 = points[vl[0] as usize];
+        for k in 0..5 {
+            let e = points[vl[k + 1] as usize] - p0;
+            for c in 0..6 {
+                rows[k][c][l] = e[c];
+            }
         }
+    }
+    let mut minor = [[0.0; LANES]; 64];
+    for c in 0..6 {
+        minor[1 << c] = rows[4][c];
+    }
+    expand(&PAIRS, &rows[3], &mut minor);
+    expand(&TRIPLES, &rows[2], &mut minor);
+    expand(&QUADS, &rows[1], &mut minor);
+    expand(&QUINTS, &rows[0], &mut minor);
+    // n[j][l], then per lane whether n is orthogonal to every edge to 1e-12 of their lengths
+    // ((n·e_k)² ≤ 1e-24 |n|² |e_k|²).
+    let mut n = [[0.0; LANES]; 6];
+    for (j, nj) in n.iter_mut().enumerate() {
+        *nj = minor[(63 & !(1u8 << j)) as usize];
+        if j % 2 == 1 {
+            for x in nj.iter_mut() {
+                *x = -*x;
+            }
+        }
+    }
+    let mut norm2 = [0.0; LANES];
+    for nj in &n {
+        for l in 0..LANES {
+            norm2[l] += nj[l] * nj[l];
+        }
+    }
+    let mut orthogonal = [true; LANES];
+    for row in &rows {
+        let (mut d, mut e2) = ([0.0; LANES], [0.0; LANES]);
+        for (rc, nc) in row.iter().zip(&n) {
+            for l in 0..LANES {
+                d[l] += rc[l] * nc[l];
+                e2[l] += rc[l] * rc[l];
+            }
+        }
+        for l in 0..LANES {
+            orthogonal[l] &= d[l] * d[l] <= 1e-24 * norm2[l] * e2[l];
+        }
+    }
+    std::array::from_fn(|l| {
+        let ok = orthogonal[l] && norm2[l] > 0.0;
+        let inv = if ok { 1.0 / norm2[l].sqrt() } else { 0.0 };
+        (V6::from_fn(|j, _| n[j][l] * inv), ok)
     })
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn cofactors_avx2(v: &[[u32; 6]; LANES], points: &[V6]) -> [(V6, bool); LANES] {
+    cofactors(v, points)
+}
+
+/// [`cofactors`], with the lanes in one AVX2 register where the CPU has it (the workspace
+/// builds for baseline x86-64).
+fn cofactor_normals(v: &[[u32; 6]; LANES], points: &[V6]) -> [(V6, bool); LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { cofactors_avx2(v, points) };
+    }
+    cofactors(v, points)
 }
 
 /// The unit normal of the edges by modified Gram–Schmidt (reorthogonalised where it cancels):
@@ -349,6 +458,25 @@ fn orthogonalise(e: &mut V6, q: &[V6]) {
     for qj in q {
         *e -= qj * qj.dot(e);
     }
+}
+
+/// The seven facets of a simplex (each omits one vertex), oriented away from its centroid.
+fn simplex_facets(p: &[V6; 7], tol: f64) -> Result<Vec<Facet>, Degenerate> {
+    let interior = p.iter().sum::<V6>() / 7.0;
+    let mut facets = Vec::with_capacity(64);
+    for omit in 0..7u32 {
+        let mut v = [0u32; 6];
+        let mut k = 0;
+        for i in 0..7u32 {
+            if i != omit {
+                v[k] = i;
+                k += 1;
+            }
+        }
+        let n = cofactor_normals(&[v; LANES], p)[0];
+        facets.push(facet(v, n, p, &interior, tol)?);
+    }
+    Ok(facets)
 }
 
 /// Seven affinely independent points of the set, each the support point in a direction
@@ -468,6 +596,31 @@ mod tests {
         }
         let e = epsilon(support_of_points(&pts), 3.0).unwrap().unwrap();
         assert_eq!(e.value, 0.0);
+    }
+
+    #[test]
+    fn cofactor_normals_agree_with_gram_schmidt_on_either_code_path() {
+        let mut rng = synhand_core::rng::Rng::new(5);
+        let points: Vec<V6> = (0..24).map(|_| V6::from_fn(|_, _| rng.normal())).collect();
+        let v: [[u32; 6]; LANES] =
+            std::array::from_fn(|l| std::array::from_fn(|k| (l * 6 + k) as u32));
+        let dispatched = cofactor_normals(&v, &points);
+        let baseline = cofactors(&v, &points);
+        for l in 0..LANES {
+            let (n, ok) = dispatched[l];
+            assert!(ok, "lane {l}");
+            assert!(
+                (n - baseline[l].0).norm() < 1e-14,
+                "lane {l}: AVX2 and baseline differ"
+            );
+            let p0 = points[v[l][0] as usize];
+            let e: [V6; 5] = std::array::from_fn(|k| points[v[l][k + 1] as usize] - p0);
+            let gs = gram_schmidt_normal(&e, 1e-12).unwrap();
+            assert!(
+                (n - gs).norm() < 1e-12 || (n + gs).norm() < 1e-12,
+                "lane {l}: {n:?} vs {gs:?}"
+            );
+        }
     }
 
     #[test]

@@ -154,7 +154,7 @@ fn with_hull<T>(points: &[Wrench], read: impl Fn(&qhull::Qh) -> T) -> Result<T, 
     }
     let joggled = qhull::Qh::builder()
         .compute(true)
-        .qhull_args(&["QJ"])
+        .qhull_args(["QJ"])
         .map_err(|e| GraspError::Solver(format!("Qhull options: {e:?}")))?
         .build_from_iter(points.iter().copied());
     match joggled {
@@ -194,7 +194,7 @@ pub fn affine_dimension(points: &[Wrench]) -> usize {
 }
 
 /// ε for the L1 grasp wrench space: the hull of every contact's primitive wrenches, by the inner
-/// polytope ([`crate::polytope`]; about 0.15 ms for 5 hard contacts with 8-edge cones), or by
+/// polytope ([`crate::polytope`]; about 0.11 ms for 5 hard contacts with 8-edge cones), or by
 /// Qhull's whole hull ([`epsilon_l1_qhull`]) where the set is flat or the inner polytope meets
 /// a degenerate configuration.
 pub fn epsilon_l1(wrenches: &[Vec<Wrench>]) -> Result<Epsilon, GraspError> {

@@ -130,6 +130,10 @@ pub struct Options {
     pub squeeze: bool,
     /// Compute ε for the L∞ grasp wrench space too (about 1 ms for 5 contacts).
     pub linf: bool,
+    /// ε from Qhull's whole hull instead of the inner polytope: the same value (to 1e-9, as the
+    /// tests check), 30–50× slower for L1, and for L∞ a Minkowski sum that takes seconds to
+    /// minutes beyond 3 contacts.
+    pub qhull: bool,
 }
 
 /// Ranks and subspaces.
@@ -275,7 +279,11 @@ pub fn analyze(
             .unwrap_or_else(|| quality::default_torque_scale(&grasp.contacts, &grasp.centre)),
     };
     let wrenches = quality::primitive_wrenches(&grasp.contacts, &grasp.centre, &cones);
-    let epsilon_l1 = quality::epsilon_l1(&wrenches)?;
+    let epsilon_l1 = if options.qhull {
+        quality::epsilon_l1_qhull(&wrenches)?
+    } else {
+        quality::epsilon_l1(&wrenches)?
+    };
     // The origin lies strictly inside the L∞ space exactly when it does inside the L1 space
     // (both are force closure: the primitive wrenches positively span ℝ⁶), so without force
     // closure ε_L∞ is 0 too and is not computed.
@@ -286,12 +294,12 @@ pub fn analyze(
             value: 0.0,
             ..epsilon_l1.clone()
         })
+    } else if options.qhull {
+        quality::epsilon_linf_qhull(&wrenches)?
     } else {
         quality::epsilon_linf(&wrenches)?
     };
-    let smax = sigma_g.first().copied().unwrap_or(0.0);
-    // G is 6 × n_l: σ_min is the sixth singular value (0 when n_l < 6).
-    let smin = sigma_g.get(5).copied().unwrap_or(0.0);
+    let (smin, smax) = quality::grasp_matrix_extremes(&sigma_g);
     let quality = Quality {
         force_closure: epsilon_l1.value > 1e-9,
         epsilon_l1,
@@ -355,7 +363,7 @@ pub fn analyze(
         }
         Err(e) => return Err(e),
     };
-    out.ranks.controllable_internal_forces = Some(qs.controllable_internal_forces().ncols());
+    out.ranks.controllable_internal_forces = Some(qs.controllable_internal_force_count());
     out.synergy_energy = qs.synergy_energies();
     let du = qs.object_motion_map();
     out.object_motion = (0..nz)

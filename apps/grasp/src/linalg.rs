@@ -90,31 +90,6 @@ pub fn null_space(a: MatRef<'_, f64>) -> Mat<f64> {
     Mat::from_fn(n, null.len(), |i, j| v_t[(null[j], i)])
 }
 
-/// An orthonormal basis of the range of `a` (`m × r`).
-pub fn range(a: MatRef<'_, f64>) -> Mat<f64> {
-    let m = a.nrows();
-    if a.ncols() == 0 || m == 0 {
-        return Mat::zeros(m, 0);
-    }
-    match a.thin_svd() {
-        Ok(s) => {
-            let d = s.S().column_vector();
-            let sv: Vec<f64> = (0..d.nrows()).map(|i| d[i]).collect();
-            let tol = tolerance(m, a.ncols(), &sv);
-            let r = sv.iter().filter(|x| **x > tol).count();
-            let u = s.U();
-            Mat::from_fn(m, r, |i, j| u[(i, j)])
-        }
-        Err(_) => Mat::zeros(m, 0),
-    }
-}
-
-/// Orthonormal bases of the range (`m × r`) and of the row space (`n × r`) of `a`, each by
-/// [`pivoted_range`] (of `a` and of `aᵀ`).
-pub fn range_and_row_space(a: MatRef<'_, f64>) -> (Mat<f64>, Mat<f64>) {
-    (pivoted_range(a), pivoted_range(a.transpose()))
-}
-
 /// An orthonormal basis of the range of `a` by Gram–Schmidt with column pivoting (the column
 /// with the largest remainder next, each orthogonalised twice): rank-revealing like a pivoted
 /// QR, and for the grasp's matrices (tens of rows and columns) several times cheaper than an
@@ -222,6 +197,25 @@ mod tests {
     use super::*;
     use synhand_core::rng::Rng;
 
+    /// An orthonormal basis of the range of `a` (`m × r`) from its thin SVD: the reference.
+    fn svd_range(a: MatRef<'_, f64>) -> Mat<f64> {
+        let m = a.nrows();
+        if a.ncols() == 0 || m == 0 {
+            return Mat::zeros(m, 0);
+        }
+        match a.thin_svd() {
+            Ok(s) => {
+                let d = s.S().column_vector();
+                let sv: Vec<f64> = (0..d.nrows()).map(|i| d[i]).collect();
+                let tol = tolerance(m, a.ncols(), &sv);
+                let r = sv.iter().filter(|x| **x > tol).count();
+                let u = s.U();
+                Mat::from_fn(m, r, |i, j| u[(i, j)])
+            }
+            Err(_) => Mat::zeros(m, 0),
+        }
+    }
+
     /// `Q Qᵀ` of an orthonormal basis: the projector onto its span.
     fn projector(q: MatRef<'_, f64>) -> Mat<f64> {
         q * q.transpose()
@@ -235,16 +229,16 @@ mod tests {
             let a = Mat::from_fn(m, r, |_, _| rng.normal());
             let b = Mat::from_fn(r, n, |_, _| rng.normal());
             let x = &a * &b;
-            let (range, row) = range_and_row_space(x.as_ref());
+            let (range, row) = (pivoted_range(x.as_ref()), pivoted_range(x.transpose()));
             assert_eq!((range.ncols(), row.ncols()), (r, r), "{m}x{n} of rank {r}");
-            let svd_range = super::range(x.as_ref());
-            assert_eq!(svd_range.ncols(), r);
+            let by_svd = svd_range(x.as_ref());
+            assert_eq!(by_svd.ncols(), r);
             let d = max_abs_diff(
                 projector(range.as_ref()).as_ref(),
-                projector(svd_range.as_ref()).as_ref(),
+                projector(by_svd.as_ref()).as_ref(),
             );
             assert!(d < 1e-10, "{m}x{n}: projectors differ by {d}");
-            let svd_row = super::range(x.transpose());
+            let svd_row = svd_range(x.transpose());
             let d = max_abs_diff(
                 projector(row.as_ref()).as_ref(),
                 projector(svd_row.as_ref()).as_ref(),

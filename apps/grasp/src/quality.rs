@@ -340,31 +340,12 @@ pub fn ellipsoid_of(sigma: &[f64], u: MatRef<'_, f64>, rank: usize) -> Ellipsoid
 
 /// The ellipsoid `{A x : ‖x‖ ≤ 1}`.
 pub fn ellipsoid(a: MatRef<'_, f64>) -> Ellipsoid {
-    let m = a.nrows();
-    let mut semi = Vec::new();
-    let mut axes = Vec::new();
-    if m > 0 && a.ncols() > 0 {
-        if let Ok(s) = a.thin_svd() {
-            let d = s.S().column_vector();
-            let sv: Vec<f64> = (0..d.nrows()).map(|i| d[i]).collect();
-            let tol = linalg::tolerance(m, a.ncols(), &sv);
-            for (i, v) in sv.iter().enumerate() {
-                if *v > tol {
-                    semi.push(*v);
-                    axes.push((0..m).map(|r| s.U()[(r, i)]).collect());
-                }
-            }
-        }
-    }
-    let r = semi.len();
-    // The volume of the unit ball in r dimensions: π^(r/2) / Γ(r/2 + 1).
-    let ball = unit_ball_volume(r);
-    Ellipsoid {
-        volume: ball * semi.iter().product::<f64>(),
-        semi_axes: semi,
-        axes,
-        rank: r,
-    }
+    let (sigma, u) = linalg::svd_left(a);
+    ellipsoid_of(
+        &sigma,
+        u.as_ref(),
+        linalg::rank_of(a.nrows(), a.ncols(), &sigma),
+    )
 }
 
 fn unit_ball_volume(r: usize) -> f64 {
@@ -381,13 +362,11 @@ fn unit_ball_volume(r: usize) -> f64 {
     out
 }
 
-/// σ_min and σ_max of `G`.
-pub fn grasp_matrix_singular_values(g: MatRef<'_, f64>) -> (f64, f64) {
-    let (s, _) = linalg::svd(g);
-    let smax = s.first().copied().unwrap_or(0.0);
-    // G is 6 × n_l: σ_min is the sixth singular value (0 when n_l < 6).
-    let smin = if s.len() >= 6 { s[5] } else { 0.0 };
-    (smin, smax)
+/// σ_min and σ_max of `G` from its singular values (largest first): `G` is 6 × n_l, so σ_min is
+/// the sixth (0 when n_l < 6).
+pub fn grasp_matrix_extremes(sigma_g: &[f64]) -> (f64, f64) {
+    let smax = sigma_g.first().copied().unwrap_or(0.0);
+    (sigma_g.get(5).copied().unwrap_or(0.0), smax)
 }
 
 #[cfg(test)]

@@ -69,9 +69,8 @@ pub struct QuasiStatic {
     /// `(n_z × n_z)` how the synergies move under a reference change alone: `I`, or
     /// `Y = (Z + K_z)⁻¹ K_z` with soft synergies (`Δz = Y Δz_r`).
     y: Option<Mat<f64>>,
-    /// Orthonormal bases of the range of `E` (the controllable internal forces) and of its row
-    /// space (the reference changes that change a force), from one SVD.
-    e_range: Mat<f64>,
+    /// An orthonormal basis of the row space of `E` (the reference changes that change a
+    /// force); its size is `rank E`, the number of controllable internal forces.
     e_row_space: Mat<f64>,
 }
 
@@ -172,7 +171,7 @@ impl QuasiStatic {
                 (Some(n_z), Some(y), e, l_b)
             }
         };
-        let (e_range, e_row_space) = linalg::range_and_row_space(e.as_ref());
+        let e_row_space = linalg::pivoted_range(e.transpose());
         Ok(Self {
             g: g.to_owned(),
             j: j.to_owned(),
@@ -189,7 +188,6 @@ impl QuasiStatic {
             l_b,
             kc_inv,
             y,
-            e_range,
             e_row_space,
         })
     }
@@ -288,8 +286,13 @@ impl QuasiStatic {
     }
 
     /// An orthonormal basis of the controllable internal forces (the range of `E`).
-    pub fn controllable_internal_forces(&self) -> MatRef<'_, f64> {
-        self.e_range.as_ref()
+    pub fn controllable_internal_forces(&self) -> Mat<f64> {
+        linalg::pivoted_range(self.e.as_ref())
+    }
+
+    /// `rank E`: how many internal forces the synergies control.
+    pub fn controllable_internal_force_count(&self) -> usize {
+        self.e_row_space.ncols()
     }
 
     /// An orthonormal basis of the row space of `E`: the reference changes that change a

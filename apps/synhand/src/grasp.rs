@@ -104,6 +104,9 @@ pub struct AnalyzeArgs {
     /// Also ε of the L∞ grasp wrench space (every normal force at most 1; about 1 ms more).
     #[arg(long)]
     pub linf: bool,
+    /// ε from Qhull's whole hull (the reference) instead of the inner polytope.
+    #[arg(long)]
+    pub qhull: bool,
     /// Draw the hand, the object, the contacts, normals and friction cones to this SVG.
     #[arg(long)]
     pub svg: Option<PathBuf>,
@@ -137,6 +140,7 @@ pub fn analysis(a: &AnalyzeArgs) -> Result<(Analysis, String), Error> {
         wrench,
         squeeze,
         linf: a.linf,
+        qhull: a.qhull,
     };
     let (analysis, space) = if let Some(file) = &a.contacts {
         let q = match &a.posture {

@@ -262,6 +262,25 @@ fn grasp_analyze_reports_quality_and_the_squeeze_verdict_and_draws_it() {
         "{}",
         &pic[..200.min(pic.len())]
     );
+    // Qhull's whole hull gives the same ε (here 0: this closing touches with four contacts that
+    // are not force closure; the unit tests compare positive values on 300 random grasps).
+    let q = ok(&[
+        "grasp",
+        "analyze",
+        "apps/synhand/configs/muscle-shadow-can-0.2kg.toml",
+        "--grasp",
+        "tripod",
+        "--json",
+        "--qhull",
+    ]);
+    let q: serde_json::Value = serde_json::from_str(&q).unwrap();
+    let (e, eq) = (&v["quality"]["epsilon_l1"], &q["quality"]["epsilon_l1"]);
+    assert_eq!(eq["method"], "qhull");
+    assert_eq!(e["method"], "inner polytope");
+    assert!(
+        (e["value"].as_f64().unwrap() - eq["value"].as_f64().unwrap()).abs() < 1e-9,
+        "{e} {eq}"
+    );
     // Without a grasp or contacts it says what it needs.
     let o = synhand(&[
         "grasp",

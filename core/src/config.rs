@@ -657,17 +657,23 @@ pub struct Config {
     resolved: Arc<Mutex<BTreeMap<SectionKind, toml::Value>>>,
 }
 
+/// Reads `path` as an input (see [`crate::output::read_input`]); the error names the file and
+/// `what` it is.
+fn read_text(path: &Path, what: &str) -> Result<String, ConfigError> {
+    crate::output::read_input(path).map_err(|e| ConfigError {
+        file: path.to_path_buf(),
+        line: None,
+        column: None,
+        field: None,
+        message: format!("cannot read {what}: {e}"),
+    })
+}
+
 impl Config {
     /// Reads and parses a config file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref();
-        let text = crate::output::read_input(path).map_err(|e| ConfigError {
-            file: path.to_path_buf(),
-            line: None,
-            column: None,
-            field: None,
-            message: format!("cannot read the config: {e}"),
-        })?;
+        let text = read_text(path, "the config")?;
         Self::parse(&text, path)
     }
 
@@ -681,13 +687,7 @@ impl Config {
             object: crate::contact::ObjectSettings,
         }
         let path = path.as_ref();
-        let text = crate::output::read_input(path).map_err(|e| ConfigError {
-            file: path.to_path_buf(),
-            line: None,
-            column: None,
-            field: None,
-            message: format!("cannot read the object file: {e}"),
-        })?;
+        let text = read_text(path, "the object file")?;
         let doc = ConfigText {
             file: path.to_path_buf(),
             text: text.clone(),

@@ -5,8 +5,10 @@
 //! - [`contacts`]: contact points, normals, links and models, from a contact-stopped closing
 //!   or from a file;
 //! - [`matrices`]: the grasp matrix `G` and the hand Jacobian `J`;
-//! - [`quality`]: force closure, Ferrari–Canny ε (L1 and L∞, by Qhull), σ_min(G), isotropy,
-//!   the manipulability ellipsoid of `J S`;
+//! - [`quality`]: force closure, Ferrari–Canny ε (L1 and L∞), σ_min(G), isotropy, the
+//!   manipulability ellipsoid of `J S`;
+//! - [`polytope`]: ε from an inner polytope grown toward the nearest facet (Zheng 2013), with
+//!   Qhull's whole hull as fallback and reference;
 //! - [`quasistatic`]: the compliance model with soft synergies in closed form, the
 //!   controllable internal forces, the contact energy (HANDS.DVI Eq. 19);
 //! - [`squeeze`]: the least-effort squeeze that makes a contact posture hold an object against

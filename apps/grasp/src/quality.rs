@@ -15,7 +15,9 @@
 //! - **Ferrari–Canny ε**: the radius of the largest ball about the origin inside the grasp wrench
 //!   space: the convex hull of the union of the primitive wrenches (L1: the sum of normal forces
 //!   is at most 1) or of their Minkowski sum with the origin (L∞: every normal force at most
-//!   1). Computed from the facets of the hull, by Qhull: `ε = min_facets (−offset)`.
+//!   1). `ε = min_facets (−offset)`: by the inner polytope ([`crate::polytope`]), which builds
+//!   only the facets near the origin, or from every facet of Qhull's hull (the fallback for
+//!   flat or degenerate sets and the tests' reference, equal to 1e-9).
 //! - **σ_min(G)** and the isotropy index `σ_min/σ_max` of the grasp matrix (Kim et al., 2001;
 //!   SynGrasp's `SGminSVG`, `SGgraspIsotropyIndex`).
 //! - **Manipulability ellipsoid of J S** (SynGrasp's `SGmanipEllipsoid` with synergies): the

@@ -343,8 +343,9 @@ fn solve(
     conic.push(vec![(tr, 0.0)], NonnegativeConeT(1));
     // The rows that bound a contact's normal force or torsion and a joint's torque have the
     // same coefficients under every wrench (the wrench only moves their constant), so each is
-    // posed once with its tightest constant over the wrenches: an exact reduction (6 wrenches:
-    // 176 rows instead of 401). Only the friction cones differ per wrench.
+    // posed once with its tightest constant over the wrenches: an exact reduction (the
+    // benchmark's grasp, 6 wrenches: 176 rows instead of 401 with the joint limits, 136 in the
+    // relaxation). Only the friction cones differ per wrench.
     let mut nonneg: Vec<(Vec<f64>, f64)> = Vec::new();
     for (k, w) in p.wrenches.iter().enumerate() {
         let lw_w = linalg::mul_vec(lw.as_ref(), w);

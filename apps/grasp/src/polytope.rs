@@ -141,8 +141,8 @@ pub fn epsilon(
         }
         let si = points.len() as u32;
         points.push(s);
-        // Remove the visible facets (highest index first, swap_remove keeps the rest).
-        visible.sort_unstable();
+        // Remove the visible facets (found in ascending order; highest index first, so that
+        // swap_remove keeps the rest).
         for &i in visible.iter().rev() {
             facets.swap_remove(i);
         }
@@ -164,8 +164,7 @@ pub fn epsilon(
 }
 
 /// How often each key (a packed ridge or face) occurs in one step: an open-addressing table
-/// reused across steps (only the slots used are cleared), linear in the keys where sorting them
-/// was a fifth of the time.
+/// reused across steps (only the slots used are cleared), linear in the keys.
 #[derive(Default)]
 struct Counts {
     keys: Vec<u64>,

@@ -270,9 +270,9 @@ pub fn epsilon_linf(wrenches: &[Vec<Wrench>]) -> Result<Option<Epsilon>, GraspEr
 pub const LINF_MAX_POINTS: usize = 200_000;
 
 /// ε for the L∞ grasp wrench space from every facet of the hull of the Minkowski sum of each
-/// contact's `conv({0} ∪ W_c)` (Qhull). The sum is built one contact at a time, keeping only the vertices of each
-/// partial sum's hull once it is full-dimensional (a point that is not a vertex of `A ⊕ B`'s
-/// hull is no vertex of `A ⊕ B ⊕ C`'s either). `None` when the sum would pass
+/// contact's `conv({0} ∪ W_c)` (Qhull). The sum is built one contact at a time, keeping only
+/// the vertices of each partial sum's hull once it is full-dimensional (a point that is not a
+/// vertex of `A ⊕ B`'s hull is no vertex of `A ⊕ B ⊕ C`'s either). `None` when the sum would pass
 /// [`LINF_MAX_POINTS`].
 pub fn epsilon_linf_qhull(wrenches: &[Vec<Wrench>]) -> Result<Option<Epsilon>, GraspError> {
     let mut sum: Vec<Wrench> = vec![[0.0; 6]];

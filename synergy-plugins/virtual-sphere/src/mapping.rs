@@ -459,15 +459,14 @@ impl MappingStrategy for VirtualSphereMapping {
                 expected: self.q_r.len(),
             });
         }
-        let q_r = self.q_r.clone();
-        let mut column = vec![0.0; q_r.len()];
+        let mut qdot_h = vec![0.0; s_h.nrows()];
+        let mut column = vec![0.0; self.q_r.len()];
         for c in 0..s_h.ncols() {
-            for (r, q) in self.qdot_h.iter_mut().enumerate() {
+            for (r, q) in qdot_h.iter_mut().enumerate() {
                 *q = s_h[(r, c)];
             }
-            let qdot_h = self.qdot_h.clone();
             self.map
-                .velocity(source_posture, &qdot_h, &q_r, None, &mut column)?;
+                .velocity(source_posture, &qdot_h, &self.q_r, None, &mut column)?;
             for (r, v) in column.iter().enumerate() {
                 s_r[(r, c)] = *v;
             }

@@ -110,6 +110,12 @@ pub enum SynergyError {
     },
     #[error("synergy model {file}: {message}")]
     Model { file: PathBuf, message: String },
+    /// A source written outside Rust (a Python class) failed or answered wrongly.
+    #[error("synergy source `{source_name}` failed: {message}")]
+    Plugin {
+        source_name: String,
+        message: String,
+    },
 }
 
 /// Errors of mapping strategies.

@@ -204,6 +204,109 @@ impl PostureSet {
         })
     }
 
+    /// A table from postures already in memory (a numpy array, a recording): `rows[n]` is
+    /// posture `n` with one value per name in `names` (any order, SI units: radians, metres for
+    /// prismatic joints). `names` must name every actuator of `hand` and nothing else; `labels`
+    /// (one per posture) default to `row N`. `origin` names the data in messages.
+    pub fn from_rows(
+        origin: &Path,
+        names: &[String],
+        rows: &[Vec<f64>],
+        labels: Option<Vec<String>>,
+        hand: &dyn HandKinematics,
+    ) -> Result<Self, SynergyError> {
+        let acts = hand.actuators();
+        let valid = || {
+            acts.iter()
+                .map(|a| a.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        for (c, n) in names.iter().enumerate() {
+            if names[..c].contains(n) {
+                return Err(table_err(
+                    origin,
+                    None,
+                    format!("the name `{n}` is given twice"),
+                ));
+            }
+            if !acts.iter().any(|a| a.name == *n) {
+                return Err(table_err(
+                    origin,
+                    None,
+                    format!(
+                        "`{n}` is not an actuator of hand `{}`; its actuators are {}",
+                        hand.name(),
+                        valid()
+                    ),
+                ));
+            }
+        }
+        let col_of: Vec<usize> = match acts
+            .iter()
+            .map(|a| names.iter().position(|n| *n == a.name).ok_or(&a.name))
+            .collect::<Result<Vec<_>, _>>()
+        {
+            Ok(c) => c,
+            Err(missing) => {
+                return Err(table_err(
+                    origin,
+                    None,
+                    format!(
+                        "no values for actuator `{missing}` of hand `{}`; give all of {}",
+                        hand.name(),
+                        valid()
+                    ),
+                ))
+            }
+        };
+        if rows.is_empty() {
+            return Err(table_err(origin, None, "there are no postures"));
+        }
+        for (n, r) in rows.iter().enumerate() {
+            if r.len() != names.len() {
+                return Err(table_err(
+                    origin,
+                    None,
+                    format!(
+                        "posture {n} has {} values, expected {} (one per name)",
+                        r.len(),
+                        names.len()
+                    ),
+                ));
+            }
+            if let Some(c) = r.iter().position(|v| !v.is_finite()) {
+                return Err(table_err(
+                    origin,
+                    None,
+                    format!(
+                        "posture {n}: `{}` is {}, not a finite value",
+                        names[c], r[c]
+                    ),
+                ));
+            }
+        }
+        let labels = match labels {
+            Some(l) if l.len() != rows.len() => {
+                return Err(table_err(
+                    origin,
+                    None,
+                    format!("{} labels for {} postures", l.len(), rows.len()),
+                ))
+            }
+            Some(l) => l,
+            None => (1..=rows.len()).map(|i| format!("row {i}")).collect(),
+        };
+        Ok(Self {
+            origin: origin.to_path_buf(),
+            actuators: acts.iter().map(|a| a.name.clone()).collect(),
+            labels,
+            metadata: Vec::new(),
+            postures: faer::Mat::from_fn(acts.len(), rows.len(), |i, j| rows[j][col_of[i]]),
+            lines: vec![0; rows.len()],
+        })
+    }
+
     /// Reads a table from a file.
     pub fn read(
         path: &Path,

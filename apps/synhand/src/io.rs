@@ -7,7 +7,9 @@
 //!   must rise by the pipeline's period (`1 / [pipeline] rate_hz`, within 1 %), since `map` steps
 //!   once per row; the commands then carry the input's times.
 //! - **Commands** (`-o commands.csv`): `step,t,<target actuator names...>`, radians (metres for
-//!   prismatic actuators), `t` in seconds.
+//!   prismatic actuators), `t` in seconds. Command values are written in their shortest exact
+//!   form (parsing them back gives the same `f64`), so nothing is lost between `synhand map` and
+//!   a reader.
 
 use std::path::Path;
 use synhand_core::Error;
@@ -169,7 +171,8 @@ pub fn write_commands_at(
         w.write_record(&head)?;
         for (i, r) in rows.iter().enumerate() {
             let mut rec = vec![i.to_string(), format!("{:.6}", t(i))];
-            rec.extend(r.iter().map(|v| format!("{v:.9}")));
+            // Shortest round-trip form: the file holds the command's exact bits.
+            rec.extend(r.iter().map(|v| format!("{v}")));
             w.write_record(&rec)?;
         }
         w.flush()

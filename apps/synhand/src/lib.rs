@@ -5,6 +5,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod cli;
 pub mod cmd;
 pub mod demo;
 pub mod emg;

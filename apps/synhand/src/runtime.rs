@@ -197,6 +197,23 @@ pub fn send(path: &Path, a: &SignalArgs) -> Result<(), Error> {
     Ok(())
 }
 
+/// A node's status message as JSON: its mode and counters (what `synhand status --json` prints
+/// under `status`).
+pub fn status_json(s: &wire::Status) -> serde_json::Value {
+    let c = &s.counters;
+    serde_json::json!({
+        "mode": Mode::from_code(s.mode).map(|m| m.name()).unwrap_or("unknown"),
+        "steps": c.steps, "inputs_accepted": c.inputs_accepted,
+        "rejected_not_finite": c.rejected_not_finite, "rejected_length": c.rejected_length,
+        "rejected_range": c.rejected_range, "rejected_foreign": c.rejected_foreign,
+        "step_errors": c.step_errors, "stale_events": c.stale_events,
+        "dead_peers": c.dead_peers, "max_step_us": c.max_step_ns as f64 * 1e-3,
+        "inputs_missed": c.inputs_missed,
+        "heap_allocations": if s.heap_checked == 1 { serde_json::json!(c.heap_allocations) } else { serde_json::json!("not measured") },
+        "last_input_seq": c.last_input_seq,
+    })
+}
+
 /// `synhand status`: the node's mode and counters, the hand's last state.
 pub fn status(
     path: &Path,
@@ -218,20 +235,7 @@ pub fn status(
                 .collect()
         })
         .unwrap_or_default();
-    let status = m.status().map(|s| {
-        let c = &s.counters;
-        serde_json::json!({
-            "mode": Mode::from_code(s.mode).map(|m| m.name()).unwrap_or("unknown"),
-            "steps": c.steps, "inputs_accepted": c.inputs_accepted,
-            "rejected_not_finite": c.rejected_not_finite, "rejected_length": c.rejected_length,
-            "rejected_range": c.rejected_range, "rejected_foreign": c.rejected_foreign,
-            "step_errors": c.step_errors, "stale_events": c.stale_events,
-            "dead_peers": c.dead_peers, "max_step_us": c.max_step_ns as f64 * 1e-3,
-            "inputs_missed": c.inputs_missed,
-            "heap_allocations": if s.heap_checked == 1 { serde_json::json!(c.heap_allocations) } else { serde_json::json!("not measured") },
-            "last_input_seq": c.last_input_seq,
-        })
-    });
+    let status = m.status().map(status_json);
     let command = m
         .command()
         .map(|c| synhand_runtime::node::values(&c.values));

@@ -82,34 +82,7 @@ impl EvalArgs {
         } = self;
         let (hand, mut src): (_, Box<dyn SynergySource>) =
             if source.extension().and_then(|e| e.to_str()) == Some("json") {
-                let text =
-                    synhand_core::output::read_input(&source).map_err(|e| Error::io(&source, e))?;
-                let v: serde_json::Value =
-                    serde_json::from_str(&text).map_err(|e| Error::io(&source, e))?;
-                let hand_name = v["hand"]
-                    .as_str()
-                    .ok_or_else(|| Error::io(&source, "the model names no `hand`"))?;
-                let hand = reg.build_hand(&Section::named(SectionKind::Source, hand_name))?;
-                // Any model `fit` saves: dispatch on its `method`.
-                let src: Box<dyn SynergySource> = match v["method"].as_str() {
-                    Some("pca") => Box::new(synhand_pca::PcaSource::load(&source, hand.as_ref())?),
-                    Some("gplvm") => {
-                        Box::new(synhand_gplvm::GplvmSource::load(&source, hand.as_ref())?)
-                    }
-                    other => {
-                        return Err(Error::io(
-                            &source,
-                            format!(
-                                "a model of method {}; `eval` reads the models `synhand fit` \
-                                 saves (pca, gplvm); for another method give its config",
-                                other
-                                    .map(|m| format!("`{m}`"))
-                                    .unwrap_or("(none named)".into())
-                            ),
-                        ))
-                    }
-                };
-                (hand, src)
+                load_model_file(&source, &reg)?
             } else {
                 let c = Config::load(&source)?;
                 let hand = reg.build_hand(&c.source)?;
@@ -323,4 +296,42 @@ impl SynergyFiguresArgs {
         }
         Ok(())
     }
+}
+
+/// A model `synhand fit` saved (any method it saves: pca, gplvm), with the hand it names, built
+/// from `registry`.
+pub fn load_model_file(
+    source: &std::path::Path,
+    reg: &synhand_core::Registry,
+) -> Result<
+    (
+        std::sync::Arc<dyn synhand_core::HandKinematics>,
+        Box<dyn SynergySource>,
+    ),
+    Error,
+> {
+    let text = synhand_core::output::read_input(source).map_err(|e| Error::io(source, e))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::io(source, e))?;
+    let hand_name = v["hand"]
+        .as_str()
+        .ok_or_else(|| Error::io(source, "the model names no `hand`"))?;
+    let hand = reg.build_hand(&Section::named(SectionKind::Source, hand_name))?;
+    // Any model `fit` saves: dispatch on its `method`.
+    let src: Box<dyn SynergySource> = match v["method"].as_str() {
+        Some("pca") => Box::new(synhand_pca::PcaSource::load(source, hand.as_ref())?),
+        Some("gplvm") => Box::new(synhand_gplvm::GplvmSource::load(source, hand.as_ref())?),
+        other => {
+            return Err(Error::io(
+                source,
+                format!(
+                    "a model of method {}; only the models `synhand fit` saves (pca, gplvm) \
+                     load alone; for another method give its config",
+                    other
+                        .map(|m| format!("`{m}`"))
+                        .unwrap_or("(none named)".into())
+                ),
+            ))
+        }
+    };
+    Ok((hand, src))
 }

@@ -82,6 +82,13 @@ def test_send_and_monitor_a_node(node):
     assert s is not None and np.allclose(s["position"], last, atol=1e-3)
     assert s["joints"].shape == (len(offline.joint_names),)
 
+    # synhand.send: rows at a rate, from a sender of its own
+    rows = np.linspace([0.0, 0.0], [0.8, -0.4], 25)
+    seq = synhand.send(node, rows, rate_hz=250.0)
+    c = monitor.wait_command(timeout=5.0, seq=seq)
+    assert c is not None and c["input_seq"] == seq
+    assert np.array_equal(c["values"], offline.step(rows[-1]))
+
 
 def test_no_node_is_a_clear_error(tmp_path):
     cfg = synhand.Config.parse(

@@ -2,11 +2,12 @@
 
 use crate::hand::PyHand;
 use crate::util::{array2, json_to_py, matrix, vector};
+use crate::util::{Guard, Shared};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use synhand_core::{HandKinematics, PostureSet, SynergySource};
 
 /// A synergy source on its own (not in a pipeline): encode and decode postures, its synergy
@@ -14,7 +15,7 @@ use synhand_core::{HandKinematics, PostureSet, SynergySource};
 /// SI units (radians).
 #[pyclass(name = "SynergyModel", module = "synhand")]
 pub struct PySynergyModel {
-    source: Mutex<Box<dyn SynergySource>>,
+    source: Shared<Box<dyn SynergySource>>,
     hand: Arc<dyn HandKinematics>,
 }
 
@@ -23,17 +24,19 @@ fn syn_err(e: synhand_core::SynergyError) -> PyErr {
 }
 
 impl PySynergyModel {
-    fn lock(&self) -> std::sync::MutexGuard<'_, Box<dyn SynergySource>> {
-        self.source.lock().unwrap_or_else(|p| p.into_inner())
+    fn lock(&self, py: Python<'_>) -> PyResult<Guard<'_, Box<dyn SynergySource>>> {
+        self.source.lock(py)
     }
 
-    fn report(&self) -> serde_json::Value {
-        self.lock().fit_report().unwrap_or(serde_json::Value::Null)
+    /// The model as JSON, where the method has one.
+    fn model(&self, py: Python<'_>) -> PyResult<Option<serde_json::Value>> {
+        Ok(self.lock(py)?.model_json())
     }
 
     fn posture(&self, q: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        let py = q.py();
         let q = vector(q, "posture")?;
-        let d = self.lock().posture_dim();
+        let d = self.lock(py)?.posture_dim();
         if q.len() != d {
             return Err(PyValueError::new_err(format!(
                 "posture has {} values, expected {d} (actuators of hand `{}`)",
@@ -92,8 +95,8 @@ fn posture_set(
 impl PySynergyModel {
     /// The method (`pca`, `gplvm`).
     #[getter]
-    fn method(&self) -> String {
-        self.lock().method().to_string()
+    fn method(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(self.lock(py)?.method().to_string())
     }
 
     /// The hand the synergies live on.
@@ -106,20 +109,20 @@ impl PySynergyModel {
 
     /// The input names (`z1`, `z2`, ...).
     #[getter]
-    fn input_names(&self) -> Vec<String> {
-        self.lock().input_names().to_vec()
+    fn input_names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        Ok(self.lock(py)?.input_names().to_vec())
     }
 
     /// Number of synergies (latent dimension).
     #[getter]
-    fn synergy_dim(&self) -> usize {
-        self.lock().synergy_dim()
+    fn synergy_dim(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.lock(py)?.synergy_dim())
     }
 
     /// Number of posture values (the hand's actuators).
     #[getter]
-    fn posture_dim(&self) -> usize {
-        self.lock().posture_dim()
+    fn posture_dim(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.lock(py)?.posture_dim())
     }
 
     /// The posture for synergy coordinates `z`.
@@ -129,7 +132,7 @@ impl PySynergyModel {
         z: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let z = vector(z, "z")?;
-        let mut s = self.lock();
+        let mut s = self.lock(py)?;
         let (nz, nq) = (s.synergy_dim(), s.posture_dim());
         if z.len() != s.input_dim() {
             return Err(PyValueError::new_err(format!(
@@ -154,7 +157,7 @@ impl PySynergyModel {
         within_limits: bool,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = self.posture(posture)?;
-        let s = self.lock();
+        let s = self.lock(py)?;
         let mut z = vec![0.0; s.synergy_dim()];
         if within_limits {
             let l: Vec<[f64; 2]> = self.hand.actuators().iter().map(|a| a.limits).collect();
@@ -172,7 +175,7 @@ impl PySynergyModel {
         z: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let z = vector(z, "z")?;
-        let s = self.lock();
+        let s = self.lock(py)?;
         if z.len() != s.synergy_dim() {
             return Err(PyValueError::new_err(format!(
                 "z has {} values, expected {}",
@@ -200,7 +203,7 @@ impl PySynergyModel {
     ) -> PyResult<Bound<'py, PyAny>> {
         let set = posture_set(postures, names, self.hand.as_ref(), labels, degrees)?;
         let l: Vec<[f64; 2]> = self.hand.actuators().iter().map(|a| a.limits).collect();
-        let mut s = self.lock();
+        let mut s = self.lock(py)?;
         let r = synhand_core::reconstruct(s.as_mut(), &set, within_limits.then_some(&l[..]))
             .map_err(syn_err)?;
         json_to_py(py, &serde_json::to_value(&r).unwrap_or_default())
@@ -209,14 +212,18 @@ impl PySynergyModel {
     /// The fit's figures (for PCA: singular values, variance ratios eta, xi, warnings).
     #[getter]
     fn fit_report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        json_to_py(py, &self.report())
+        let r = self
+            .lock(py)?
+            .fit_report()
+            .unwrap_or(serde_json::Value::Null);
+        json_to_py(py, &r)
     }
 
     /// PCA: the cumulative variance ratio eta_k of the first k components, for every k
     /// (Xu et al., Eq. 4). None for other methods.
     #[getter]
     fn eta<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
-        let m = self.lock().model_json();
+        let m = self.model(py)?;
         Ok(
             m.and_then(|m| serde_json::from_value::<Vec<f64>>(m["variance_ratio"].clone()).ok())
                 .map(|v| PyArray1::from_vec(py, v)),
@@ -226,7 +233,7 @@ impl PySynergyModel {
     /// PCA: all singular values of the centred posture matrix, largest first.
     #[getter]
     fn singular_values<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
-        let m = self.lock().model_json();
+        let m = self.model(py)?;
         Ok(
             m.and_then(|m| serde_json::from_value::<Vec<f64>>(m["singular_values"].clone()).ok())
                 .map(|v| PyArray1::from_vec(py, v)),
@@ -237,7 +244,7 @@ impl PySynergyModel {
     /// PCA, each with its largest entry positive). None for non-linear methods.
     #[getter]
     fn basis<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
-        let m = self.lock().model_json();
+        let m = self.model(py)?;
         let Some(b) = m.and_then(|m| {
             serde_json::from_value::<Vec<Vec<f64>>>(m["synergies"]["basis"].clone()).ok()
         }) else {
@@ -253,7 +260,7 @@ impl PySynergyModel {
     /// The posture the synergies are centred on (PCA's mean or midpoint; the GPLVM's mean).
     #[getter]
     fn mean<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
-        let m = self.lock().model_json();
+        let m = self.model(py)?;
         Ok(m.and_then(|m| {
             let v = if m["synergies"]["mean"].is_array() {
                 m["synergies"]["mean"].clone()
@@ -267,13 +274,13 @@ impl PySynergyModel {
 
     /// xi over the postures it was fitted on, radians (Eq. 18), where the fit reports it.
     #[getter]
-    fn xi(&self) -> Option<f64> {
-        self.lock().model_json().and_then(|m| m["xi"].as_f64())
+    fn xi(&self, py: Python<'_>) -> PyResult<Option<f64>> {
+        Ok(self.model(py)?.and_then(|m| m["xi"].as_f64()))
     }
 
     /// The model as JSON-like Python objects (what `save` writes).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let m = self.lock().model_json().ok_or_else(|| {
+        let m = self.model(py)?.ok_or_else(|| {
             crate::SynergyError::new_err("this method has no fitted model to save")
         })?;
         json_to_py(py, &m)
@@ -281,22 +288,22 @@ impl PySynergyModel {
 
     /// Saves the model as JSON (the format `synhand fit -o` writes and configs load with
     /// `model = "..."`), atomically: written to a temporary file and renamed.
-    fn save(&self, path: PathBuf) -> PyResult<()> {
-        let m = self.lock().model_json().ok_or_else(|| {
+    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        let m = self.model(py)?.ok_or_else(|| {
             crate::SynergyError::new_err("this method has no fitted model to save")
         })?;
         synhand_core::output::write_model(&path, &m).map_err(crate::to_py)
     }
 
-    fn __repr__(&self) -> String {
-        let s = self.lock();
-        format!(
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let s = self.lock(py)?;
+        Ok(format!(
             "SynergyModel({} on {:?}: {} synergies, {} actuators)",
             s.method(),
             self.hand.name(),
             s.synergy_dim(),
             s.posture_dim()
-        )
+        ))
     }
 }
 
@@ -338,7 +345,7 @@ fn fit_pca(
         synhand_pca::fit(&set, hand.as_ref(), centring(centre)?, components).map_err(syn_err)?;
     let src = synhand_pca::PcaSource::new(model).map_err(syn_err)?;
     Ok(PySynergyModel {
-        source: Mutex::new(Box::new(src)),
+        source: Shared::new(Box::new(src)),
         hand,
     })
 }
@@ -376,7 +383,7 @@ fn fit_gplvm(
         .map_err(syn_err)?;
     let src = synhand_gplvm::GplvmSource::new(model, hand.as_ref()).map_err(syn_err)?;
     Ok(PySynergyModel {
-        source: Mutex::new(Box::new(src)),
+        source: Shared::new(Box::new(src)),
         hand,
     })
 }
@@ -389,7 +396,7 @@ fn load_model(path: PathBuf) -> PyResult<PySynergyModel> {
     let (hand, src) =
         synhand::cmd::synergies::load_model_file(&path, &reg).map_err(crate::to_py)?;
     Ok(PySynergyModel {
-        source: Mutex::new(src),
+        source: Shared::new(src),
         hand,
     })
 }
@@ -402,7 +409,7 @@ fn synergy_source(config: &Bound<'_, PyAny>) -> PyResult<PySynergyModel> {
     let hand = reg.build_hand(&c.source).map_err(crate::to_py)?;
     let src = reg.build_synergy(&c.synergy, &hand).map_err(crate::to_py)?;
     Ok(PySynergyModel {
-        source: Mutex::new(src),
+        source: Shared::new(src),
         hand,
     })
 }

@@ -1,11 +1,10 @@
 //! `synhand.Pipeline`: the config's pipeline, stepped from Python.
 
 use crate::hand::PyHand;
-use crate::util::{array2, fill};
+use crate::util::{array2, fill, Guard, Shared};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use std::sync::Mutex;
 use synhand_core::{Pipeline, StepError};
 
 /// The pipeline a config composes: input -> synergy source -> source-hand posture -> mapping
@@ -15,7 +14,7 @@ use synhand_core::{Pipeline, StepError};
 /// (wrong length, NaN, out of range) raises StepError and leaves the pipeline as it was.
 #[pyclass(name = "Pipeline", module = "synhand")]
 pub struct PyPipeline {
-    inner: Mutex<Pipeline>,
+    inner: Shared<Pipeline>,
     input_buf: Vec<f64>,
     /// Actuators clamped in the last step.
     clamped: usize,
@@ -27,10 +26,8 @@ fn step_err(e: StepError) -> PyErr {
 }
 
 impl PyPipeline {
-    fn lock(&self) -> std::sync::MutexGuard<'_, Pipeline> {
-        // A panic while holding the lock cannot leave a pipeline half-stepped in a way `step`
-        // does not already guard (it writes the command last), so a poisoned lock is reused.
-        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    fn lock(&self, py: Python<'_>) -> PyResult<Guard<'_, Pipeline>> {
+        self.inner.lock(py)
     }
 }
 
@@ -45,7 +42,7 @@ impl PyPipeline {
         let p = Pipeline::from_config(&c, &reg).map_err(crate::to_py)?;
         let n = p.source().input_dim();
         Ok(Self {
-            inner: Mutex::new(p),
+            inner: Shared::new(p),
             input_buf: vec![0.0; n],
             clamped: 0,
             rate_limited: 0,
@@ -65,7 +62,7 @@ impl PyPipeline {
         let r = fill(u, &mut buf, "input")
             .map_err(|e| crate::StepError::new_err(e.value(py).to_string()));
         let r = r.and_then(|()| {
-            let mut p = self.lock();
+            let mut p = self.inner.lock(py)?;
             let m = p.target_hand().n_actuators();
             let arr = match out {
                 Some(o) => {
@@ -111,7 +108,7 @@ impl PyPipeline {
                 &owned
             }
         };
-        let mut p = self.lock();
+        let mut p = self.lock(py)?;
         let ni = p.source().input_dim();
         if k != ni {
             return Err(crate::StepError::new_err(format!(
@@ -138,20 +135,21 @@ impl PyPipeline {
     }
 
     /// Back to the state before the first step (stateful sources and mappings included).
-    fn reset(&self) {
-        self.lock().reset();
+    fn reset(&self, py: Python<'_>) -> PyResult<()> {
+        self.lock(py)?.reset();
+        Ok(())
     }
 
     /// The source's input names (synergy coordinates `z1`, ..., grasp parameters, ...).
     #[getter]
-    fn input_names(&self) -> Vec<String> {
-        self.lock().source().input_names().to_vec()
+    fn input_names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        Ok(self.lock(py)?.source().input_names().to_vec())
     }
 
     /// The range each input must lie in, `(n_inputs, 2)` (infinite where unbounded).
     #[getter]
     fn input_ranges<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let p = self.lock();
+        let p = self.lock(py)?;
         let s = p.source();
         let v: Vec<f64> = (0..s.input_dim())
             .flat_map(|i| {
@@ -165,87 +163,90 @@ impl PyPipeline {
     /// What the input is: `synergy-coordinates`, `grasp-parameters`, `object-features` or
     /// `emg-sample`.
     #[getter]
-    fn input_kind(&self) -> String {
-        serde_json::to_value(self.lock().source().input_kind())
+    fn input_kind(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(serde_json::to_value(self.lock(py)?.source().input_kind())
             .ok()
             .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default()
+            .unwrap_or_default())
     }
 
     /// The synergy method's name.
     #[getter]
-    fn method(&self) -> String {
-        self.lock().source().method().to_string()
+    fn method(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(self.lock(py)?.source().method().to_string())
     }
 
     /// The mapping's name.
     #[getter]
-    fn mapping(&self) -> String {
-        self.lock().mapping().method().to_string()
+    fn mapping(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(self.lock(py)?.mapping().method().to_string())
     }
 
     /// The target hand's actuator names: one per command value.
     #[getter]
-    fn actuator_names(&self) -> Vec<String> {
-        let p = self.lock();
-        p.target_hand()
+    fn actuator_names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        let p = self.lock(py)?;
+        Ok(p.target_hand()
             .actuators()
             .iter()
             .map(|a| a.name.clone())
-            .collect()
+            .collect())
     }
 
     /// The target hand's joint names (URDF names; coupled joints follow their actuators).
     #[getter]
-    fn joint_names(&self) -> Vec<String> {
-        let p = self.lock();
-        p.target_hand()
+    fn joint_names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        let p = self.lock(py)?;
+        Ok(p.target_hand()
             .joints()
             .iter()
             .map(|j| j.name.clone())
-            .collect()
+            .collect())
     }
 
     /// The target's actuator limits, `(n_actuators, 2)`; every command lies within them.
     #[getter]
     fn limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let p = self.lock();
+        let p = self.lock(py)?;
         let a = p.target_hand().actuators();
         array2(py, a.len(), 2, a.iter().flat_map(|a| a.limits).collect())
     }
 
     /// The hand the synergies live on.
     #[getter]
-    fn source_hand(&self) -> PyHand {
-        PyHand {
-            inner: self.lock().source_hand().clone(),
-        }
+    fn source_hand(&self, py: Python<'_>) -> PyResult<PyHand> {
+        Ok(PyHand {
+            inner: self.lock(py)?.source_hand().clone(),
+        })
     }
 
     /// The hand the commands are for.
     #[getter]
-    fn target_hand(&self) -> PyHand {
-        PyHand {
-            inner: self.lock().target_hand().clone(),
-        }
+    fn target_hand(&self, py: Python<'_>) -> PyResult<PyHand> {
+        Ok(PyHand {
+            inner: self.lock(py)?.target_hand().clone(),
+        })
     }
 
     /// The source-hand posture of the last step (source actuators, radians).
     #[getter]
-    fn source_posture<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, self.lock().source_posture())
+    fn source_posture<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, self.lock(py)?.source_posture()))
     }
 
     /// The synergy coordinates of the last step.
     #[getter]
-    fn synergy_coordinates<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, self.lock().synergy_coordinates())
+    fn synergy_coordinates<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(
+            py,
+            self.lock(py)?.synergy_coordinates(),
+        ))
     }
 
     /// Step length in seconds (`1 / [pipeline] rate_hz`).
     #[getter]
-    fn dt(&self) -> f64 {
-        self.lock().dt()
+    fn dt(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.lock(py)?.dt())
     }
 
     /// How many actuators the last step clamped into their limits.
@@ -260,9 +261,9 @@ impl PyPipeline {
         self.rate_limited
     }
 
-    fn __repr__(&self) -> String {
-        let p = self.lock();
-        format!(
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let p = self.lock(py)?;
+        Ok(format!(
             "Pipeline({} --{}--> {} --> {}: {} inputs, {} actuators)",
             p.source_hand().name(),
             p.source().method(),
@@ -270,7 +271,7 @@ impl PyPipeline {
             p.target_hand().name(),
             p.source().input_dim(),
             p.target_hand().n_actuators()
-        )
+        ))
     }
 }
 

@@ -136,3 +136,81 @@ pub fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound
     let text = serde_json::to_string(v).map_err(|e| PyValueError::new_err(e.to_string()))?;
     py.import("json")?.call_method1("loads", (text,))
 }
+
+/// A value shared by a Python object's methods: a mutex whose waiters release the GIL (a thread
+/// blocked on it while holding the GIL would stop the holder, which may need the GIL for a
+/// Python plugin's call), and that refuses re-entry from the thread that holds it (a plugin
+/// calling back into the pipeline that is stepping it) instead of deadlocking.
+pub struct Shared<T> {
+    inner: std::sync::Mutex<T>,
+    holder: std::sync::atomic::AtomicUsize,
+}
+
+thread_local!(static THREAD_TAG: u8 = const { 0 });
+
+fn thread_tag() -> usize {
+    THREAD_TAG.with(|t| t as *const u8 as usize)
+}
+
+/// The lock of a [`Shared`] value.
+pub struct Guard<'a, T> {
+    guard: std::sync::MutexGuard<'a, T>,
+    holder: &'a std::sync::atomic::AtomicUsize,
+}
+
+impl<T> std::ops::Deref for Guard<'_, T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.guard
+    }
+}
+
+impl<T> std::ops::DerefMut for Guard<'_, T> {
+    fn deref_mut(&mut self) -> &mut T {
+        &mut self.guard
+    }
+}
+
+impl<T> Drop for Guard<'_, T> {
+    fn drop(&mut self) {
+        self.holder.store(0, std::sync::atomic::Ordering::Release);
+    }
+}
+
+impl<T> Shared<T> {
+    pub fn new(value: T) -> Self {
+        Self {
+            inner: std::sync::Mutex::new(value),
+            holder: std::sync::atomic::AtomicUsize::new(0),
+        }
+    }
+
+    /// Locks, waiting with the GIL released while another thread holds it.
+    pub fn lock(&self, py: Python<'_>) -> PyResult<Guard<'_, T>> {
+        use std::sync::atomic::Ordering;
+        use std::sync::TryLockError;
+        let me = thread_tag();
+        loop {
+            let guard = match self.inner.try_lock() {
+                Ok(g) => g,
+                // A panic in a step leaves nothing half-written that the next step relies on
+                // (a step writes its command last), so a poisoned lock is taken over.
+                Err(TryLockError::Poisoned(p)) => p.into_inner(),
+                Err(TryLockError::WouldBlock) => {
+                    if self.holder.load(Ordering::Acquire) == me {
+                        return Err(crate::SynhandError::new_err(
+                            "this object is busy in a call further up this thread's stack (a Python plugin cannot call back into the pipeline or model that is running it)",
+                        ));
+                    }
+                    py.detach(|| std::thread::sleep(std::time::Duration::from_micros(20)));
+                    continue;
+                }
+            };
+            self.holder.store(me, Ordering::Release);
+            return Ok(Guard {
+                guard,
+                holder: &self.holder,
+            });
+        }
+    }
+}

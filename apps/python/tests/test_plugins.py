@@ -144,3 +144,36 @@ def test_python_mapping():
         assert np.array_equal(pipe.step(u), np.clip(0.5 * (ref.mean + ref.S @ u), lim[:, 0], lim[:, 1]))
     finally:
         synhand.unregister("py-mirror")
+
+
+def test_threads_and_reentry_neither_deadlock():
+    import threading
+
+    pipe = synhand.Pipeline(synhand.Config.parse(CONFIG.format(mapping="identity")))
+    U = np.random.default_rng(2).normal(size=(3000, 3))
+    names = []
+
+    def reader():
+        for _ in range(200):
+            names.append(pipe.input_names)
+
+    t = threading.Thread(target=reader)
+    t.start()
+    out = pipe.run(U)  # the GIL is released; the Python source takes it back per step
+    t.join(timeout=60)
+    assert not t.is_alive() and len(names) == 200 and out.shape == (3000, 16)
+
+    class CallsBack(Linear):
+        def decode(self, u):
+            holder["pipe"].input_names  # the pipeline that is stepping this source
+            return super().decode(u)
+
+    holder = {}
+    synhand.register_synergy("py-callsback", CallsBack)
+    try:
+        holder["pipe"] = p = synhand.Pipeline(
+            synhand.Config.parse(CONFIG.format(mapping="identity").replace("py-linear", "py-callsback")))
+        with pytest.raises(synhand.StepError, match="cannot call back"):
+            p.run(np.zeros((2, 3)))
+    finally:
+        synhand.unregister("py-callsback")

@@ -26,6 +26,8 @@ pub enum InputKind {
     ObjectFeatures,
     /// One sample of every EMG channel (the EMG-driven LTI model, which has state).
     EmgSample,
+    /// Hand landmarks in metres (21 points, x, y, z each: the `keypoints` source).
+    Keypoints,
 }
 
 /// A synergy source. Implementations must not allocate in `decode` or `synergy_matrix`.

@@ -310,6 +310,7 @@ pub fn input_kind_code(k: InputKind) -> u32 {
         InputKind::GraspParameters => 2,
         InputKind::ObjectFeatures => 3,
         InputKind::EmgSample => 4,
+        InputKind::Keypoints => 5,
     }
 }
 
@@ -320,6 +321,7 @@ pub fn input_kind_name(k: InputKind) -> &'static str {
         InputKind::GraspParameters => "grasp-parameters",
         InputKind::ObjectFeatures => "object-features",
         InputKind::EmgSample => "emg-sample",
+        InputKind::Keypoints => "keypoints",
     }
 }
 
@@ -696,6 +698,7 @@ pub fn input_kind_from_name(name: &str) -> Option<InputKind> {
         InputKind::GraspParameters,
         InputKind::ObjectFeatures,
         InputKind::EmgSample,
+        InputKind::Keypoints,
     ]
     .into_iter()
     .find(|k| input_kind_name(*k) == name)

@@ -224,9 +224,10 @@ fn build_source(
             Some("grasp-parameters") => InputKind::GraspParameters,
             Some("object-features") => InputKind::ObjectFeatures,
             Some("emg-sample") => InputKind::EmgSample,
+            Some("keypoints") => InputKind::Keypoints,
             Some(k) => {
                 return Err(sec_err(format!(
-                    "`{name}` (Python): input_kind `{k}` is none of synergy-coordinates, grasp-parameters, object-features, emg-sample"
+                    "`{name}` (Python): input_kind `{k}` is none of synergy-coordinates, grasp-parameters, object-features, emg-sample, keypoints"
                 )))
             }
         };

@@ -111,6 +111,76 @@ fn fk_jacobian_figure(
     }))
 }
 
+/// Hand keypoints: one frame of landmarks to the paradigmatic hand's joints, warm-started (a
+/// hand moving at about 1 rad/s seen at 30 Hz, through a camera's frame), and the whole
+/// teleoperation step onto Allegro through the virtual sphere.
+fn keypoints_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error> {
+    use synhand_core::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+    use synhand_core::SynergySource;
+    let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
+    let params = synhand_keypoints::KeypointsParams::default();
+    let mut src = synhand_keypoints::KeypointsSource::new(&para, &params)?;
+    let camera = Isometry3::from_parts(
+        Translation3::new(0.05, -0.02, 0.45),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 2.2),
+    );
+    let n_frames = 300;
+    let mut frames = Vec::with_capacity(n_frames);
+    for i in 0..n_frames {
+        // open (the Santello mean's fingers straightened) to a fist and back, 10 s at 30 Hz
+        let s = 0.5 - 0.5 * (std::f64::consts::TAU * i as f64 / n_frames as f64).cos();
+        let q: Vec<f64> = (0..20)
+            .map(|j| match j % 4 {
+                0 if j > 0 => 0.1 - 0.05 * (j / 4) as f64,
+                _ if j < 4 => [-0.6, 1.2, -0.2, 0.3][j] + 0.3 * s,
+                _ => 0.1 + 1.2 * s,
+            })
+            .collect();
+        let lm = src.ik().model_landmarks(&q).map_err(Error::from)?;
+        frames.push(
+            lm.iter()
+                .flat_map(|p| {
+                    let x = camera * p;
+                    [x.x, x.y, x.z]
+                })
+                .collect::<Vec<f64>>(),
+        );
+    }
+    let (mut z, mut q) = (vec![0.0; 20], vec![0.0; 20]);
+    for f in &frames {
+        src.decode(f, &mut z, &mut q)?;
+    }
+    let calls = if quick { 100 } else { 20_000 };
+    let mut k = 0;
+    let ik = time(
+        "keypoints -> paradigmatic joints (21 landmarks, camera frame, DLS IK warm-started, 30 Hz frames)",
+        calls,
+        || {
+            k = (k + 1) % n_frames;
+            let _ = black_box(src.decode(black_box(&frames[k]), &mut z, &mut q));
+        },
+    );
+    let c = Config::parse(
+        include_str!("../configs/keypoints-allegro.toml"),
+        "apps/synhand/configs/keypoints-allegro.toml",
+    )?;
+    let mut p = Pipeline::from_config(&c, registry)?;
+    let mut cmd = vec![0.0; p.target_hand().n_actuators()];
+    for f in &frames {
+        p.step(f, &mut cmd)?;
+    }
+    let mut k = 0;
+    let step = time(
+        "pipeline step: keypoints -> paradigmatic (IK) -> virtual sphere -> Allegro",
+        calls / 2,
+        || {
+            k = (k + 1) % n_frames;
+            let _ = black_box(p.step(black_box(&frames[k]), &mut cmd));
+        },
+    );
+    Ok(vec![ik, step])
+}
+
 /// GPLVM figures: decode per call, and the fit time per iteration at ≥ 1000 rows (18 postures
 /// with 7 interpolants per pair: 1089 rows). The full 500-iteration fit on 477 rows is timed by
 /// `synhand bench --gplvm-fit` (it takes tens of seconds).
@@ -461,6 +531,11 @@ fn grasp_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error>
 }
 
 /// Runs the grasp-analysis benchmarks alone.
+/// Only the hand-keypoints figures (`synhand bench --keypoints-only`).
+pub fn run_keypoints(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
+    Ok(report(keypoints_figures(registry, quick)?))
+}
+
 pub fn run_grasp(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     Ok(report(grasp_figures(registry, quick)?))
 }
@@ -522,6 +597,7 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     figures.extend(grasp_net_figures(registry, quick)?);
     figures.extend(grasp_figures(registry, quick)?);
     figures.extend(runtime_figures(quick)?);
+    figures.extend(keypoints_figures(registry, quick)?);
     let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
     figures.push(fk_jacobian_figure(
         "FK + Jacobian, 20-DoF paradigmatic hand (5 points, 15x20)",

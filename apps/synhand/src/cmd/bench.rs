@@ -11,6 +11,9 @@ pub struct BenchArgs {
     /// Only the grasp-analysis figures.
     #[arg(long)]
     pub grasp_only: bool,
+    /// Only the hand-keypoints figures.
+    #[arg(long)]
+    pub keypoints_only: bool,
     #[arg(long)]
     pub json: bool,
 }
@@ -22,10 +25,13 @@ impl BenchArgs {
         let Self {
             quick,
             grasp_only,
+            keypoints_only,
             json,
         } = self;
         let r = if grasp_only {
             crate::bench::run_grasp(&reg, quick)?
+        } else if keypoints_only {
+            crate::bench::run_keypoints(&reg, quick)?
         } else {
             crate::bench::run(&reg, quick)?
         };

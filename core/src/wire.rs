@@ -314,6 +314,19 @@ pub fn input_kind_code(k: InputKind) -> u32 {
     }
 }
 
+/// The input kind of a wire code.
+pub fn input_kind_from_code(code: u32) -> Option<InputKind> {
+    [
+        InputKind::SynergyCoordinates,
+        InputKind::GraspParameters,
+        InputKind::ObjectFeatures,
+        InputKind::EmgSample,
+        InputKind::Keypoints,
+    ]
+    .into_iter()
+    .find(|k| input_kind_code(*k) == code)
+}
+
 /// The name of an input kind, as in the `synhand.kind` attribute.
 pub fn input_kind_name(k: InputKind) -> &'static str {
     match k {

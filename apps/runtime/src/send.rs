@@ -28,6 +28,11 @@ pub enum SignalSource {
     Csv(PathBuf),
     /// One input per line of stdin, sent as it is read.
     Stdin,
+    /// A recording of hand landmarks for a `keypoints` node: a CSV whose header names the
+    /// landmark columns (`wrist_x`, ..., in any order; the node's names, so a MediaPipe-order file
+    /// feeds a MANO-order node) and optionally `t` (seconds: the rows are sent at their recorded
+    /// times instead of `--rate`); without a header, 63 values per row in the node's order.
+    Keypoints(PathBuf),
     /// `amplitude · sin(2π f t)` on one component (or all).
     Sine {
         amplitude: f64,
@@ -162,6 +167,13 @@ impl Sender {
         &self.layout
     }
 
+    /// The node's input kind, by name (`unknown` where the node did not say).
+    pub fn kind_name(&self) -> &'static str {
+        wire::input_kind_from_code(self.kind)
+            .map(wire::input_kind_name)
+            .unwrap_or("unknown")
+    }
+
     /// Publishes one input (any length up to the capacity: the node checks it) and wakes the
     /// node. Returns the input's sequence number and timestamp.
     pub fn send(&mut self, values: &[f64]) -> Result<(u64, u64), RuntimeError> {
@@ -195,7 +207,7 @@ pub fn run(config: &Config, opts: &SendOptions) -> Result<SendReport, RuntimeErr
     }
     // Read a CSV before connecting, so that a bad file fails at once.
     let rows = match &opts.source {
-        SignalSource::Csv(p) => Some(read_csv(p)?),
+        SignalSource::Csv(p) | SignalSource::Keypoints(p) => Some(read_csv(p)?),
         _ => None,
     };
     let mut sender = Sender::connect(config, Duration::from_secs_f64(opts.wait_s))?;
@@ -232,6 +244,56 @@ pub fn run(config: &Config, opts: &SendOptions) -> Result<SendReport, RuntimeErr
                 }
                 sender.send(&row)?;
                 pace(&mut sent);
+            }
+        }
+        SignalSource::Keypoints(path) => {
+            let (header, rows) = rows.unwrap_or_default();
+            let keypoints = wire::input_kind_code(synhand_core::InputKind::Keypoints);
+            if sender.kind != keypoints {
+                return Err(RuntimeError::Other(format!(
+                    "--keypoints: the node's input is {}, not keypoints (its config's [synergy] method is not `keypoints`)",
+                    sender.kind_name()
+                )));
+            }
+            let names = sender.names().map(<[String]>::to_vec);
+            let (cols, t_col) = keypoint_columns(path, header.as_ref(), names.as_deref(), n)?;
+            let mut row_out = vec![0.0; n];
+            let mut t_first = None;
+            for (line, row) in rows {
+                if crate::signals::stop_requested() {
+                    break;
+                }
+                let width = header.as_ref().map_or(n, |h| h.1.len());
+                if row.len() != width {
+                    return Err(RuntimeError::Other(format!(
+                        "{}:{line}: {} values, expected {width}",
+                        path.display(),
+                        row.len()
+                    )));
+                }
+                for (o, &c) in row_out.iter_mut().zip(&cols) {
+                    *o = row[c];
+                }
+                if !opts.unchecked {
+                    check_row(path, line, &row_out, n)?;
+                }
+                match t_col {
+                    Some(c) => {
+                        let t = row[c];
+                        let t0r = *t_first.get_or_insert(t);
+                        let due = t0 + Duration::from_secs_f64((t - t0r).max(0.0));
+                        let now = Instant::now();
+                        if due > now {
+                            std::thread::sleep(due - now);
+                        }
+                        sender.send(&row_out)?;
+                        sent += 1;
+                    }
+                    None => {
+                        sender.send(&row_out)?;
+                        pace(&mut sent);
+                    }
+                }
             }
         }
         SignalSource::Stdin => {
@@ -303,7 +365,7 @@ fn generator(source: &SignalSource, duration_s: Option<f64>) -> Option<Generator
                 from + (to - from) * s
             }),
         )),
-        SignalSource::Csv(_) | SignalSource::Stdin => None,
+        SignalSource::Csv(_) | SignalSource::Keypoints(_) | SignalSource::Stdin => None,
     }
 }
 
@@ -342,6 +404,45 @@ fn check_row(path: &Path, line: usize, row: &[f64], n: usize) -> Result<(), Runt
         )));
     }
     Ok(())
+}
+
+/// Where each of the node's inputs is in a keypoints CSV, and its `t` column.
+fn keypoint_columns(
+    path: &Path,
+    header: Option<&(usize, Vec<String>)>,
+    names: Option<&[String]>,
+    n: usize,
+) -> Result<(Vec<usize>, Option<usize>), RuntimeError> {
+    let Some((line, h)) = header else {
+        return Ok(((0..n).collect(), None));
+    };
+    let Some(names) = names else {
+        return Err(RuntimeError::Other(format!(
+            "{}:{line}: the node publishes no input names to match the header against",
+            path.display()
+        )));
+    };
+    let mut cols = Vec::with_capacity(n);
+    for name in names {
+        match h.iter().position(|c| c == name) {
+            Some(c) => cols.push(c),
+            None => {
+                return Err(RuntimeError::Other(format!(
+                    "{}:{line}: no column `{name}`; a keypoints recording names the node's inputs {names:?} (any order) and optionally `t`",
+                    path.display()
+                )))
+            }
+        }
+    }
+    for c in h {
+        if c != "t" && !names.contains(c) {
+            return Err(RuntimeError::Other(format!(
+                "{}:{line}: unknown column `{c}`; expected the node's inputs and optionally `t`",
+                path.display()
+            )));
+        }
+    }
+    Ok((cols, h.iter().position(|c| c == "t")))
 }
 
 fn parse_row(line: &str) -> Result<Vec<f64>, String> {

@@ -105,6 +105,11 @@ pub struct SignalArgs {
     /// One input per line of stdin, comma-separated.
     #[arg(long)]
     pub stdin: bool,
+    /// A recording of hand landmarks for a `keypoints` node: columns named by the node's inputs
+    /// (`wrist_x`, ..., any order) and optionally `t` (seconds: sent at the recorded times),
+    /// or 63 values per row in the node's order.
+    #[arg(long)]
+    pub keypoints: Option<PathBuf>,
     /// `AMPLITUDE,FREQUENCY_HZ`
     #[arg(long, allow_hyphen_values = true)]
     pub sine: Option<String>,
@@ -146,15 +151,23 @@ fn numbers(flag: &str, s: &str, n: usize, what: &str) -> Result<Vec<f64>, Error>
 pub fn send(path: &Path, a: &SignalArgs) -> Result<(), Error> {
     signals::install();
     let config = load(path, a.hand_id.clone(), a.prefix.clone())?;
-    let chosen = [a.csv.is_some(), a.stdin, a.sine.is_some(), a.ramp.is_some()];
+    let chosen = [
+        a.csv.is_some(),
+        a.keypoints.is_some(),
+        a.stdin,
+        a.sine.is_some(),
+        a.ramp.is_some(),
+    ];
     if chosen.iter().filter(|&&c| c).count() != 1 {
         return Err(Error::io(
             "synhand send",
-            "give exactly one of --csv FILE, --stdin, --sine AMPLITUDE,HZ or --ramp FROM,TO,SECONDS",
+            "give exactly one of --csv FILE, --keypoints FILE, --stdin, --sine AMPLITUDE,HZ or --ramp FROM,TO,SECONDS",
         ));
     }
     let source = if let Some(p) = &a.csv {
         SignalSource::Csv(p.clone())
+    } else if let Some(p) = &a.keypoints {
+        SignalSource::Keypoints(p.clone())
     } else if a.stdin {
         SignalSource::Stdin
     } else if let Some(s) = &a.sine {

@@ -921,3 +921,112 @@ fn a_crashed_sender_is_reported_even_when_another_process_cleaned_it_up_first() 
     std::thread::sleep(Duration::from_millis(1500));
     assert_eq!(m.status().unwrap().counters.dead_peers, 1);
 }
+
+/// A recorded landmark stream drives a `keypoints` node (`send --keypoints`): the recording's
+/// columns (MediaPipe order, with `t`) are matched by name to a MANO-order node, its commands
+/// equal the offline pipeline's, and a degenerate frame is refused, counted, and the command held.
+#[test]
+fn a_keypoints_recording_drives_a_teleoperation_node() {
+    let _g = serial();
+    let dir = tmp("keypoints");
+    let base = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/keypoints-allegro.toml"
+    ))
+    .unwrap()
+    .replace("order = \"mediapipe\"", "order = \"mano\"");
+    let cfg = dir.join("teleop.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "{base}\n[runtime]\nprefix = \"t{}-kp\"\nwait = \"blocking\"\ninput_timeout_s = 5.0\n",
+            std::process::id()
+        ),
+    )
+    .unwrap();
+    let config = Config::load(&cfg).unwrap();
+    let reg = synhand::registry();
+    let mut offline = Pipeline::from_config(&config, &reg).unwrap();
+    let mut ik = synhand_keypoints::KeypointsSource::new(
+        offline.source_hand(),
+        &synhand_keypoints::KeypointsParams::default(),
+    )
+    .unwrap();
+    // the recording: MediaPipe order with a time column, a hand closing, at 30 Hz
+    let mp_names: Vec<String> = synhand_keypoints::input_names(synhand_keypoints::Order::Mediapipe);
+    let mut csv = format!("t,{}\n", mp_names.join(","));
+    let mut frames = Vec::new();
+    for i in 0..30 {
+        let s = i as f64 / 29.0;
+        let mut q = vec![0.0; 20];
+        q[..4].copy_from_slice(&[-0.7, 1.3, -0.3, 0.3]);
+        for f in 1..5 {
+            for k in 1..4 {
+                q[4 * f + k] = 0.1 + s;
+            }
+        }
+        let lm = ik.ik().model_landmarks(&q).unwrap();
+        let row: Vec<f64> = lm
+            .iter()
+            .flat_map(|p| [p.x, p.y + 0.3, p.z + 0.5])
+            .collect();
+        csv += &format!(
+            "{},{}\n",
+            i as f64 / 30.0,
+            row.iter()
+                .map(|v| format!("{v}"))
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+        frames.push(row);
+    }
+    // a degenerate frame last: every landmark at one point
+    csv += &format!("1.0,{}\n", vec!["0.1"; 63].join(","));
+    let rec = dir.join("landmarks.csv");
+    std::fs::write(&rec, csv).unwrap();
+    // what the node should command: the offline pipeline over the good frames, in MANO order
+    let mano_names = offline.source().input_names().to_vec();
+    let mut want = vec![0.0; offline.target_hand().n_actuators()];
+    for f in &frames {
+        let u: Vec<f64> = mano_names
+            .iter()
+            .map(|n| f[mp_names.iter().position(|m| m == n).unwrap()])
+            .collect();
+        offline.step(&u, &mut want).unwrap();
+    }
+
+    let node = Proc::start("run", &dir, &["run", s(&cfg)]);
+    let t0 = Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_synhand"))
+        .args(["send", s(&cfg), "--keypoints", s(&rec), "--wait", "30"])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stderr),
+        node.log()
+    );
+    let mut m = monitor(&cfg);
+    let ok = m.wait_until(Duration::from_secs(10), |m| {
+        m.status().is_some_and(|s| s.counters.step_errors == 1)
+    });
+    assert!(
+        ok,
+        "counters: {:?}\n{}",
+        m.status().map(|s| s.counters),
+        node.log()
+    );
+    let c = m.status().unwrap().counters;
+    assert_eq!(c.inputs_accepted + c.inputs_missed, 31);
+    let cmd = m.command().unwrap();
+    // the refused frame's command holds the last good frame's values
+    assert_eq!(cmd.input_seq, 31);
+    assert!(
+        max_diff(&values(&cmd.values), &want) < 1e-6,
+        "{:?} vs {want:?}",
+        values(&cmd.values)
+    );
+    // the rows were paced by their `t` column (about a second), not by --rate
+    assert!(t0.elapsed() > Duration::from_millis(900));
+}

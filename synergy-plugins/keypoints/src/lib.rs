@@ -900,6 +900,51 @@ mod tests {
     }
 
     #[test]
+    fn a_prior_steadies_noisy_frames_of_a_still_hand() {
+        let h = hand();
+        let mut rng = Rng::new(9);
+        let truth = posture(&mut rng);
+        let jitter = |prior: f64, rng: &mut Rng| {
+            let mut src = KeypointsSource::new(
+                &h,
+                &KeypointsParams {
+                    prior,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            let clean = src.ik().model_landmarks(&truth).unwrap();
+            let (mut z, mut q) = (vec![0.0; 20], vec![0.0; 20]);
+            let mut prev: Option<Vec<f64>> = None;
+            let mut sum = 0.0;
+            for _ in 0..100 {
+                let mut lm = clean;
+                for p in lm.iter_mut() {
+                    *p += Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 0.002;
+                }
+                src.decode(
+                    &flat(&lm, &nalgebra::Isometry3::identity(), 1.0),
+                    &mut z,
+                    &mut q,
+                )
+                .unwrap();
+                if let Some(p) = &prev {
+                    sum += rms_deg(&q, p);
+                }
+                prev = Some(q.clone());
+            }
+            sum / 99.0
+        };
+        let free = jitter(0.0, &mut Rng::new(3));
+        let held = jitter(1e-4, &mut Rng::new(3));
+        assert!(
+            held < 0.7 * free,
+            "frame-to-frame RMS change {held} deg with the prior, {free} deg without"
+        );
+        let _ = &mut rng;
+    }
+
+    #[test]
     fn degenerate_frames_are_refused() {
         let h = hand();
         let mut src = KeypointsSource::new(&h, &KeypointsParams::default()).unwrap();

@@ -142,3 +142,108 @@ fn one_frame_allocates_nothing() {
     }
     assert_eq!(allocations() - n0, 0, "the teleoperation step allocated");
 }
+
+/// Vector retargeting onto Allegro: after holding a human posture, Allegro's palm-to-tip and
+/// thumb-to-tip vectors are the human's, rotated and scaled, as nearly as its joints allow (far
+/// nearer than at the start); the low-pass filter lags; a step allocates nothing.
+#[test]
+fn vector_retargeting_matches_the_human_vectors() {
+    use synhand_core::{MappingStrategy, SourceMotion};
+    use synhand_virtual_sphere::{VectorRetargeting, VectorRetargetingParams};
+    let c = Config::parse(
+        include_str!("../../apps/synhand/configs/keypoints-allegro-vector.toml"),
+        "apps/synhand/configs/keypoints-allegro-vector.toml",
+    )
+    .unwrap();
+    let reg = synhand::registry();
+    let p = Pipeline::from_config(&c, &reg).unwrap();
+    let (human, robot) = (p.source_hand().clone(), p.target_hand().clone());
+    let pairs: Vec<[String; 2]> = [
+        ("thumb", "link_15.0_tip"),
+        ("index", "link_3.0_tip"),
+        ("middle", "link_7.0_tip"),
+        ("ring", "link_11.0_tip"),
+    ]
+    .iter()
+    .map(|(a, b)| [a.to_string(), b.to_string()])
+    .collect();
+    let params = |low_pass_hz: f64| VectorRetargetingParams {
+        pairs: Some(pairs.clone()),
+        low_pass_hz,
+        ..Default::default()
+    };
+    let mut m = VectorRetargeting::new(human.clone(), robot.clone(), params(0.0)).unwrap();
+    let mut lagged = VectorRetargeting::new(human.clone(), robot.clone(), params(2.0)).unwrap();
+    let start: Vec<f64> = robot
+        .actuators()
+        .iter()
+        .map(|a| 0.5 * (a.limits[0] + a.limits[1]))
+        .collect();
+    let q0 = posture(0.0);
+    m.reset(&q0, &start).unwrap();
+    lagged.reset(&q0, &start).unwrap();
+    let (rot, alpha) = m.frame();
+    assert!(alpha > 0.5 && alpha < 3.0, "alpha {alpha}");
+    let idx = |hand: &dyn synhand_core::HandKinematics, n: &str| {
+        hand.reference_points()
+            .iter()
+            .position(|r| r.name == n)
+            .unwrap()
+    };
+    let residual = |q_r: &[f64], q_h: &[f64]| {
+        let mut ph = vec![Point3::origin(); human.reference_points().len()];
+        let mut pr = vec![Point3::origin(); robot.reference_points().len()];
+        human.reference_positions(q_h, &mut ph).unwrap();
+        robot.reference_positions(q_r, &mut pr).unwrap();
+        let (ht, rt) = (
+            idx(human.as_ref(), "thumb"),
+            idx(robot.as_ref(), "link_15.0_tip"),
+        );
+        let mut e = 0.0;
+        for [a, b] in &pairs {
+            let (i, j) = (idx(human.as_ref(), a), idx(robot.as_ref(), b));
+            e += (rot * ph[i].coords * alpha - pr[j].coords).norm_squared();
+            if i != ht {
+                e += (rot * (ph[i] - ph[ht]) * alpha - (pr[j] - pr[rt])).norm_squared();
+            }
+        }
+        e.sqrt()
+    };
+    let q_h = posture(0.8);
+    let zero = vec![0.0; 20];
+    let s_h = faer::Mat::<f64>::zeros(0, 0);
+    let motion = SourceMotion {
+        posture: &q_h,
+        velocity: &zero,
+        z: &q_h,
+        z_velocity: &zero,
+        synergy_matrix: s_h.as_ref(),
+        dt: 1.0 / 30.0,
+    };
+    let (mut out, mut slow) = (vec![0.0; 16], vec![0.0; 16]);
+    m.map(&motion, &mut out).unwrap();
+    lagged.map(&motion, &mut slow).unwrap();
+    let first_move: f64 = out.iter().zip(&start).map(|(a, b)| (a - b).abs()).sum();
+    let lag_move: f64 = slow.iter().zip(&start).map(|(a, b)| (a - b).abs()).sum();
+    assert!(
+        lag_move < 0.5 * first_move,
+        "the 2 Hz filter moved {lag_move} of {first_move}"
+    );
+    let before = residual(&start, &q_h);
+    let n0 = allocations();
+    for _ in 0..30 {
+        m.map(&motion, &mut out).unwrap();
+    }
+    assert_eq!(allocations() - n0, 0, "vector retargeting allocated");
+    let after = residual(&out, &q_h);
+    eprintln!("vector residual {before:.4} m at the start, {after:.4} m after; alpha {alpha:.3}");
+    assert!(
+        after < 0.3 * before,
+        "vector residual {after} m after, {before} m at the start"
+    );
+    let limits = robot.actuators();
+    assert!(out
+        .iter()
+        .zip(limits)
+        .all(|(q, a)| *q >= a.limits[0] && *q <= a.limits[1]));
+}

@@ -178,7 +178,57 @@ fn keypoints_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Er
             let _ = black_box(p.step(black_box(&frames[k]), &mut cmd));
         },
     );
-    Ok(vec![ik, step])
+    // vector retargeting onto Allegro, the mapping alone on the IK's postures, and the whole step
+    let c = Config::parse(
+        include_str!("../configs/keypoints-allegro-vector.toml"),
+        "apps/synhand/configs/keypoints-allegro-vector.toml",
+    )?;
+    let mut pv = Pipeline::from_config(&c, registry)?;
+    for f in &frames {
+        pv.step(f, &mut cmd)?;
+    }
+    let postures: Vec<Vec<f64>> = frames
+        .iter()
+        .map(|f| src.decode(f, &mut z, &mut q).map(|_| q.clone()))
+        .collect::<Result<_, _>>()?;
+    let vp: synhand_virtual_sphere::VectorRetargetingParams = c.mapping.params()?;
+    let mut vr =
+        synhand_virtual_sphere::VectorRetargeting::new(para.clone(), pv.target_hand().clone(), vp)
+            .map_err(|m| Error::io("apps/synhand/configs/keypoints-allegro-vector.toml", m))?;
+    {
+        use synhand_core::MappingStrategy;
+        vr.reset(&postures[0], pv.initial_target())?;
+    }
+    let zero = vec![0.0; 20];
+    let s_h = faer::Mat::<f64>::zeros(0, 0);
+    let mut k = 0;
+    let mapping = time(
+        "vector retargeting -> Allegro (4 pairs, 7 vectors, 3 Gauss-Newton steps), one frame",
+        calls,
+        || {
+            use synhand_core::MappingStrategy;
+            k = (k + 1) % n_frames;
+            let m = synhand_core::SourceMotion {
+                posture: &postures[k],
+                velocity: &zero,
+                z: &postures[k],
+                z_velocity: &zero,
+                synergy_matrix: s_h.as_ref(),
+                dt: 1.0 / 30.0,
+            };
+            let _ = black_box(vr.map(black_box(&m), &mut cmd));
+        },
+    );
+    let mut k = 0;
+    let vstep = time(
+        "pipeline step: keypoints -> paradigmatic (IK) -> vector retargeting -> Allegro",
+        calls / 2,
+        || {
+            k = (k + 1) % n_frames;
+            let _ = black_box(pv.step(black_box(&frames[k]), &mut cmd));
+        },
+    );
+    Ok(vec![ik, step, mapping, vstep])
 }
 
 /// GPLVM figures: decode per call, and the fit time per iteration at ≥ 1000 rows (18 postures

@@ -2,8 +2,9 @@
 //!
 //! Object-based mapping of synergies between hands with dissimilar kinematics (HANDS.DVI, §3):
 //! the `virtual-sphere` mapping strategy ([`mapping`]), its fingertip-IK baseline `fingertip`
-//! ([`fingertip`]), the exact minimum enclosing sphere ([`sphere`]) and the fidelity report
-//! ([`fidelity`]).
+//! ([`fingertip`]), vector retargeting for comparison (`vector-retargeting`, [`vector`]: the
+//! dex-retargeting / DexPilot cost), the exact minimum enclosing sphere ([`sphere`]) and the
+//! fidelity report ([`fidelity`]).
 //!
 //! ```toml
 //! [source]
@@ -22,15 +23,17 @@ pub mod fidelity;
 pub mod fingertip;
 pub mod mapping;
 pub mod sphere;
+pub mod vector;
 
 pub use fingertip::{FingertipMapping, FingertipParams};
 pub use mapping::{SphereMap, SphereState, VirtualSphereMapping, VirtualSphereParams};
 pub use sphere::{min_enclosing_sphere, Sphere};
+pub use vector::{VectorRetargeting, VectorRetargetingParams};
 
 use synhand_core::registry::{MappingContext, Plugin, Registry};
 use synhand_core::MappingStrategy;
 
-/// Registers `virtual-sphere` and `fingertip`.
+/// Registers `virtual-sphere`, `fingertip` and `vector-retargeting`.
 pub struct VirtualSpherePlugin;
 
 impl Plugin for VirtualSpherePlugin {
@@ -57,6 +60,20 @@ impl Plugin for VirtualSpherePlugin {
             Box::new(|ctx: &MappingContext<'_>| {
                 let p: FingertipParams = ctx.section.params()?;
                 let m = FingertipMapping::new(ctx.source_hand.clone(), ctx.target_hand.clone(), &p).map_err(|m| ctx.section.name_error(m))?;
+                Ok(Box::new(m) as Box<dyn MappingStrategy>)
+            }),
+        );
+        registry.describe_params::<VectorRetargetingParams>(
+            synhand_core::SectionKind::Mapping,
+            "vector-retargeting",
+        );
+        registry.register_mapping(
+            "vector-retargeting",
+            "palm-to-fingertip and thumb-to-fingertip vectors matched, scaled, by damped Gauss-Newton with a low-pass filter (dex-retargeting / DexPilot cost)",
+            Box::new(|ctx: &MappingContext<'_>| {
+                let p: VectorRetargetingParams = ctx.section.params()?;
+                let m = VectorRetargeting::new(ctx.source_hand.clone(), ctx.target_hand.clone(), p)
+                    .map_err(|m| ctx.section.name_error(m))?;
                 Ok(Box::new(m) as Box<dyn MappingStrategy>)
             }),
         );

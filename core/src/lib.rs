@@ -47,7 +47,9 @@ pub use linear::{LinearSynergies, LinearSynergiesModel};
 pub use mapping::{MappingStrategy, SourceMotion};
 pub use pipeline::{Pipeline, StepReport};
 pub use registry::{Dataset, Plugin, Registry};
-pub use runtime::{RealtimeSettings, RuntimeSettings, SimSettings, StaleBehaviour, WaitMode};
+pub use runtime::{
+    FeedbackSettings, RealtimeSettings, RuntimeSettings, SimSettings, StaleBehaviour, WaitMode,
+};
 pub use synergy::{reconstruct, InputKind, Reconstruction, SynergySource};
 pub use table::{AngleUnit, PostureSet};
 pub use tree::{BasePose, KinematicTree, KinematicTreeBuilder, ReferencePointSpec};

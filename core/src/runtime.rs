@@ -109,6 +109,9 @@ pub struct RuntimeSettings {
     pub services: ServiceOverrides,
     #[serde(default)]
     pub realtime: RealtimeSettings,
+    /// What the node does with the hand's state (`[runtime.feedback]`).
+    #[serde(default)]
+    pub feedback: FeedbackSettings,
 }
 
 /// The `[runtime.realtime]` table: how the node asks Linux for predictable timing, as a
@@ -182,6 +185,46 @@ impl RealtimeSettings {
     }
 }
 
+/// `[runtime.feedback]`: the node reads the hand's state and holds a finger (its own actuators
+/// at the positions the state reports) when the hand says it touches, or when its tracking error
+/// or effort crosses a threshold, as the offline close-until-contact step does; a held finger is
+/// released by the first command that opens it (whose move from the held posture, projected on
+/// the direction the finger was pushing, goes back by more than `release`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FeedbackSettings {
+    /// Hold on the hand's contact flags (`JointState::contact`).
+    #[serde(default = "default_true")]
+    pub contact: bool,
+    /// Hold when any of a finger's actuators lags its command by more than this, rad (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking_error: Option<f64>,
+    /// Hold when any of a finger's actuators exerts more than this, N·m (N).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effort: Option<f64>,
+    /// How far a command must open a held finger to release it, rad (m).
+    #[serde(default = "default_release")]
+    pub release: f64,
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_release() -> f64 {
+    0.01
+}
+
+impl Default for FeedbackSettings {
+    fn default() -> Self {
+        Self {
+            contact: true,
+            tracking_error: None,
+            effort: None,
+            release: default_release(),
+        }
+    }
+}
+
 /// The `[sim]` section: the simulated hand.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -201,6 +244,13 @@ pub struct SimSettings {
     /// Posture the simulated hand starts in.
     #[serde(default)]
     pub initial: InitialPosture,
+    /// The effort it reports: `effort_gain · (q_cmd − q)`, a position servo's, N·m/rad.
+    #[serde(default = "default_effort_gain")]
+    pub effort_gain: f64,
+}
+
+fn default_effort_gain() -> f64 {
+    1.0
 }
 
 fn default_prefix() -> String {
@@ -239,6 +289,7 @@ impl Default for RuntimeSettings {
             status_rate_hz: default_status_rate(),
             services: ServiceOverrides::default(),
             realtime: RealtimeSettings::default(),
+            feedback: FeedbackSettings::default(),
         }
     }
 }
@@ -251,6 +302,7 @@ impl Default for SimSettings {
             rate_hz: default_rate(),
             command_timeout_s: default_timeout(),
             initial: InitialPosture::default(),
+            effort_gain: default_effort_gain(),
         }
     }
 }
@@ -279,6 +331,13 @@ impl RuntimeSettings {
             }
         }
         self.services.check()?;
+        in_range("feedback.release", self.feedback.release, 0.0, 10.0, "rad")?;
+        if let Some(t) = self.feedback.tracking_error {
+            in_range("feedback.tracking_error", t, 1e-6, 10.0, "rad")?;
+        }
+        if let Some(e) = self.feedback.effort {
+            in_range("feedback.effort", e, 1e-9, 1e6, "N·m")?;
+        }
         Ok(())
     }
 }
@@ -362,6 +421,7 @@ impl SimSettings {
         in_range("max_velocity", self.max_velocity, 1e-6, 1e4, "rad/s")?;
         in_range("rate_hz", self.rate_hz, 1e-3, 1e6, "Hz")?;
         in_range("command_timeout_s", self.command_timeout_s, 1e-4, 1e6, "s")?;
+        in_range("effort_gain", self.effort_gain, 0.0, 1e6, "N·m/rad")?;
         if let InitialPosture::Values(v) = &self.initial {
             if v.iter().any(|x| !x.is_finite()) {
                 return Err((

@@ -189,6 +189,12 @@ pub struct JointState {
     pub velocity: Values,
     /// Joint positions (couplings applied), in the hand's joint order.
     pub joints: Values,
+    /// Actuator efforts (N·m for angular actuators, N for prismatic ones); empty where the hand
+    /// does not measure them.
+    pub effort: Values,
+    /// Bit `i` set: the finger of reference point `i` is in contact (the hand's own sensing: a
+    /// touch sensor, or the simulated hand's object).
+    pub contact: u64,
 }
 
 /// The node's counters since it started.
@@ -219,6 +225,10 @@ pub struct Counters {
     /// Heap allocations made inside the control loop (0 is the contract; counted only when the
     /// process runs synhand's real-time allocator, see `Status::heap_checked`).
     pub heap_allocations: u64,
+    /// Times a finger was held from the hand's state (`[runtime.feedback]`).
+    pub holds: u64,
+    /// Bit `i` set: the finger of the target's reference point `i` is held now.
+    pub held_fingers: u64,
 }
 
 /// The node's mode and counters.

@@ -177,8 +177,8 @@ impl PyMonitor {
             .map(|p| PyArray1::from_vec(py, synhand_runtime::node::values(&p.values)))
     }
 
-    /// The hand's last joint state: `position`, `velocity`, `joints`, `command_seq`,
-    /// `command_stale`; or None.
+    /// The hand's last joint state: `position`, `velocity`, `joints`, `effort`, `contact` (a
+    /// bit per reference point), `command_seq`, `command_stale`; or None.
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         self.inner
@@ -197,6 +197,11 @@ impl PyMonitor {
                     "joints",
                     PyArray1::from_vec(py, synhand_runtime::node::values(&s.joints)),
                 )?;
+                d.set_item(
+                    "effort",
+                    PyArray1::from_vec(py, synhand_runtime::node::values(&s.effort)),
+                )?;
+                d.set_item("contact", s.contact)?;
                 d.set_item("command_seq", s.command_seq)?;
                 d.set_item("command_stale", s.command_stale == 1)?;
                 Ok(d)

@@ -21,6 +21,7 @@
 
 pub mod bench;
 pub mod client;
+pub mod feedback;
 pub mod node;
 pub mod presence;
 pub mod realtime;

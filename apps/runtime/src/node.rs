@@ -62,7 +62,8 @@ use iceoryx2::prelude::*;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use synhand_core::wire::{
-    self, Command, Counters, Header, Input, Layout, Mode, Posture, Schema, Services, Status, Values,
+    self, Command, Counters, Header, Input, JointState, Layout, Mode, Posture, Schema, Services,
+    Status, Values,
 };
 use synhand_core::{Config, Pipeline, Registry, RuntimeSettings, StaleBehaviour, WaitMode};
 
@@ -214,6 +215,8 @@ pub struct RuntimeNode {
     posture_pub: Publisher<ipc::Service, Posture, ()>,
     status_pub: Publisher<ipc::Service, Status, ()>,
     schema_pub: Publisher<ipc::Service, Schema, ()>,
+    /// The hand's joint states (`[runtime.feedback]`).
+    state_sub: Subscriber<ipc::Service, JointState, ()>,
     schema: Box<Schema>,
     _iox: Node<ipc::Service>,
     // What inputs must carry.
@@ -228,6 +231,12 @@ pub struct RuntimeNode {
     safe: Vec<f64>,
     command_msg: Command,
     posture_msg: Posture,
+    /// The hand's latest state, and whether one came.
+    state: JointState,
+    have_state: bool,
+    /// The command sent before this step's (what the hand's tracking error is measured against).
+    last_sent: Vec<f64>,
+    holds: crate::feedback::FingerHolds,
     // State.
     mode: Mode,
     counters: Counters,
@@ -328,6 +337,20 @@ impl RuntimeNode {
             &wire::schema_layout(&hand_id),
             wire::SCHEMA_QOS,
         )?;
+        // The hand's state has the command's layout (its actuators); only the newest is used.
+        let state_sub = crate::subscriber::<JointState>(
+            &iox,
+            &services.state,
+            &command_layout,
+            wire::MONITOR_QOS,
+            1,
+        )?;
+        let holds = crate::feedback::FingerHolds::new(
+            pipeline.target_hand().as_ref(),
+            pipeline.initial_target(),
+            settings.feedback.clone(),
+        )
+        .map_err(synhand_core::Error::from)?;
 
         let mut schema = Box::new(Schema {
             header: command_layout.header(),
@@ -364,6 +387,7 @@ impl RuntimeNode {
             posture_pub,
             status_pub,
             schema_pub,
+            state_sub,
             schema,
             _iox: iox,
             input_header: input_layout.header(),
@@ -376,6 +400,10 @@ impl RuntimeNode {
             safe,
             command_msg: Command::default(),
             posture_msg: Posture::default(),
+            state: JointState::default(),
+            have_state: false,
+            last_sent: vec![0.0; nt],
+            holds,
             mode: Mode::Waiting,
             counters: Counters::default(),
             senders: Senders::default(),
@@ -673,13 +701,28 @@ impl RuntimeNode {
             // Back from stale: restart the pipeline from what the hand was sent last.
             let _ = self.pipeline.set_initial_target(&self.command);
             self.pipeline.reset();
+            self.holds.release_all();
             self.restart_pipeline = false;
         }
+        self.last_sent.copy_from_slice(&self.command);
         // `step` leaves `command` untouched on error: the last valid command is held.
         match self.pipeline.step(&self.input, &mut self.command) {
             Ok(_) => {
                 self.mode = Mode::Running;
                 self.last_valid_ns = now;
+                // The hand's newest state holds the fingers that stopped (`[runtime.feedback]`).
+                while let Ok(Some(s)) = self.state_sub.receive() {
+                    if s.header.hand == self.command_header.hand
+                        && s.header.layout == self.command_header.layout
+                    {
+                        self.state = *s;
+                        self.have_state = true;
+                    }
+                }
+                let state = self.have_state.then_some(&self.state);
+                self.holds.apply(state, &self.last_sent, &mut self.command);
+                self.counters.holds = self.holds.holds;
+                self.counters.held_fingers = self.holds.mask();
             }
             Err(_) => self.counters.step_errors += 1,
         }
@@ -694,6 +737,8 @@ impl RuntimeNode {
         if self.mode == Mode::Running {
             self.counters.stale_events += 1;
             self.restart_pipeline = true;
+            self.holds.release_all();
+            self.counters.held_fingers = 0;
             self.mode = match self.settings.on_stale {
                 StaleBehaviour::Hold => Mode::StaleHold,
                 StaleBehaviour::Safe => Mode::StaleSafe,

@@ -112,32 +112,32 @@ impl Sender {
             .notifier_builder()
             .create()
             .map_err(ipc("input notifier"))?;
-        // The names, if the node's schema is there to say them.
+        // The names, if the node's schema says them within a second: the node creates its
+        // input service before its schema service and publishes the schema at activation (and
+        // again at its status rate), so a sender that found the input may wait a moment.
         let mut names = None;
-        if let Some((f, _)) =
-            wire::open_existing::<wire::Schema>(&iox, &services.schema, wire::SCHEMA_QOS)?
-        {
-            if let Ok(sub) = f.subscriber_builder().create() {
-                // The node republishes its schema at its status rate.
-                let t0 = Instant::now();
-                let mut got = None;
-                while got.is_none() && t0.elapsed() < Duration::from_millis(500) {
-                    match sub.receive() {
-                        Ok(Some(s)) => got = Some(s),
-                        _ => std::thread::sleep(Duration::from_millis(5)),
-                    }
-                }
-                if let Some(s) = got {
-                    if s.input_layout == layout.hash {
-                        names = Some(
-                            s.inputs[..s.n_inputs as usize]
-                                .iter()
-                                .map(|n| wire::name_str(n).to_string())
-                                .collect(),
-                        );
-                    }
+        let t0 = Instant::now();
+        let mut sub = None;
+        while t0.elapsed() < Duration::from_secs(1) {
+            if sub.is_none() {
+                if let Some((f, _)) =
+                    wire::open_existing::<wire::Schema>(&iox, &services.schema, wire::SCHEMA_QOS)?
+                {
+                    sub = f.subscriber_builder().create().ok();
                 }
             }
+            if let Some(Ok(Some(s))) = sub.as_ref().map(|s| s.receive()) {
+                if s.input_layout == layout.hash {
+                    names = Some(
+                        s.inputs[..s.n_inputs as usize]
+                            .iter()
+                            .map(|n| wire::name_str(n).to_string())
+                            .collect(),
+                    );
+                }
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
         }
         Ok(Self {
             header: layout.header(),

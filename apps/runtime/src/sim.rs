@@ -7,6 +7,14 @@
 //! A command is used only if it carries this hand's id and actuator layout, has one finite value
 //! per actuator and lies inside the limits; any other is counted and ignored. Without a command
 //! for `command_timeout_s` the hand holds where it is and says so (`command_stale = 1`).
+//!
+//! With the config's `[object]`, the object is rigid: a finger whose next position would touch
+//! it (its capsules, radii from the hand's collision geometry, at a smaller clearance than now)
+//! stays where it is for that tick, so it stops at the surface, within one tick's motion, and
+//! never penetrates; moves that do not close on the object (opening) go through. The state then
+//! reports the finger in contact (its reference point's bit) while it is blocked or within
+//! [`CONTACT_TOLERANCE`] of the surface, and every actuator's effort as a position servo's,
+//! `effort_gain · (q_cmd − q)` (`[sim]`).
 
 use crate::{ipc, RuntimeError};
 use iceoryx2::port::publisher::Publisher;
@@ -14,8 +22,21 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use std::sync::Arc;
 use std::time::Duration;
+use synhand_core::contact::{Object, DEFAULT_FINGER_RADIUS};
 use synhand_core::wire::{self, Command, Header, JointState, Layout, Services};
 use synhand_core::{ActuatorInfo, Config, HandKinematics, Registry, SimSettings};
+
+/// A finger within this gap of the object's surface is reported in contact, metres.
+pub const CONTACT_TOLERANCE: f64 = 1e-3;
+
+/// The object the simulated fingers stop on, and each finger's capsules.
+struct SimObject {
+    object: Object,
+    /// Per finger: its reference point, its own actuators, its capsule radii.
+    fingers: Vec<(usize, Vec<usize>, Vec<f64>)>,
+    /// Per finger: its clearance now, metres.
+    clearance: Vec<f64>,
+}
 
 /// Counters of the simulated hand.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -40,6 +61,10 @@ pub struct SimHand {
     v: Vec<f64>,
     q_cmd: Vec<f64>,
     joints: Vec<f64>,
+    q_next: Vec<f64>,
+    effort: Vec<f64>,
+    contact: u64,
+    object: Option<SimObject>,
     msg: JointState,
     command_seq: u64,
     last_command_ns: u64,
@@ -78,12 +103,44 @@ impl SimHand {
             crate::publisher::<JointState>(&iox, &services.state, &layout, wire::MONITOR_QOS)?;
         let n = actuators.len();
         let nj = hand.joints().len();
+        let object = match &config.object {
+            None => None,
+            Some(o) => {
+                let chains = hand.finger_chains(&q).map_err(synhand_core::Error::from)?;
+                let fingers: Vec<(usize, Vec<usize>, Vec<f64>)> = chains
+                    .iter()
+                    .filter(|c| c.reference_point < 64)
+                    .map(|c| {
+                        (
+                            c.reference_point,
+                            c.actuators.clone(),
+                            c.capsule_radii(DEFAULT_FINGER_RADIUS),
+                        )
+                    })
+                    .collect();
+                let clearance = chains
+                    .iter()
+                    .filter(|c| c.reference_point < 64)
+                    .zip(&fingers)
+                    .map(|(c, f)| o.clearance(&c.points, &f.2))
+                    .collect();
+                Some(SimObject {
+                    object: *o,
+                    fingers,
+                    clearance,
+                })
+            }
+        };
         Ok(Self {
             header: layout.header(),
             q_cmd: q.clone(),
             q,
             v: vec![0.0; n],
             joints: vec![0.0; nj],
+            q_next: vec![0.0; n],
+            effort: vec![0.0; n],
+            contact: 0,
+            object,
             hand,
             actuators,
             settings,
@@ -141,7 +198,27 @@ impl SimHand {
                 .all(|(&x, a)| x.is_finite() && x >= a.limits[0] && x <= a.limits[1])
     }
 
-    /// One servo step of `dt` seconds; publishes the joint state. Allocates nothing.
+    /// Bit `i` set: the finger of reference point `i` touches the object.
+    pub fn contact(&self) -> u64 {
+        self.contact
+    }
+
+    /// Each finger's clearance to the object (reference point, metres); empty without one.
+    pub fn clearances(&self) -> Vec<(usize, f64)> {
+        self.object
+            .as_ref()
+            .map(|o| {
+                o.fingers
+                    .iter()
+                    .map(|f| f.0)
+                    .zip(o.clearance.iter().copied())
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
+    /// One servo step of `dt` seconds; publishes the joint state. Allocates nothing without an
+    /// object; with one, the finger chains of the next posture (one `finger_chains` call).
     pub fn tick(&mut self, dt: f64) -> Result<(), RuntimeError> {
         let now = wire::monotonic_ns();
         while let Ok(Some(sample)) = self.command_sub.receive() {
@@ -169,9 +246,36 @@ impl SimHand {
         for i in 0..self.q.len() {
             let v = ((self.q_cmd[i] - self.q[i]) / tau).clamp(-vmax, vmax);
             let lim = self.actuators[i].limits;
-            let q = (self.q[i] + v * dt).clamp(lim[0], lim[1]);
-            self.v[i] = (q - self.q[i]) / dt;
-            self.q[i] = q;
+            self.q_next[i] = (self.q[i] + v * dt).clamp(lim[0], lim[1]);
+        }
+        self.contact = 0;
+        if let Some(o) = &mut self.object {
+            let chains = self
+                .hand
+                .finger_chains(&self.q_next)
+                .map_err(synhand_core::Error::from)?;
+            let mut k = 0;
+            for c in chains.iter().filter(|c| c.reference_point < 64) {
+                let (rp, acts, radii) = &o.fingers[k];
+                let next = o.object.clearance(&c.points, radii);
+                let blocked = next <= 0.0 && next < o.clearance[k];
+                if blocked {
+                    for &a in acts {
+                        self.q_next[a] = self.q[a];
+                    }
+                } else {
+                    o.clearance[k] = next;
+                }
+                if blocked || o.clearance[k] <= CONTACT_TOLERANCE {
+                    self.contact |= 1 << rp;
+                }
+                k += 1;
+            }
+        }
+        for i in 0..self.q.len() {
+            self.v[i] = (self.q_next[i] - self.q[i]) / dt;
+            self.q[i] = self.q_next[i];
+            self.effort[i] = self.settings.effort_gain * (self.q_cmd[i] - self.q[i]);
         }
         let _ = self.hand.joint_positions(&self.q, &mut self.joints);
         self.counters.ticks += 1;
@@ -183,6 +287,8 @@ impl SimHand {
         let _ = self.msg.position.set(&self.q);
         let _ = self.msg.velocity.set(&self.v);
         let _ = self.msg.joints.set(&self.joints);
+        let _ = self.msg.effort.set(&self.effort);
+        self.msg.contact = self.contact;
         self.state_pub
             .send_copy(self.msg)
             .map_err(ipc("publishing the joint state"))?;

@@ -224,6 +224,7 @@ pub fn status_json(s: &wire::Status) -> serde_json::Value {
         "inputs_missed": c.inputs_missed,
         "heap_allocations": if s.heap_checked == 1 { serde_json::json!(c.heap_allocations) } else { serde_json::json!("not measured") },
         "last_input_seq": c.last_input_seq,
+        "holds": c.holds, "held_fingers": c.held_fingers,
     })
 }
 
@@ -339,22 +340,34 @@ pub fn status(
     Ok(())
 }
 
-/// `synhand play --online`: publishes a compiled program's inputs to the config's running node,
-/// paced at the pipeline's rate, then compares the node's last command with the offline playback
-/// of the same program (equal for position-level mappings started from the same state).
+/// How `play --online` runs.
+pub struct OnlineOptions {
+    /// The pipeline's period, seconds.
+    pub dt: f64,
+    /// How long to wait for the node.
+    pub wait_s: f64,
+    /// Print the report as JSON.
+    pub json: bool,
+    /// The target hand's reference point names (for the fingers held and in contact).
+    pub reference_points: Vec<String>,
+}
+
+/// `synhand play --online`: publishes a compiled program's inputs in real time to the config's
+/// running node, and reports, per `close-until-contact` step (with the `wait` steps that follow
+/// it), which fingers the node held from the hand's state and which the hand said touched,
+/// beside what the offline playback touched.
 pub fn play_online(
     config: &Config,
     name: &str,
     segments: &[synhand_program::Segment],
     offline: &synhand_program::Playback,
-    dt: f64,
-    wait_s: f64,
+    opts: OnlineOptions,
 ) -> Result<(), Error> {
     signals::install();
     let path = config.file().to_path_buf();
     let e = err(&path);
     let mut sender =
-        synhand_runtime::send::Sender::connect(config, Duration::from_secs_f64(wait_s))
+        synhand_runtime::send::Sender::connect(config, Duration::from_secs_f64(opts.wait_s))
             .map_err(&e)?;
     let n = segments.first().map(|s| s.from.len()).unwrap_or(0);
     if sender.len() != n {
@@ -368,12 +381,15 @@ pub fn play_online(
     }
     let mut monitor = synhand_runtime::client::Monitor::for_config(config).map_err(&e)?;
     let _ = monitor.connect();
-    let period = Duration::from_secs_f64(dt);
+    let period = Duration::from_secs_f64(opts.dt);
     let t0 = std::time::Instant::now();
     let mut next = t0;
     let mut last_seq = 0;
     let mut sent = 0usize;
-    synhand_program::for_each_input(segments, |_, u| {
+    // Per segment: the fingers held (node status) and in contact (hand state) while it played.
+    let mut held = vec![0u64; segments.len()];
+    let mut touching = vec![0u64; segments.len()];
+    synhand_program::for_each_input(segments, |i, u| {
         if signals::stop_requested() {
             return Err(Error::io(&path, "interrupted"));
         }
@@ -384,29 +400,104 @@ pub fn play_online(
         if next > now {
             std::thread::sleep(next - now);
         }
+        if sent.is_multiple_of(10) {
+            let _ = monitor.connect();
+        }
+        monitor.poll();
+        held[i] |= monitor.status().map_or(0, |s| s.counters.held_fingers);
+        touching[i] |= monitor.state().map_or(0, |s| s.contact);
         Ok(())
     })?;
     let answered = monitor.wait_until(Duration::from_secs(2), |m| {
         m.command().map(|c| c.input_seq) == Some(last_seq)
     });
+    // The status comes at its own rate: look once more after the end.
+    let _ = monitor.wait_until(Duration::from_millis(300), |_| false);
+    if let (Some(last), Some(s)) = (held.last_mut(), monitor.status()) {
+        *last |= s.counters.held_fingers;
+    }
+    let names = |mask: u64| -> Vec<String> {
+        opts.reference_points
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i < 64 && mask & (1 << i) != 0)
+            .map(|(_, n)| n.clone())
+            .collect()
+    };
+    // A hold spans a close-until-contact step and the close and wait steps that follow it, as
+    // offline; its report goes with the last of its close-until-contact steps.
+    let mut steps = Vec::new();
+    let mut offline_contacts = offline.contacts.iter();
+    let mut k = 0;
+    while k < segments.len() {
+        if !segments[k].until_contact {
+            k += 1;
+            continue;
+        }
+        let mut end = k;
+        while end + 1 < segments.len()
+            && (segments[end + 1].until_contact || segments[end + 1].kind == "wait")
+        {
+            end += 1;
+        }
+        let last_close = (k..=end)
+            .rev()
+            .find(|&j| segments[j].until_contact)
+            .unwrap_or(k);
+        let (h, t) = (k..=end).fold((0, 0), |(h, t), j| (h | held[j], t | touching[j]));
+        let off = offline_contacts
+            .by_ref()
+            .find(|c| c.step == segments[last_close].step);
+        steps.push(serde_json::json!({
+            "step": segments[last_close].step,
+            "held": names(h),
+            "in_contact": names(t),
+            "offline_touched": off.map(|c| c.touched.clone()).unwrap_or_default(),
+        }));
+        k = end + 1;
+    }
+    let last = monitor
+        .command()
+        .map(|c| synhand_runtime::node::values(&c.values));
+    let diff = match (answered, &last, offline.commands.last()) {
+        (true, Some(got), Some(want)) => Some(
+            got.iter()
+                .zip(want)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max),
+        ),
+        _ => None,
+    };
+    if opts.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "program": name, "online": true, "inputs": sent,
+                "seconds": t0.elapsed().as_secs_f64(), "service": monitor.services.input,
+                "answered_last_input": answered, "max_difference_from_offline": diff,
+                "contact_steps": steps,
+                "holds": monitor.status().map(|s| s.counters.holds),
+            }))
+            .unwrap_or_default()
+        );
+        return Ok(());
+    }
     println!(
         "`{name}` online: {sent} inputs in {:.2} s to '{}'",
         t0.elapsed().as_secs_f64(),
         monitor.services.input
     );
-    match (answered, monitor.command(), offline.commands.last()) {
-        (true, Some(c), Some(want)) => {
-            let got = synhand_runtime::node::values(&c.values);
-            let d = got
-                .iter()
-                .zip(want)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            println!(
-                "  the node answered the last input; its command differs from the offline playback by at most {d:.2e} (rad or m)"
-            );
-        }
-        _ => println!("  the node's answer to the last input was not seen within 2 s"),
+    for s in &steps {
+        println!(
+            "  step {}: the node held {} (the hand said in contact: {}); offline touched {}",
+            s["step"], s["held"], s["in_contact"], s["offline_touched"]
+        );
+    }
+    match diff {
+        Some(d) => println!(
+            "  the node answered the last input; its command differs from the offline playback by at most {d:.2e} (rad or m)"
+        ),
+        None => println!("  the node's answer to the last input was not seen within 2 s"),
     }
     Ok(())
 }

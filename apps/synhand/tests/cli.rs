@@ -223,7 +223,7 @@ fn bench_quick_prints_its_figures() {
     let out = ok(&["bench", "--quick", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let figs = v["figures"].as_array().unwrap();
-    assert_eq!(figs.len(), 21);
+    assert_eq!(figs.len(), 25);
     assert!(figs.iter().all(|f| f["median_ns"].as_f64().unwrap() > 0.0));
     assert!(figs
         .iter()
@@ -232,6 +232,13 @@ fn bench_quick_prints_its_figures() {
         .as_str()
         .unwrap()
         .starts_with("runtime: one node cycle")));
+    assert!(figs.iter().any(|f| f["name"]
+        .as_str()
+        .unwrap()
+        .starts_with("vector retargeting")));
+    let kp = ok(&["bench", "--quick", "--keypoints-only", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&kp).unwrap();
+    assert_eq!(v["figures"].as_array().unwrap().len(), 4);
 }
 
 #[test]

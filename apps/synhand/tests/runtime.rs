@@ -1030,3 +1030,116 @@ fn a_keypoints_recording_drives_a_teleoperation_node() {
     // the rows were paced by their `t` column (about a second), not by --rate
     assert!(t0.elapsed() > Duration::from_millis(900));
 }
+
+/// Online contact stop: `play --online` of the close-on-can program against a `sim-hand` that
+/// holds the can. The simulated fingers stop at the surface and say so, the node holds them
+/// from the hand's state, the same digits touch as offline, and no finger ever goes more than
+/// 1 mm into the can.
+#[test]
+fn close_until_contact_plays_online_with_the_same_digits_touching() {
+    let _g = serial();
+    let dir = tmp("online-contact");
+    let base = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/muscle-shadow-can.toml"
+    ))
+    .unwrap();
+    let cfg = dir.join("can.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "{base}\n[runtime]\nprefix = \"t{}-oc\"\nwait = \"blocking\"\ninput_timeout_s = 5.0\n\n[sim]\ntime_constant_s = 0.005\nmax_velocity = 8.0\n",
+            std::process::id()
+        ),
+    )
+    .unwrap();
+    let program = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/programs/muscle-close-on-can.toml"
+    );
+    let config = Config::load(&cfg).unwrap();
+    let object = config.object.unwrap();
+    let reg = synhand::registry();
+    let hand = reg.build_hand(&config.target).unwrap();
+    let _node = Proc::start("run", &dir, &["run", s(&cfg)]);
+    let _sim = Proc::start("sim", &dir, &["sim-hand", s(&cfg)]);
+    let play = Command::new(env!("CARGO_BIN_EXE_synhand"))
+        .args([
+            "play",
+            program,
+            "--config",
+            s(&cfg),
+            "--online",
+            "--json",
+            "--wait",
+            "30",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // While it plays: every state the hand publishes, checked against the can.
+    let mut m = monitor(&cfg);
+    let radii: Vec<Vec<f64>> = hand
+        .finger_chains(&vec![0.0; hand.n_actuators()])
+        .unwrap()
+        .iter()
+        .map(|c| c.capsule_radii(synhand_core::contact::DEFAULT_FINGER_RADIUS))
+        .collect();
+    let mut deepest = f64::INFINITY;
+    let mut states = 0;
+    let t0 = Instant::now();
+    let mut play = play;
+    while play.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(60) {
+        let _ = m.connect();
+        m.poll();
+        if let Some(st) = m.state() {
+            let q = values(&st.position);
+            if q.len() == hand.n_actuators() {
+                for (c, r) in hand.finger_chains(&q).unwrap().iter().zip(&radii) {
+                    deepest = deepest.min(object.clearance(&c.points, r));
+                }
+                states += 1;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let out = play.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let steps = report["contact_steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 1, "{report}");
+    let set = |v: &serde_json::Value| {
+        let mut n: Vec<String> = v
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_str().unwrap().to_string())
+            .collect();
+        n.sort();
+        n
+    };
+    let offline = set(&steps[0]["offline_touched"]);
+    assert!(offline.len() >= 2, "{report}");
+    assert_eq!(set(&steps[0]["held"]), offline, "{report}");
+    assert!(
+        report["holds"].as_u64().unwrap() >= offline.len() as u64,
+        "{report}"
+    );
+    assert!(states > 100, "only {states} states seen");
+    assert!(
+        deepest > -1e-3,
+        "a finger went {:.2} mm into the can",
+        -deepest * 1e3
+    );
+    // the open step released every finger: the last command is the offline playback's
+    let d = report["max_difference_from_offline"].as_f64().unwrap();
+    assert!(
+        d < 1e-9,
+        "the last command differs from offline by {d}: {report}"
+    );
+}

@@ -82,13 +82,32 @@ impl PlayArgs {
         let pb =
             synhand_program::play_with_grasp(&mut p, &segs, cfg.object.as_ref(), Some(&grasping))?;
         if online {
-            if let Some(seg) = segs.iter().find(|s| s.until_contact) {
+            let f = &cfg.runtime.feedback;
+            let feedback = f.contact || f.tracking_error.is_some() || f.effort.is_some();
+            if let (Some(seg), false) = (segs.iter().find(|s| s.until_contact), feedback) {
                 return Err(Error::io(
                     &program,
-                    format!("step {}: `close-until-contact` plays offline only: the node streams synergy inputs and has no model of the object", seg.step),
+                    format!("step {}: `close-until-contact` online needs the node to stop fingers from the hand's state, and `[runtime.feedback]` turns that off", seg.step),
                 ));
             }
-            return crate::runtime::play_online(&cfg, &prog.name, &segs, &pb, p.dt(), wait);
+            let names: Vec<String> = p
+                .target_hand()
+                .reference_points()
+                .iter()
+                .map(|r| r.name.clone())
+                .collect();
+            return crate::runtime::play_online(
+                &cfg,
+                &prog.name,
+                &segs,
+                &pb,
+                crate::runtime::OnlineOptions {
+                    dt: p.dt(),
+                    wait_s: wait,
+                    json,
+                    reference_points: names,
+                },
+            );
         }
         let acts: Vec<String> = p
             .target_hand()

@@ -92,6 +92,12 @@ pub trait SynergySource: Send {
     /// Back to the initial state (stateful sources).
     fn reset(&mut self) {}
 
+    /// For sources that track a target given as their input (the EMG controller): how far the
+    /// last step's synergy coordinates were from it (max abs). `None` for the others.
+    fn tracking_error(&self) -> Option<f64> {
+        None
+    }
+
     /// The fitted model as JSON, for sources fitted from data (what `synhand fit` saves).
     fn model_json(&self) -> Option<serde_json::Value> {
         None

@@ -169,6 +169,9 @@ pub struct Posture {
     pub header: Header,
     pub input_seq: u64,
     pub values: Values,
+    /// For a source that tracks its input (the EMG controller), the last step's tracking error
+    /// (max abs over the synergy coordinates); NaN for the others.
+    pub tracking_error: f64,
 }
 
 /// What a hand (or the simulated one) measures.
@@ -232,7 +235,7 @@ pub struct Counters {
 }
 
 /// The node's mode and counters.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("synhand.v1.Status")]
 pub struct Status {
@@ -241,6 +244,9 @@ pub struct Status {
     /// 1 when `counters.heap_allocations` is measured (the node runs the real-time allocator).
     pub heap_checked: u32,
     pub counters: Counters,
+    /// The last step's tracking error, for a source that tracks its input (as in
+    /// [`Posture::tracking_error`]); NaN for the others.
+    pub tracking_error: f64,
 }
 
 /// A fixed-size name.

@@ -278,3 +278,57 @@ fn configs_name_what_is_wrong() {
     .to_string();
     assert!(e.contains("channel count"), "{e}");
 }
+
+/// The controller as a pipeline stage (`emg-lti-track`, the shipped config): a desired synergy
+/// posture encoded from a recorded posture is reached on the identified model (steady-state
+/// error < 1e-6), the settled posture is that grasp's projection on the synergies, a step
+/// allocates nothing, and the controller's steady input fed to the *true* plant lands within the
+/// DC error the README documents for seed 1 (1.3e-4 rad).
+#[test]
+fn the_controller_stage_tracks_a_grasp_on_the_model_and_the_true_plant() {
+    let mut p = pipeline("emg-lti-track.toml");
+    let (model, rec) = shipped();
+    // a grasp: the final posture of the first test trial (what `synhand emg-lti identify` takes
+    // as σ_d, after the paper's §III), encoded
+    let truth = SyntheticTruth {
+        system: rec.truth.clone(),
+        glove_basis: rec.glove_basis.clone(),
+    };
+    let per = rec.glove.nrows() / 30;
+    let row = 24 * per + per - 1;
+    let q_end: Vec<f64> = (0..rec.glove.ncols())
+        .map(|j| rec.glove[(row, j)])
+        .collect();
+    let k = p.source().input_dim();
+    let mut sigma_d = vec![0.0; k];
+    p.source().encode(&q_end, &mut sigma_d).unwrap();
+    let mut cmd = vec![0.0; p.target_hand().n_actuators()];
+    p.step(&sigma_d, &mut cmd).unwrap();
+    let first = p.source().tracking_error().unwrap();
+    let n0 = allocations();
+    for _ in 0..999 {
+        p.step(&sigma_d, &mut cmd).unwrap();
+    }
+    assert_eq!(allocations() - n0, 0, "the controller stage allocated");
+    let last = p.source().tracking_error().unwrap();
+    assert!(
+        first > 1e-2 && last < 1e-6,
+        "tracking error {first} -> {last}"
+    );
+    let w = &model.kinematic_basis.0;
+    let want = w * DVector::from_column_slice(&sigma_d) + &model.kinematic_basis.1;
+    let got = DVector::from_column_slice(p.source_posture());
+    assert!((got - want).abs().max() < 1e-5);
+    // the same controller's steady input on the true plant
+    let ctl = Controller::design(&model.model, &default_poles(model.model.order())).unwrap();
+    let dc = truth
+        .dc_error(model, &ctl, &DVector::from_column_slice(&sigma_d))
+        .unwrap();
+    let reach = (w * DVector::from_column_slice(&sigma_d)).abs().max();
+    eprintln!("true-plant DC error for the encoded grasp: {dc:.2e} rad of a {reach:.3} rad move");
+    // the README's table, seed 1: 1.3e-4 rad
+    assert!(
+        dc < 1.5e-4,
+        "DC error on the true plant {dc} for a {reach} rad move"
+    );
+}

@@ -177,6 +177,16 @@ impl PyMonitor {
             .map(|p| PyArray1::from_vec(py, synhand_runtime::node::values(&p.values)))
     }
 
+    /// The tracking error in the node's last status (a source that tracks its input, the EMG
+    /// controller), or None.
+    #[getter]
+    fn tracking_error(&self) -> Option<f64> {
+        self.inner
+            .status()
+            .map(|s| s.tracking_error)
+            .filter(|e| e.is_finite())
+    }
+
     /// The hand's last joint state: `position`, `velocity`, `joints`, `effort`, `contact` (a
     /// bit per reference point), `command_seq`, `command_stale`; or None.
     #[getter]

@@ -473,6 +473,7 @@ impl RuntimeNode {
         // The first publish on each port faults its shared memory in: do it here, not in a step.
         self.posture_msg.header = self.posture_header;
         self.posture_msg.header.stamp_ns = now;
+        self.posture_msg.tracking_error = f64::NAN;
         let _ = self.posture_msg.values.set(self.pipeline.source_posture());
         let _ = self.posture_pub.send_copy(self.posture_msg);
         self.publish_status(now);
@@ -627,6 +628,8 @@ impl RuntimeNode {
             self.posture_msg.header.seq = self.seq;
             self.posture_msg.header.stamp_ns = t0;
             self.posture_msg.input_seq = self.input_seq;
+            self.posture_msg.tracking_error =
+                self.pipeline.source().tracking_error().unwrap_or(f64::NAN);
             let _ = self.posture_msg.values.set(self.pipeline.source_posture());
             let _ = self.posture_pub.send_copy(self.posture_msg);
         }
@@ -779,6 +782,7 @@ impl RuntimeNode {
             mode: self.mode as u32,
             heap_checked: crate::rt_alloc::installed() as u32,
             counters: self.counters,
+            tracking_error: self.posture_msg.tracking_error,
         });
     }
 

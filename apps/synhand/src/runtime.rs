@@ -265,6 +265,7 @@ pub fn status(
             "status": m.services.status, "posture": m.services.posture, "schema": m.services.schema,
         },
         "actuators": names, "status": status, "command": command, "state": state,
+        "tracking_error": m.status().map(|s| s.tracking_error).filter(|e| e.is_finite()),
     });
     if json {
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());

@@ -1143,3 +1143,87 @@ fn close_until_contact_plays_online_with_the_same_digits_touching() {
         "the last command differs from offline by {d}: {report}"
     );
 }
+
+/// The EMG controller as a node's stage: a desired synergy posture streamed to a node running
+/// `emg-lti-track` is reached, and the node publishes the tracking error with its postures
+/// (`synhand status --json`).
+#[test]
+fn a_node_tracks_a_desired_synergy_posture_and_reports_its_error() {
+    let _g = serial();
+    let dir = tmp("track");
+    let base = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/emg-lti-track.toml"
+    ))
+    .unwrap()
+    .replace(
+        "models/",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/configs/models/"),
+    );
+    let cfg = dir.join("track.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "{base}\n[runtime]\nprefix = \"t{}-track\"\nwait = \"blocking\"\ninput_timeout_s = 5.0\n",
+            std::process::id()
+        ),
+    )
+    .unwrap();
+    let sigma_d = [0.3, -0.2, 0.1, 0.05, -0.1];
+    let csv = dir.join("sigma_d.csv");
+    let row = sigma_d.map(|v| v.to_string()).join(",");
+    std::fs::write(
+        &csv,
+        format!(
+            "sigma_d1,sigma_d2,sigma_d3,sigma_d4,sigma_d5\n{}",
+            format!("{row}\n").repeat(500)
+        ),
+    )
+    .unwrap();
+    let node = Proc::start("run", &dir, &["run", s(&cfg)]);
+    // postures arrive while the node steps: subscribe before sending
+    let mut m = monitor(&cfg);
+    m.wait_until(Duration::from_secs(30), |m| m.status().is_some());
+    let send = Proc::start(
+        "send",
+        &dir,
+        &[
+            "send",
+            s(&cfg),
+            "--csv",
+            s(&csv),
+            "--rate",
+            "100",
+            "--wait",
+            "30",
+        ],
+    );
+    let mut errors = Vec::new();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(20) {
+        m.poll();
+        if let Some(p) = m.posture() {
+            if p.input_seq > 0 && errors.last().map(|(seq, _)| *seq) != Some(p.input_seq) {
+                errors.push((p.input_seq, p.tracking_error));
+            }
+            if p.input_seq == 500 {
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let (status, log) = send.wait(Duration::from_secs(10));
+    assert!(status.is_some_and(|s| s.success()), "{log}\n{}", node.log());
+    let (first, last) = (errors.first().unwrap(), errors.last().unwrap());
+    assert_eq!(last.0, 500, "{}", node.log());
+    assert!(
+        first.1 > 1e-2 && last.1 < 1e-6,
+        "tracking error {first:?} -> {last:?}"
+    );
+    let st = Command::new(env!("CARGO_BIN_EXE_synhand"))
+        .args(["status", s(&cfg), "--json"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert!(v["tracking_error"].as_f64().unwrap() < 1e-6, "{v}");
+}

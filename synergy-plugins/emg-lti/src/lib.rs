@@ -44,6 +44,7 @@ pub mod pem;
 pub mod source;
 pub mod subspace;
 pub mod synthetic;
+pub mod tracking;
 
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -314,6 +315,56 @@ impl Plugin for EmgLtiPlugin {
                 Ok(Box::new(s) as Box<dyn SynergySource>)
             }),
         );
+        registry
+            .describe_params::<TrackParams>(synhand_core::SectionKind::Synergy, "emg-lti-track");
+        registry.register_synergy(
+            "emg-lti-track",
+            "the EMG-LTI output-regulation controller (Eq. 7) as a stage: a desired synergy posture in, the identified model's closed-loop posture out",
+            Box::new(|ctx: &SynergyContext<'_>| {
+                let p: TrackParams = ctx.section.params()?;
+                let model = ctx
+                    .section
+                    .read_json_model::<EmgLtiModel>("model", &p.model, "an emg-lti model")?;
+                let names: Vec<&str> = ctx.hand.actuators().iter().map(|a| a.name.as_str()).collect();
+                if names != model.joints.iter().map(|s| s.as_str()).collect::<Vec<_>>() {
+                    return Err(ctx
+                        .section
+                        .name_error(format!(
+                            "the model's joints are the glove's {}, but hand `{}` has other actuators: use `hand = \"cyberglove\"` in [source]",
+                            model.joints.len(),
+                            ctx.hand.name()
+                        ))
+                        .into());
+                }
+                let poles: Option<Vec<(f64, f64)>> =
+                    p.poles.as_ref().map(|v| v.iter().map(|&[re, im]| (re, im)).collect());
+                let dt = p.rate_hz.map_or(model.model.dt, |r| 1.0 / r);
+                let s = tracking::EmgLtiTracking::new(&model, poles.as_deref(), dt)
+                    .map_err(|e| ctx.section.error(if p.poles_given() { "poles" } else { "model" }, e.to_string()))?;
+                Ok(Box::new(s) as Box<dyn SynergySource>)
+            }),
+        );
+    }
+}
+
+/// Parameters of `emg-lti-track`.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TrackParams {
+    /// The identified model (what `synhand emg-lti identify -o` writes), relative to the config.
+    pub model: String,
+    /// Closed-loop poles `[re, im]`, rad/s; default −4 … −(n + 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poles: Option<Vec<[f64; 2]>>,
+    /// The rate the stage is stepped at, Hz: set it to `[pipeline] rate_hz` (default: the
+    /// model's own rate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate_hz: Option<f64>,
+}
+
+impl TrackParams {
+    fn poles_given(&self) -> bool {
+        self.poles.is_some()
     }
 }
 

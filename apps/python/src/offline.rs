@@ -8,14 +8,6 @@ use pyo3::types::PyDict;
 use std::path::PathBuf;
 use synhand_core::{Error, Pipeline};
 
-fn program_err(program: &std::path::Path, e: impl std::fmt::Display) -> PyErr {
-    let m = e.to_string();
-    let m = m
-        .trim_start_matches(&format!("{}: ", program.display()))
-        .to_string();
-    crate::ConfigError::new_err(format!("{}: {m}", program.display()))
-}
-
 /// Plays a grasp program (a TOML file as `synhand play` takes) offline through `config`'s
 /// pipeline, as `synhand play` does: `close-until-contact` steps stop each finger on the
 /// config's object, and grasps are judged (and squeezed where the object has a mass).
@@ -32,22 +24,9 @@ fn play<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = crate::config::config_arg(config)?;
     let reg = crate::plugins::registry();
-    let (prog, text) =
-        synhand_program::Program::load(&program).map_err(|e| program_err(&program, e))?;
     let mut p = Pipeline::from_config(&cfg, &reg).map_err(crate::to_py)?;
-    let lib = synhand_program::GraspLibrary::for_pipeline(&p, &reg);
-    let start = vec![0.0; p.source().input_dim()];
-    let segs = synhand_program::compile(
-        &prog,
-        &text,
-        &program,
-        &p,
-        &lib,
-        &reg,
-        &start,
-        cfg.object.as_ref(),
-    )
-    .map_err(|e| program_err(&program, e))?;
+    let (_, segs) = synhand::cmd::play::compile_program(&program, &cfg, &p, &reg)
+        .map_err(|e| crate::ConfigError::new_err(e.to_string()))?;
     let grasping = synhand_program::Grasping::of(&cfg);
     let pb = py
         .detach(|| {

@@ -33,6 +33,9 @@ impl PyHand {
     }
 }
 
+/// Two matrices (a pose and a Jacobian).
+type Pair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
 fn hand_err(e: synhand_core::HandError) -> PyErr {
     crate::to_py(e.into())
 }
@@ -187,7 +190,7 @@ impl PyHand {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         link: &str,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    ) -> PyResult<Pair<'py>> {
         let q = self.posture(q)?;
         let mut j = faer::Mat::zeros(6, q.len());
         let pose = self

@@ -254,8 +254,7 @@ impl SimHand {
                 .hand
                 .finger_chains(&self.q_next)
                 .map_err(synhand_core::Error::from)?;
-            let mut k = 0;
-            for c in chains.iter().filter(|c| c.reference_point < 64) {
+            for (k, c) in chains.iter().filter(|c| c.reference_point < 64).enumerate() {
                 let (rp, acts, radii) = &o.fingers[k];
                 let next = o.object.clearance(&c.points, radii);
                 let blocked = next <= 0.0 && next < o.clearance[k];
@@ -269,7 +268,6 @@ impl SimHand {
                 if blocked || o.clearance[k] <= CONTACT_TOLERANCE {
                     self.contact |= 1 << rp;
                 }
-                k += 1;
             }
         }
         for i in 0..self.q.len() {

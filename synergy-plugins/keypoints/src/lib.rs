@@ -384,7 +384,7 @@ impl LandmarkIk {
             for k in 0..3 {
                 let d = x(chain[k + 1]) - x(chain[k]);
                 let len = d.norm();
-                if !(len > 1e-5) {
+                if len.is_nan() || len <= 1e-5 {
                     return Err(ik_err(format!(
                         "landmarks `{}` and `{}` coincide: the frame has no bone between them",
                         MEDIAPIPE_NAMES[chain[k]],
@@ -415,9 +415,9 @@ impl LandmarkIk {
                 let cols = self.columns[f];
                 let mut jtj = Matrix4::<f64>::zeros();
                 let mut jtr = Vector4::<f64>::zeros();
-                for k in 1..4 {
+                for (k, &lm) in CHAINS[f].iter().enumerate().skip(1) {
                     let p = 4 * f + k;
-                    let r = self.targets[CHAINS[f][k]] - self.points[p];
+                    let r = self.targets[lm] - self.points[p];
                     for a in 0..3 {
                         let row = 3 * p + a;
                         let j = Vector4::new(
@@ -484,7 +484,7 @@ fn check_palm(lm: &[Point3<f64>; N_LANDMARKS]) -> Result<(), SynergyError> {
     let (w, i, p) = (lm[0], lm[5], lm[17]);
     let a = (i - w).cross(&(p - w)).norm() / 2.0;
     let span = (i - w).norm().max((p - w).norm()).max((p - i).norm());
-    if !(span > 1e-3) || !(a > 1e-7) {
+    if span.is_nan() || span <= 1e-3 || a.is_nan() || a <= 1e-7 {
         return Err(ik_err(format!(
             "degenerate landmarks: the palm (wrist, index MCP, pinky MCP) spans {:.2} mm and {:.2} mm², not a hand",
             span * 1e3,
@@ -846,7 +846,7 @@ mod tests {
         let mut rng = Rng::new(2);
         let truth = posture(&mut rng);
         let lm = mp.ik().model_landmarks(&truth).unwrap();
-        let open = mp.ik().model_landmarks(&vec![0.0; 20]).unwrap();
+        let open = mp.ik().model_landmarks(&[0.0; 20]).unwrap();
         let big = |l: &[Point3<f64>; N_LANDMARKS]| flat(l, &nalgebra::Isometry3::identity(), 1.2);
         // MANO: the same landmarks in MANO's order
         let mut mano_in = vec![0.0; 63];
@@ -952,7 +952,7 @@ mod tests {
         let same = vec![0.1; 63];
         let e = src.decode(&same, &mut z, &mut q).unwrap_err().to_string();
         assert!(e.contains("degenerate landmarks"), "{e}");
-        let mut lm = src.ik().model_landmarks(&vec![0.3; 20]).unwrap();
+        let mut lm = src.ik().model_landmarks(&[0.3; 20]).unwrap();
         lm[7] = lm[6];
         let e = src
             .decode(

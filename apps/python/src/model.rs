@@ -33,6 +33,18 @@ impl PySynergyModel {
         Ok(self.lock(py)?.model_json())
     }
 
+    /// The model's field `key` as a vector, where it has one.
+    fn model_vector<'py>(
+        &self,
+        py: Python<'py>,
+        key: &str,
+    ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        Ok(self
+            .model(py)?
+            .and_then(|m| serde_json::from_value::<Vec<f64>>(m[key].clone()).ok())
+            .map(|v| PyArray1::from_vec(py, v)))
+    }
+
     fn posture(&self, q: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         let py = q.py();
         let q = vector(q, "posture")?;
@@ -223,21 +235,13 @@ impl PySynergyModel {
     /// (Xu et al., Eq. 4). None for other methods.
     #[getter]
     fn eta<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
-        let m = self.model(py)?;
-        Ok(
-            m.and_then(|m| serde_json::from_value::<Vec<f64>>(m["variance_ratio"].clone()).ok())
-                .map(|v| PyArray1::from_vec(py, v)),
-        )
+        self.model_vector(py, "variance_ratio")
     }
 
     /// PCA: all singular values of the centred posture matrix, largest first.
     #[getter]
     fn singular_values<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
-        let m = self.model(py)?;
-        Ok(
-            m.and_then(|m| serde_json::from_value::<Vec<f64>>(m["singular_values"].clone()).ok())
-                .map(|v| PyArray1::from_vec(py, v)),
-        )
+        self.model_vector(py, "singular_values")
     }
 
     /// Linear methods: the synergy basis, `(posture_dim, synergy_dim)` (orthonormal columns for

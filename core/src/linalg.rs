@@ -702,3 +702,40 @@ mod solver_tests {
         }
     }
 }
+
+/// The rotation `R` that best carries vectors `a_i` onto `b_i` (Kabsch): from the correlation
+/// `h = Σ a_i b_iᵀ` with SVD `h = U Σ Vᵀ`, `R = V diag(1, 1, det(V Uᵀ)) Uᵀ`, a proper rotation
+/// even where the best orthogonal map would be a reflection.
+pub fn kabsch_rotation(h: &nalgebra::Matrix3<f64>) -> nalgebra::Matrix3<f64> {
+    use nalgebra::{Matrix3, Vector3};
+    let svd = h.svd(true, true);
+    let (u, vt) = (svd.u.unwrap_or_default(), svd.v_t.unwrap_or_default());
+    let v = vt.transpose();
+    let d = (v * u.transpose()).determinant().signum();
+    v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose()
+}
+
+#[cfg(test)]
+mod kabsch_tests {
+    use nalgebra::{Matrix3, Rotation3, Vector3};
+
+    #[test]
+    fn kabsch_recovers_a_rotation_and_never_reflects() {
+        let r = Rotation3::from_euler_angles(0.3, -1.1, 2.0);
+        let a = [
+            Vector3::new(1.0, 0.2, 0.0),
+            Vector3::new(-0.3, 1.0, 0.5),
+            Vector3::new(0.1, -0.4, 1.0),
+        ];
+        let h = a
+            .iter()
+            .fold(Matrix3::zeros(), |h, v| h + v * (r * v).transpose());
+        assert!((super::kabsch_rotation(&h) - r.matrix()).abs().max() < 1e-12);
+        // mirrored targets: the answer is still a rotation
+        let m = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
+        let h = a
+            .iter()
+            .fold(Matrix3::zeros(), |h, v| h + v * (m * v).transpose());
+        assert!((super::kabsch_rotation(&h).determinant() - 1.0).abs() < 1e-12);
+    }
+}

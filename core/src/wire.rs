@@ -330,17 +330,20 @@ pub fn input_kind_code(k: InputKind) -> u32 {
     }
 }
 
+/// Every input kind, for the lookups by code and by name.
+const INPUT_KINDS: [InputKind; 5] = [
+    InputKind::SynergyCoordinates,
+    InputKind::GraspParameters,
+    InputKind::ObjectFeatures,
+    InputKind::EmgSample,
+    InputKind::Keypoints,
+];
+
 /// The input kind of a wire code.
 pub fn input_kind_from_code(code: u32) -> Option<InputKind> {
-    [
-        InputKind::SynergyCoordinates,
-        InputKind::GraspParameters,
-        InputKind::ObjectFeatures,
-        InputKind::EmgSample,
-        InputKind::Keypoints,
-    ]
-    .into_iter()
-    .find(|k| input_kind_code(*k) == code)
+    INPUT_KINDS
+        .into_iter()
+        .find(|k| input_kind_code(*k) == code)
 }
 
 /// The name of an input kind, as in the `synhand.kind` attribute.
@@ -722,15 +725,9 @@ pub fn schema_layout(hand_id: &str) -> Layout {
 
 /// The input kind of a `synhand.kind` name.
 pub fn input_kind_from_name(name: &str) -> Option<InputKind> {
-    [
-        InputKind::SynergyCoordinates,
-        InputKind::GraspParameters,
-        InputKind::ObjectFeatures,
-        InputKind::EmgSample,
-        InputKind::Keypoints,
-    ]
-    .into_iter()
-    .find(|k| input_kind_name(*k) == name)
+    INPUT_KINDS
+        .into_iter()
+        .find(|k| input_kind_name(*k) == name)
 }
 
 /// Opens (or creates) an event service (the input's wake-up).

@@ -9,7 +9,7 @@
 //! arrays per call): the cost per step is measured by `apps/python/bench.py`.
 
 use crate::hand::PyHand;
-use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use std::collections::BTreeMap;
@@ -286,30 +286,9 @@ impl PySource {
     }
 }
 
-/// Copies a Python vector result into `out`, refusing a wrong length.
+/// Copies a Python vector result into `out`, refusing a wrong length ([`crate::util::fill`]).
 fn copy_out(r: &Bound<'_, PyAny>, out: &mut [f64], what: &str) -> Result<(), String> {
-    if let Ok(a) = r.extract::<PyReadonlyArray1<'_, f64>>() {
-        let v = a.as_array();
-        if v.len() != out.len() {
-            return Err(format!(
-                "{what} has length {}, expected {}",
-                v.len(),
-                out.len()
-            ));
-        }
-        out.iter_mut().zip(v.iter()).for_each(|(o, x)| *o = *x);
-        return Ok(());
-    }
-    let v = crate::util::vector(r, what).map_err(|e| describe(r.py(), &e))?;
-    if v.len() != out.len() {
-        return Err(format!(
-            "{what} has length {}, expected {}",
-            v.len(),
-            out.len()
-        ));
-    }
-    out.copy_from_slice(&v);
-    Ok(())
+    crate::util::fill(r, out, what).map_err(|e| e.value(r.py()).to_string())
 }
 
 impl SynergySource for PySource {
@@ -396,15 +375,8 @@ impl SynergySource for PySource {
                 .bind(py)
                 .call_method1("synergy_matrix", (zz,))
                 .map_err(|e| self.err(format!("synergy_matrix: {}", describe(py, &e))))?;
-            let (nr, nc, data) = match r.extract::<PyReadonlyArray2<'_, f64>>() {
-                Ok(a) => {
-                    let v = a.as_array();
-                    let (nr, nc) = v.dim();
-                    (nr, nc, v.iter().copied().collect::<Vec<_>>())
-                }
-                Err(_) => crate::util::matrix(&r, "synergy_matrix")
-                    .map_err(|e| self.err(describe(py, &e)))?,
-            };
+            let (nr, nc, data) = crate::util::matrix(&r, "synergy_matrix")
+                .map_err(|e| self.err(describe(py, &e)))?;
             if (nr, nc) != (self.nq, self.nz) {
                 return Err(self.err(format!(
                     "synergy_matrix has shape ({nr}, {nc}), expected ({}, {}) (posture_dim, synergy_dim)",

@@ -507,12 +507,7 @@ fn kabsch(
     for &i in &PALM {
         h += (user[i].coords - cu) * (model[i].coords - cm).transpose();
     }
-    let svd = h.svd(true, true);
-    let (u, vt) = (svd.u.unwrap_or_default(), svd.v_t.unwrap_or_default());
-    let v = vt.transpose();
-    let d = (v * u.transpose()).determinant().signum();
-    let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
-    (r, cu, cm)
+    (synhand_core::linalg::kabsch_rotation(&h), cu, cm)
 }
 
 /// The `keypoints` synergy source.

@@ -243,14 +243,7 @@ impl MappingStrategy for VectorRetargeting {
         self.alpha = self.params.scale.unwrap_or(lr / lh);
         self.rot = match self.params.rotation_rpy {
             Some([r, p, y]) => *Rotation3::from_euler_angles(r, p, y).matrix(),
-            None => {
-                // Kabsch: R = V diag(1, 1, det(V Uᵀ)) Uᵀ from H = Σ v_h v_rᵀ
-                let svd = h.svd(true, true);
-                let (u, vt) = (svd.u.unwrap_or_default(), svd.v_t.unwrap_or_default());
-                let v = vt.transpose();
-                let d = (v * u.transpose()).determinant().signum();
-                v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose()
-            }
+            None => synhand_core::linalg::kabsch_rotation(&h),
         };
         self.q.copy_from_slice(target);
         self.out.copy_from_slice(target);

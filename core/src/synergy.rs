@@ -28,6 +28,8 @@ pub enum InputKind {
     EmgSample,
     /// Hand landmarks in metres (21 points, x, y, z each: the `keypoints` source).
     Keypoints,
+    /// One raw reading per sensor of a data glove (the `glove` source), in the glove's units.
+    GloveSample,
 }
 
 /// A synergy source. Implementations must not allocate in `decode` or `synergy_matrix`.

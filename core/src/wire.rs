@@ -327,16 +327,18 @@ pub fn input_kind_code(k: InputKind) -> u32 {
         InputKind::ObjectFeatures => 3,
         InputKind::EmgSample => 4,
         InputKind::Keypoints => 5,
+        InputKind::GloveSample => 6,
     }
 }
 
 /// Every input kind, for the lookups by code and by name.
-const INPUT_KINDS: [InputKind; 5] = [
+const INPUT_KINDS: [InputKind; 6] = [
     InputKind::SynergyCoordinates,
     InputKind::GraspParameters,
     InputKind::ObjectFeatures,
     InputKind::EmgSample,
     InputKind::Keypoints,
+    InputKind::GloveSample,
 ];
 
 /// The input kind of a wire code.
@@ -344,6 +346,11 @@ pub fn input_kind_from_code(code: u32) -> Option<InputKind> {
     INPUT_KINDS
         .into_iter()
         .find(|k| input_kind_code(*k) == code)
+}
+
+/// Every input kind's name, comma-separated (for messages).
+pub fn input_kind_names() -> String {
+    INPUT_KINDS.map(input_kind_name).join(", ")
 }
 
 /// The name of an input kind, as in the `synhand.kind` attribute.
@@ -354,6 +361,7 @@ pub fn input_kind_name(k: InputKind) -> &'static str {
         InputKind::ObjectFeatures => "object-features",
         InputKind::EmgSample => "emg-sample",
         InputKind::Keypoints => "keypoints",
+        InputKind::GloveSample => "glove-sample",
     }
 }
 

@@ -160,8 +160,8 @@ impl PyPipeline {
         array2(py, s.input_dim(), 2, v)
     }
 
-    /// What the input is: `synergy-coordinates`, `grasp-parameters`, `object-features` or
-    /// `emg-sample`.
+    /// What the input is: `synergy-coordinates`, `grasp-parameters`, `object-features`,
+    /// `emg-sample`, `keypoints` or `glove-sample`.
     #[getter]
     fn input_kind(&self, py: Python<'_>) -> PyResult<String> {
         Ok(serde_json::to_value(self.lock(py)?.source().input_kind())

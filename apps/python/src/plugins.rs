@@ -16,6 +16,7 @@ use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 use synhand_core::error::{Error, MappingError, SynergyError};
 use synhand_core::registry::{MappingContext, SynergyContext};
+use synhand_core::wire;
 use synhand_core::{InputKind, MappingStrategy, Registry, SourceMotion, SynergySource};
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -220,16 +221,13 @@ fn build_source(
         }
         let kind: Option<String> = attr(&obj, "input_kind").map_err(&sec_err)?;
         let input_kind = match kind.as_deref() {
-            None | Some("synergy-coordinates") => InputKind::SynergyCoordinates,
-            Some("grasp-parameters") => InputKind::GraspParameters,
-            Some("object-features") => InputKind::ObjectFeatures,
-            Some("emg-sample") => InputKind::EmgSample,
-            Some("keypoints") => InputKind::Keypoints,
-            Some(k) => {
-                return Err(sec_err(format!(
-                    "`{name}` (Python): input_kind `{k}` is none of synergy-coordinates, grasp-parameters, object-features, emg-sample, keypoints"
-                )))
-            }
+            None => InputKind::SynergyCoordinates,
+            Some(k) => wire::input_kind_from_name(k).ok_or_else(|| {
+                sec_err(format!(
+                    "`{name}` (Python): input_kind `{k}` is none of {}",
+                    wire::input_kind_names()
+                ))
+            })?,
         };
         if input_kind == InputKind::SynergyCoordinates && nz != names.len() {
             return Err(sec_err(format!(

@@ -97,6 +97,11 @@ enum Command {
         #[command(subcommand)]
         what: crate::grasp::GraspCommand,
     },
+    /// Data gloves: calibrate a glove's sensors from reference postures.
+    Glove {
+        #[command(subcommand)]
+        what: crate::cmd::glove::GloveCommand,
+    },
     /// Time the hot paths (build with --release).
     Bench(crate::cmd::bench::BenchArgs),
 }
@@ -181,5 +186,6 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::GraspNet { what } => what.run(),
         Command::Muscle { what } => what.run(),
         Command::Grasp { what } => crate::grasp::run(what),
+        Command::Glove { what } => what.run(),
     }
 }

@@ -48,6 +48,7 @@ pub fn registry() -> Registry {
         .add_plugin(&synhand_muscle::MusclePlugin)
         .add_plugin(&synhand_emg_lti::EmgLtiPlugin)
         .add_plugin(&synhand_grasp_net::GraspNetPlugin)
-        .add_plugin(&synhand_keypoints::KeypointsPlugin);
+        .add_plugin(&synhand_keypoints::KeypointsPlugin)
+        .add_plugin(&synhand_glove::GlovePlugin);
     r
 }

@@ -42,7 +42,8 @@ class SynergySource:
     - ``input_names`` (required): one name per input component;
     - ``synergy_dim``: the synergy coordinates' dimension (default ``len(input_names)``);
     - ``input_kind``: ``"synergy-coordinates"`` (default; then ``z = u``), ``"grasp-parameters"``,
-      ``"object-features"`` or ``"emg-sample"`` (then ``decode`` returns ``(z, posture)``);
+      ``"object-features"``, ``"emg-sample"``, ``"keypoints"`` or ``"glove-sample"`` (then
+      ``decode`` returns ``(z, posture)``);
     - ``input_ranges``: ``[(lo, hi), ...]``; inputs outside are refused before ``decode``;
     - ``synergy_matrix_is_constant``: ``True`` for linear sources (S computed once).
 

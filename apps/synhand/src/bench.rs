@@ -111,15 +111,14 @@ fn fk_jacobian_figure(
     }))
 }
 
-/// Hand keypoints: one frame of landmarks to the paradigmatic hand's joints, warm-started (a
-/// hand moving at about 1 rad/s seen at 30 Hz, through a camera's frame), and the whole
-/// teleoperation step onto Allegro through the virtual sphere.
-fn keypoints_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error> {
+/// The landmark frames the keypoints figures are timed on: the paradigmatic hand opening (the
+/// Santello mean's fingers straightened) to a fist and back, 10 s at 30 Hz (300 frames), seen
+/// through a camera's frame, as 63 values per frame in MediaPipe's order (what
+/// `synhand bench --keypoints-only --frames-out` writes, for timing other tools on them).
+pub fn keypoint_frames(
+    src: &mut synhand_keypoints::KeypointsSource,
+) -> Result<Vec<Vec<f64>>, Error> {
     use synhand_core::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-    use synhand_core::SynergySource;
-    let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
-    let params = synhand_keypoints::KeypointsParams::default();
-    let mut src = synhand_keypoints::KeypointsSource::new(&para, &params)?;
     let camera = Isometry3::from_parts(
         Translation3::new(0.05, -0.02, 0.45),
         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 2.2),
@@ -146,6 +145,19 @@ fn keypoints_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Er
                 .collect::<Vec<f64>>(),
         );
     }
+    Ok(frames)
+}
+
+/// Hand keypoints: one frame of landmarks to the paradigmatic hand's joints, warm-started (a
+/// hand moving at about 1 rad/s seen at 30 Hz, through a camera's frame), and the whole
+/// teleoperation step onto Allegro through the virtual sphere.
+fn keypoints_figures(registry: &Registry, quick: bool) -> Result<Vec<Figure>, Error> {
+    use synhand_core::SynergySource;
+    let para = registry.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
+    let params = synhand_keypoints::KeypointsParams::default();
+    let mut src = synhand_keypoints::KeypointsSource::new(&para, &params)?;
+    let frames = keypoint_frames(&mut src)?;
+    let n_frames = frames.len();
     let (mut z, mut q) = (vec![0.0; 20], vec![0.0; 20]);
     for f in &frames {
         src.decode(f, &mut z, &mut q)?;

@@ -236,9 +236,32 @@ fn bench_quick_prints_its_figures() {
         .as_str()
         .unwrap()
         .starts_with("vector retargeting")));
-    let kp = ok(&["bench", "--quick", "--keypoints-only", "--json"]);
+    let frames =
+        std::env::temp_dir().join(format!("synhand-cli-frames-{}.csv", std::process::id()));
+    let kp = ok(&[
+        "bench",
+        "--quick",
+        "--keypoints-only",
+        "--json",
+        "--frames-out",
+        frames.to_str().unwrap(),
+    ]);
     let v: serde_json::Value = serde_json::from_str(&kp).unwrap();
     assert_eq!(v["figures"].as_array().unwrap().len(), 4);
+    // the frames the figures are timed on, as `synhand map` reads them (for timing other tools)
+    let text = std::fs::read_to_string(&frames).unwrap();
+    assert_eq!(text.lines().count(), 301);
+    assert!(text.starts_with("t,wrist_x,wrist_y,wrist_z,thumb_cmc_x"));
+    let cmds = frames.with_extension("out.csv");
+    ok(&[
+        "map",
+        "apps/synhand/configs/keypoints-allegro-vector.toml",
+        "--input",
+        frames.to_str().unwrap(),
+        "-o",
+        cmds.to_str().unwrap(),
+    ]);
+    assert_eq!(std::fs::read_to_string(&cmds).unwrap().lines().count(), 301);
 }
 
 #[test]

@@ -14,6 +14,10 @@ pub struct BenchArgs {
     /// Only the hand-keypoints figures.
     #[arg(long)]
     pub keypoints_only: bool,
+    /// Also write the landmark frames the keypoints figures are timed on (CSV: `t`, then the
+    /// `keypoints` source's 63 inputs), so another tool can be timed on the same frames.
+    #[arg(long)]
+    pub frames_out: Option<std::path::PathBuf>,
     #[arg(long)]
     pub json: bool,
 }
@@ -26,8 +30,12 @@ impl BenchArgs {
             quick,
             grasp_only,
             keypoints_only,
+            frames_out,
             json,
         } = self;
+        if let Some(path) = &frames_out {
+            write_keypoint_frames(&reg, path)?;
+        }
         let r = if grasp_only {
             crate::bench::run_grasp(&reg, quick)?
         } else if keypoints_only {
@@ -51,4 +59,34 @@ impl BenchArgs {
         }
         Ok(())
     }
+}
+
+/// `--frames-out`: the keypoints figures' frames, as `synhand map` and `synhand send --keypoints`
+/// read them (at the shipped keypoints configs' 30 Hz).
+fn write_keypoint_frames(
+    reg: &synhand_core::Registry,
+    path: &std::path::Path,
+) -> Result<(), Error> {
+    use std::fmt::Write as _;
+    use synhand_core::{Section, SectionKind, SynergySource};
+    let para = reg.build_hand(&Section::named(SectionKind::Source, "paradigmatic"))?;
+    let mut src = synhand_keypoints::KeypointsSource::new(
+        &para,
+        &synhand_keypoints::KeypointsParams::default(),
+    )?;
+    let frames = crate::bench::keypoint_frames(&mut src)?;
+    let mut out = String::from("t");
+    for n in src.input_names() {
+        out.push(',');
+        out.push_str(n);
+    }
+    out.push('\n');
+    for (k, f) in frames.iter().enumerate() {
+        let _ = write!(out, "{}", k as f64 / 30.0);
+        for v in f {
+            let _ = write!(out, ",{v:?}");
+        }
+        out.push('\n');
+    }
+    synhand_core::output::write_atomic(path, out)
 }

@@ -247,3 +247,52 @@ fn vector_retargeting_matches_the_human_vectors() {
         .zip(limits)
         .all(|(q, a)| *q >= a.limits[0] && *q <= a.limits[1]));
 }
+
+/// `model` projects the IK's posture onto any linear synergy model of the paradigmatic hand
+/// (here Santello's written out as a fitted model would be): the same answer as `synergies = 3`
+/// on the built-in basis; a model of another hand is refused by field, naming both joint lists.
+#[test]
+fn keypoints_project_onto_a_model_named_by_config() {
+    let dir = std::env::temp_dir().join(format!("synhand-kp-model-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let santello = synhand_santello::santello_synergies().unwrap();
+    let model = serde_json::json!({ "method": "pca", "synergies": santello.to_model() });
+    std::fs::write(dir.join("model.json"), model.to_string()).unwrap();
+    let config = |extra: &str| {
+        let path = dir.join("kp.toml");
+        std::fs::write(
+            &path,
+            format!("[source]\nhand = \"paradigmatic\"\n[synergy]\nmethod = \"keypoints\"\n{extra}\n[target]\nhand = \"paradigmatic\"\n[mapping]\nmethod = \"identity\"\n"),
+        )
+        .unwrap();
+        Config::load(&path)
+            .map_err(synhand_core::Error::from)
+            .and_then(|c| Pipeline::from_config(&c, &synhand::registry()))
+    };
+    let mut by_model = config("model = \"model.json\"\nsynergies = 3").unwrap();
+    let mut built_in = config("synergies = 3").unwrap();
+    let mut src =
+        KeypointsSource::new(by_model.source_hand(), &KeypointsParams::default()).unwrap();
+    let (mut a, mut b) = (vec![0.0; 20], vec![0.0; 20]);
+    for i in 0..10 {
+        let f = frame(&mut src, &posture(i as f64 / 10.0));
+        by_model.step(&f, &mut a).unwrap();
+        built_in.step(&f, &mut b).unwrap();
+        assert_eq!(by_model.synergy_coordinates().len(), 3);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-12, "{a:?} vs {b:?}");
+        }
+    }
+    let mut other = santello.to_model();
+    other.actuators[0] = "T_rot".into();
+    std::fs::write(
+        dir.join("model.json"),
+        serde_json::to_string(&other).unwrap(),
+    )
+    .unwrap();
+    let e = config("model = \"model.json\"").err().unwrap().to_string();
+    assert!(
+        e.contains("synergy.model") && e.contains("T_rot") && e.contains("paradigmatic"),
+        "{e}"
+    );
+}

@@ -31,7 +31,8 @@ pub enum SignalSource {
     /// A recording of hand landmarks for a `keypoints` node: a CSV whose header names the
     /// landmark columns (`wrist_x`, ..., in any order; the node's names, so a MediaPipe-order file
     /// feeds a MANO-order node) and optionally `t` (seconds: the rows are sent at their recorded
-    /// times instead of `--rate`); without a header, 63 values per row in the node's order.
+    /// times instead of `--rate`); without a header, one value per input (63, or 70 with a
+    /// wrist pose) per row in the node's order.
     Keypoints(PathBuf),
     /// `amplitude · sin(2π f t)` on one component (or all).
     Sine {

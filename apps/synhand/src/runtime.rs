@@ -107,7 +107,7 @@ pub struct SignalArgs {
     pub stdin: bool,
     /// A recording of hand landmarks for a `keypoints` node: columns named by the node's inputs
     /// (`wrist_x`, ..., any order) and optionally `t` (seconds: sent at the recorded times),
-    /// or 63 values per row in the node's order.
+    /// or one value per input per row in the node's order (63, or 70 with a wrist pose).
     #[arg(long)]
     pub keypoints: Option<PathBuf>,
     /// `AMPLITUDE,FREQUENCY_HZ`

@@ -953,7 +953,10 @@ fn a_keypoints_recording_drives_a_teleoperation_node() {
     )
     .unwrap();
     // the recording: MediaPipe order with a time column, a hand closing, at 30 Hz
-    let mp_names: Vec<String> = synhand_keypoints::input_names(synhand_keypoints::Order::Mediapipe);
+    let mp_names: Vec<String> = synhand_keypoints::input_names(
+        synhand_keypoints::Order::Mediapipe,
+        synhand_keypoints::Frame::Align,
+    );
     let mut csv = format!("t,{}\n", mp_names.join(","));
     let mut frames = Vec::new();
     for i in 0..30 {

@@ -11,9 +11,11 @@
 //! [synergy]
 //! method = "keypoints"
 //! order = "mediapipe"        # or "mano"
-//! frame = "align"            # or "hand": landmarks already in the hand's base frame
+//! frame = "align"            # or "hand": landmarks already in the hand's base frame; or
+//!                            # "wrist-pose": any frame, the wrist's pose as 7 more inputs
 //! # calibration = [...]      # one open-hand frame (63 values, the input's order), per-user scaling
 //! # synergies = 5            # project onto the first Santello synergies
+//! # model = "pca.json"       # ... or onto a synergy model of the paradigmatic hand's
 //! ```
 //!
 //! Per frame:
@@ -24,7 +26,10 @@
 //! 2. **Frame** (`align`): the rotation that best carries the user's palm points (wrist and the
 //!    four finger MCPs) onto the model's (Kabsch), about their centroids, so landmarks may come in
 //!    any frame (a camera's, a mocap room's) and no wrist pose is needed; `hand`: the landmarks
-//!    are taken as they are, in the paradigmatic hand's base frame.
+//!    are taken as they are, in the paradigmatic hand's base frame; `wrist-pose`: the input
+//!    carries, after the landmarks, the pose of the hand's base frame in theirs (position, then a
+//!    unit quaternion `w, x, y, z`: what a mocap system's wrist marker or a tracker's hand pose
+//!    gives), and each frame's landmarks are carried into the hand's frame by it.
 //! 3. **Scaling**: each finger is rebuilt from the model's joint at its base, bone by bone, along
 //!    the user's bone directions, each bone scaled by `L_model / L_user`. `L_user` comes from the
 //!    calibration frame when one is given (one open-hand frame: per-user scaling), else from the
@@ -33,7 +38,9 @@
 //!    finger (12 residuals, its 4 joints; the fingers are independent), warm-started from the last
 //!    frame (the first from the Santello mean posture), each iterate projected into the hand's limits. `q ← clamp(q + (JᵀJ + λI)⁻¹ Jᵀ (t − p(q)))`
 //!    until the step is below `tolerance` or `iterations` are spent.
-//! 5. Optionally, the posture is **projected** onto the first `synergies` Santello synergies
+//! 5. Optionally, the posture is **projected** onto the first `synergies` Santello synergies,
+//!    or onto a synergy model of the paradigmatic hand that `model` names (a PCA fitted by
+//!    `synhand fit`, any `{actuators, mean, basis}`; its first `synergies` when given)
 //!    (`z = E⁺(q − q̄)`, posture `q̄ + E z`); else the synergy coordinates are the joint angles
 //!    themselves (`S = I`).
 //!
@@ -107,7 +114,23 @@ pub enum Frame {
     Align,
     /// The paradigmatic hand's base frame (metres).
     Hand,
+    /// Any frame, with the wrist's pose in it given after the landmarks (7 more inputs: the
+    /// position of the paradigmatic hand's base frame, then its orientation as a unit quaternion
+    /// `w, x, y, z`): each frame's landmarks are carried into the hand's frame by that pose.
+    #[serde(rename = "wrist-pose")]
+    WristPose,
 }
+
+/// The names of the wrist-pose inputs of `frame = "wrist-pose"`, after the landmarks'.
+pub const WRIST_POSE_NAMES: [&str; 7] = [
+    "wrist_pose_x",
+    "wrist_pose_y",
+    "wrist_pose_z",
+    "wrist_pose_qw",
+    "wrist_pose_qx",
+    "wrist_pose_qy",
+    "wrist_pose_qz",
+];
 
 /// Parameters of the `keypoints` section.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
@@ -120,9 +143,15 @@ pub struct KeypointsParams {
     /// One open-hand frame (63 values in the input's order, metres): per-user bone lengths.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<Vec<f64>>,
-    /// Project onto the first `synergies` Santello synergies (1-15).
+    /// Project onto the first `synergies` Santello synergies (1-15), or, with `model`, onto the
+    /// first `synergies` of that model's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub synergies: Option<usize>,
+    /// A linear synergy model of the paradigmatic hand to project onto instead of Santello's (a
+    /// JSON file relative to the config: a PCA model as `synhand fit` writes it, or
+    /// `{ "actuators", "mean", "basis" }`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
     /// Most IK iterations per frame.
     #[serde(default = "iterations")]
     pub iterations: usize,
@@ -159,6 +188,7 @@ impl Default for KeypointsParams {
             frame: Frame::default(),
             calibration: None,
             synergies: None,
+            model: None,
             iterations: iterations(),
             tolerance: tolerance(),
             damping: damping(),
@@ -370,7 +400,10 @@ impl LandmarkIk {
         check_palm(lm)?;
         // 2. the frame
         let (rot, from, to) = match self.frame {
-            Frame::Hand => (Matrix3::identity(), Vector3::zeros(), Vector3::zeros()),
+            // `wrist-pose` landmarks arrive here already carried into the hand's frame
+            Frame::Hand | Frame::WristPose => {
+                (Matrix3::identity(), Vector3::zeros(), Vector3::zeros())
+            }
             Frame::Align => {
                 let (r, c_user, c_model) = kabsch(lm, &self.model_zero);
                 (r, c_user, c_model)
@@ -514,14 +547,21 @@ fn kabsch(
 pub struct KeypointsSource {
     ik: LandmarkIk,
     order: Order,
+    frame: Frame,
     names: Vec<String>,
     projection: Option<LinearSynergies>,
     q: Vec<f64>,
     lm: [Point3<f64>; N_LANDMARKS],
 }
 
-/// The input names: `<landmark>_x`, `_y`, `_z` for each landmark in the input's order.
-pub fn input_names(order: Order) -> Vec<String> {
+/// The input names: `<landmark>_x`, `_y`, `_z` for each landmark in the input's order, then,
+/// for `frame = "wrist-pose"`, [`WRIST_POSE_NAMES`].
+pub fn input_names(order: Order, frame: Frame) -> Vec<String> {
+    let pose: &[&str] = if frame == Frame::WristPose {
+        &WRIST_POSE_NAMES
+    } else {
+        &[]
+    };
     (0..N_LANDMARKS)
         .flat_map(|i| {
             let mp = match order {
@@ -530,19 +570,27 @@ pub fn input_names(order: Order) -> Vec<String> {
             };
             ["x", "y", "z"].map(|c| format!("{}_{c}", MEDIAPIPE_NAMES[mp]))
         })
+        .chain(pose.iter().map(|n| n.to_string()))
         .collect()
 }
 
 impl KeypointsSource {
     pub fn new(hand: &Arc<dyn HandKinematics>, params: &KeypointsParams) -> Result<Self, Error> {
         let mut ik = LandmarkIk::new(hand.as_ref(), params)?;
+        if params.model.is_some() {
+            return Err(ik_err(
+                "`model` is read by the plugin's factory, relative to the config; load it and call KeypointsSource::set_projection",
+            )
+            .into());
+        }
         let projection = match params.synergies {
             None => None,
             Some(k) => Some(synhand_santello::santello_synergies()?.truncated(k)?),
         };
         let mut s = Self {
             order: params.order,
-            names: input_names(params.order),
+            frame: params.frame,
+            names: input_names(params.order, params.frame),
             projection,
             q: vec![0.0; hand.n_actuators()],
             lm: [Point3::origin(); N_LANDMARKS],
@@ -567,9 +615,55 @@ impl KeypointsSource {
         Ok(s)
     }
 
+    /// Projects each frame's posture onto `synergies` (`z = E⁺(q − q̄)`, posture `q̄ + E z`),
+    /// a linear model of the source hand (its actuators, by name and order).
+    pub fn set_projection(&mut self, synergies: LinearSynergies) -> Result<(), Error> {
+        let own = self.ik.tree.actuators();
+        if synergies.actuators().len() != own.len()
+            || synergies
+                .actuators()
+                .iter()
+                .zip(own)
+                .any(|(a, b)| *a != b.name)
+        {
+            return Err(ik_err(format!(
+                "the synergy model is of a hand with joints [{}], not the paradigmatic hand's [{}]",
+                synergies.actuators().join(", "),
+                own.iter()
+                    .map(|a| a.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+            .into());
+        }
+        self.projection = Some(synergies);
+        Ok(())
+    }
+
     /// The IK inside (for its model landmarks and iteration counts).
     pub fn ik(&mut self) -> &mut LandmarkIk {
         &mut self.ik
+    }
+
+    /// Carries `self.lm` into the hand's frame by the wrist pose `[x, y, z, qw, qx, qy, qz]`
+    /// (the hand's base frame in the landmarks' frame).
+    fn to_hand_frame(&mut self, pose: &[f64]) -> Result<(), SynergyError> {
+        use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+        let q = Quaternion::new(pose[3], pose[4], pose[5], pose[6]);
+        let n = q.norm();
+        if !(n.is_finite() && (n - 1.0).abs() <= 1e-3) {
+            return Err(ik_err(format!(
+                "the wrist pose's quaternion has norm {n}; expected a unit quaternion (w, x, y, z)"
+            )));
+        }
+        let pose = Isometry3::from_parts(
+            Translation3::new(pose[0], pose[1], pose[2]),
+            UnitQuaternion::new_normalize(q),
+        );
+        for p in self.lm.iter_mut() {
+            *p = pose.inverse_transform_point(p);
+        }
+        Ok(())
     }
 
     /// Reads an input into `self.lm` in MediaPipe order.
@@ -609,8 +703,11 @@ impl SynergySource for KeypointsSource {
         z: &mut [f64],
         posture: &mut [f64],
     ) -> Result<(), SynergyError> {
-        synhand_core::synergy::check_dim("keypoints", "input", input.len(), 3 * N_LANDMARKS)?;
+        synhand_core::synergy::check_dim("keypoints", "input", input.len(), self.names.len())?;
         self.read(input);
+        if self.frame == Frame::WristPose {
+            self.to_hand_frame(&input[3 * N_LANDMARKS..])?;
+        }
         let lm = self.lm;
         self.ik.solve(&lm, &mut self.q)?;
         match &self.projection {
@@ -670,8 +767,34 @@ impl Plugin for KeypointsPlugin {
             "keypoints",
             "21 hand landmarks (MediaPipe or MANO order, metres) to the paradigmatic hand's joints by inverse kinematics",
             Box::new(|ctx: &SynergyContext<'_>| {
-                let p: KeypointsParams = ctx.section.params()?;
-                let s = KeypointsSource::new(ctx.hand, &p).map_err(|e| ctx.section.locate(e))?;
+                let mut p: KeypointsParams = ctx.section.params()?;
+                let model = p.model.take();
+                let k = p.synergies.take_if(|_| model.is_some());
+                let mut s =
+                    KeypointsSource::new(ctx.hand, &p).map_err(|e| ctx.section.locate(e))?;
+                if let Some(file) = model {
+                    let v: serde_json::Value =
+                        ctx.section
+                            .read_json_model("model", &file, "a synergy model")?;
+                    let m: synhand_core::LinearSynergiesModel =
+                        serde_json::from_value(v.get("synergies").cloned().unwrap_or(v)).map_err(
+                            |e| {
+                                ctx.section.error(
+                                    "model",
+                                    format!("{file}: not a linear synergy model (actuators, mean, basis): {e}"),
+                                )
+                            },
+                        )?;
+                    let mut lin = LinearSynergies::from_model("keypoints", m)
+                        .map_err(|e| ctx.section.error("model", format!("{file}: {e}")))?;
+                    if let Some(k) = k {
+                        lin = lin
+                            .truncated(k)
+                            .map_err(|e| ctx.section.error("synergies", e.to_string()))?;
+                    }
+                    s.set_projection(lin)
+                        .map_err(|e| ctx.section.error("model", e.to_string()))?;
+                }
                 Ok(Box::new(s) as Box<dyn SynergySource>)
             }),
         );
@@ -753,6 +876,63 @@ mod tests {
             worst = worst.max(rms_deg(&q, &truth));
         }
         assert!(worst < 0.5, "worst RMS {worst} deg");
+    }
+
+    #[test]
+    fn a_wrist_pose_carries_world_landmarks_into_the_hand_frame() {
+        let h = hand();
+        let mut in_hand = KeypointsSource::new(
+            &h,
+            &KeypointsParams {
+                frame: Frame::Hand,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let mut posed = KeypointsSource::new(
+            &h,
+            &KeypointsParams {
+                frame: Frame::WristPose,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(posed.input_dim(), 70);
+        assert_eq!(posed.input_names()[63], "wrist_pose_x");
+        let mut rng = Rng::new(11);
+        let (mut z, mut q, mut q2) = (vec![0.0; 20], vec![0.0; 20], vec![0.0; 20]);
+        for _ in 0..20 {
+            let truth = posture(&mut rng);
+            let lm = in_hand.ik().model_landmarks(&truth).unwrap();
+            let axis = nalgebra::Unit::new_normalize(Vector3::new(
+                rng.normal(),
+                rng.normal(),
+                rng.normal(),
+            ));
+            let rot = nalgebra::UnitQuaternion::from_axis_angle(&axis, 3.0 * rng.uniform());
+            let pose = nalgebra::Isometry3::from_parts(
+                Translation3::new(rng.normal(), rng.normal(), 0.5 + rng.uniform()),
+                rot,
+            );
+            let mut u = flat(&lm, &pose, 1.0);
+            let (t, r) = (pose.translation.vector, rot.quaternion());
+            u.extend_from_slice(&[t.x, t.y, t.z, r.w, r.i, r.j, r.k]);
+            posed.decode(&u, &mut z, &mut q).unwrap();
+            in_hand
+                .decode(
+                    &flat(&lm, &nalgebra::Isometry3::identity(), 1.0),
+                    &mut z,
+                    &mut q2,
+                )
+                .unwrap();
+            assert!(rms_deg(&q, &q2) < 1e-6, "{q:?} vs {q2:?}");
+            assert!(rms_deg(&q, &truth) < 0.5);
+            // a pose that is not a rotation, and a frame without its pose, are refused
+            u[66] = 2.0;
+            let e = posed.decode(&u, &mut z, &mut q).unwrap_err().to_string();
+            assert!(e.contains("unit quaternion"), "{e}");
+            assert!(posed.decode(&u[..63], &mut z, &mut q).is_err());
+        }
     }
 
     #[test]

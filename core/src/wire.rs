@@ -439,9 +439,10 @@ pub const COMMAND_QOS: Qos = Qos {
 /// The command buffer of a hand's subscriber: it applies the newest command each tick.
 pub const HAND_COMMAND_BUFFER: usize = 4;
 
-/// Monitoring streams (posture, state, status).
+/// Monitoring streams (posture, state, status). A subscriber may buffer up to 64 samples (64 ms
+/// at 1 kHz): a recorder that is late by that much loses nothing.
 pub const MONITOR_QOS: Qos = Qos {
-    buffer: 8,
+    buffer: 64,
     history: 1,
     max_publishers: 2,
     max_subscribers: 8,

@@ -25,6 +25,8 @@ pub mod feedback;
 pub mod node;
 pub mod presence;
 pub mod realtime;
+pub mod record;
+pub mod replay;
 pub mod rt_alloc;
 pub mod send;
 pub mod signals;

@@ -242,6 +242,9 @@ pub struct RuntimeNode {
     counters: Counters,
     senders: Senders,
     seq: u64,
+    /// The status messages' own sequence (each publisher counts its messages from 1).
+    status_seq: u64,
+    posture_seq: u64,
     input_seq: u64,
     input_stamp_ns: u64,
     last_step_ns: u64,
@@ -408,6 +411,8 @@ impl RuntimeNode {
             counters: Counters::default(),
             senders: Senders::default(),
             seq: 0,
+            status_seq: 0,
+            posture_seq: 0,
             input_seq: 0,
             input_stamp_ns: 0,
             last_step_ns: 0,
@@ -472,6 +477,8 @@ impl RuntimeNode {
         self.publish_command(now)?;
         // The first publish on each port faults its shared memory in: do it here, not in a step.
         self.posture_msg.header = self.posture_header;
+        self.posture_seq += 1;
+        self.posture_msg.header.seq = self.posture_seq;
         self.posture_msg.header.stamp_ns = now;
         self.posture_msg.tracking_error = f64::NAN;
         let _ = self.posture_msg.values.set(self.pipeline.source_posture());
@@ -625,7 +632,8 @@ impl RuntimeNode {
         self.publish_command(t0)?;
         if valid {
             self.posture_msg.header = self.posture_header;
-            self.posture_msg.header.seq = self.seq;
+            self.posture_seq += 1;
+            self.posture_msg.header.seq = self.posture_seq;
             self.posture_msg.header.stamp_ns = t0;
             self.posture_msg.input_seq = self.input_seq;
             self.posture_msg.tracking_error =
@@ -775,7 +783,8 @@ impl RuntimeNode {
 
     fn publish_status(&mut self, now: u64) {
         let mut h = self.command_header;
-        h.seq = self.seq;
+        self.status_seq += 1;
+        h.seq = self.status_seq;
         h.stamp_ns = now;
         let _ = self.status_pub.send_copy(Status {
             header: h,

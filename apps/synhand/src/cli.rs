@@ -68,6 +68,10 @@ enum Command {
     Send(crate::cmd::node::SendArgs),
     /// The running node's mode and counters, and the hand's last state.
     Status(crate::cmd::node::StatusArgs),
+    /// Record a hand's services (input, command, posture, state, status, schema) to MCAP.
+    Record(crate::cmd::record::RecordArgs),
+    /// Publish an MCAP recording again at its original rate.
+    Replay(crate::cmd::record::ReplayArgs),
     /// Measure the runtime across processes: end-to-end latency and the highest sustained step rate.
     BenchRuntime(crate::cmd::node::BenchRuntimeArgs),
     /// The peer `bench-runtime` measures the bare transport with: answers each input at once.
@@ -177,6 +181,8 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::SimHand(a) => a.run(),
         Command::Send(a) => a.run(),
         Command::Status(a) => a.run(),
+        Command::Record(a) => a.run(),
+        Command::Replay(a) => a.run(),
         Command::BenchRuntime(a) => a.run(),
         Command::BenchEcho(a) => a.run(),
         Command::Bench(a) => a.run(),

@@ -28,7 +28,11 @@ pub fn parse_wait(s: &str) -> Result<WaitMode, String> {
 }
 
 /// The config with `--hand-id` and `--prefix` applied.
-fn load(path: &Path, hand_id: Option<String>, prefix: Option<String>) -> Result<Config, Error> {
+pub(crate) fn load(
+    path: &Path,
+    hand_id: Option<String>,
+    prefix: Option<String>,
+) -> Result<Config, Error> {
     let mut config = Config::load(path)?;
     NodeOverrides {
         hand_id,
@@ -39,8 +43,13 @@ fn load(path: &Path, hand_id: Option<String>, prefix: Option<String>) -> Result<
     Ok(config)
 }
 
-/// `synhand run`: configure, activate, run until SIGINT/SIGTERM, shut down.
-pub fn run_node(path: &Path, overrides: &NodeOverrides) -> Result<(), Error> {
+/// `synhand run`: configure, activate, run until SIGINT/SIGTERM, shut down; with `record`,
+/// everything the hand's services carry is recorded to that MCAP file meanwhile.
+pub fn run_node(
+    path: &Path,
+    overrides: &NodeOverrides,
+    record: Option<&Path>,
+) -> Result<(), Error> {
     signals::install();
     let mut config = Config::load(path)?;
     overrides.apply(&mut config)?;
@@ -59,9 +68,23 @@ pub fn run_node(path: &Path, overrides: &NodeOverrides) -> Result<(), Error> {
             s.command
         );
     }
+    let recorder = match record {
+        Some(out) => Some(crate::cmd::record::RecorderThread::start(
+            &config,
+            out,
+            &[path],
+        )?),
+        None => None,
+    };
     node.activate().map_err(err(path))?;
     node.run(signals::stop_requested, None).map_err(err(path))?;
     let c = node.shutdown().map_err(err(path))?;
+    if let Some(r) = recorder {
+        let r = r.finish()?;
+        if !overrides.quiet {
+            crate::cmd::record::print_record_report(&r);
+        }
+    }
     if !overrides.quiet {
         eprintln!(
             "synhand run: stopped{}: {} steps, {} inputs accepted, rejected {} not finite / {} wrong length / {} out of range / {} foreign, {} step errors, {} stale, {} dead peers, {} heap allocations in the loop, longest step {:.1} us",

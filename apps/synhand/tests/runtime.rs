@@ -1230,3 +1230,136 @@ fn a_node_tracks_a_desired_synergy_posture_and_reports_its_error() {
     let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     assert!(v["tracking_error"].as_f64().unwrap() < 1e-6, "{v}");
 }
+
+/// The messages of one channel of an MCAP recording, as JSON, in file order.
+fn mcap_channel(bytes: &[u8], channel: &str) -> Vec<serde_json::Value> {
+    mcap::MessageStream::new(bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic.ends_with(&format!("/{channel}")))
+        .map(|m| {
+            assert_eq!(m.channel.message_encoding, "json");
+            assert_eq!(
+                m.channel.schema.as_ref().map(|s| s.encoding.as_str()),
+                Some("jsonschema")
+            );
+            serde_json::from_slice(&m.data).unwrap()
+        })
+        .collect()
+}
+
+/// `synhand run --record` writes every input, command, posture, state and status with its
+/// stamp and names to MCAP (JSON with JSON Schemas), misses none, and `synhand replay` of its
+/// inputs drives a fresh node to the same command.
+#[test]
+fn a_recorded_run_holds_every_message_and_replays_into_a_fresh_node() {
+    let (_g, dir, cfg) = scenario("record", "wait = \"busy-poll\"");
+    let csv = dir.join("grasp.csv");
+    let rows = grasp_csv(&csv, &[1.1, 0.3], 300, 100);
+    let want = expected_command(&cfg, &rows);
+    let mcap_path = dir.join("run.mcap");
+
+    let node = Proc::start("run", &dir, &["run", s(&cfg), "--record", s(&mcap_path)]);
+    let sim = Proc::start("sim", &dir, &["sim-hand", s(&cfg)]);
+    let mut sender = send_csv(&dir, &cfg, &csv);
+    let mut m = monitor(&cfg);
+    let t0 = Instant::now();
+    while sender.alive() && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let (st, log) = sender.wait(Duration::from_secs(1));
+    assert!(
+        st.is_some_and(|s| s.success()),
+        "send: {log}\nnode: {}",
+        node.log()
+    );
+    assert!(
+        m.wait_until(Duration::from_secs(10), |m| m
+            .state()
+            .is_some_and(|st| max_diff(&values(&st.position), &want) < 1e-3)),
+        "the hand did not reach the command; sim: {}",
+        sim.log()
+    );
+    std::thread::sleep(Duration::from_millis(300)); // a few status messages more
+    drop(sim);
+    node.signal(libc::SIGINT);
+    let (st, log) = node.wait(Duration::from_secs(10));
+    assert!(st.is_some_and(|s| s.success()), "node: {log}");
+    assert!(log.contains("none missed"), "{log}");
+    assert!(!dir.read_dir().unwrap().any(|e| e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .ends_with(".partial")));
+
+    let bytes = std::fs::read(&mcap_path).unwrap();
+    let inputs = mcap_channel(&bytes, "input");
+    assert_eq!(inputs.len(), rows.len(), "every input is recorded");
+    for (k, (i, r)) in inputs.iter().zip(&rows).enumerate() {
+        assert_eq!(i["header"]["seq"], k as u64 + 1);
+        assert_eq!(i["name"], serde_json::json!(["z1", "z2"]));
+        let v: Vec<f64> = serde_json::from_value(i["value"].clone()).unwrap();
+        assert_eq!(&v, r, "input {k} is recorded exactly");
+    }
+    let commands = mcap_channel(&bytes, "command");
+    assert!(commands.len() >= rows.len(), "{} commands", commands.len());
+    let seqs: Vec<u64> = commands
+        .iter()
+        .map(|c| c["header"]["seq"].as_u64().unwrap())
+        .collect();
+    assert!(
+        seqs.windows(2).all(|w| w[1] == w[0] + 1),
+        "commands in order, none missing"
+    );
+    assert_eq!(commands[0]["name"][0], "joint_0.0");
+    let last_running = commands
+        .iter()
+        .rev()
+        .find(|c| c["mode"] == "running")
+        .unwrap();
+    let pos: Vec<f64> = serde_json::from_value(last_running["position"].clone()).unwrap();
+    assert!(max_diff(&pos, &want) < 1e-12, "{pos:?} vs {want:?}");
+    assert_eq!(commands.last().unwrap()["mode"], "stopped");
+    let states = mcap_channel(&bytes, "state");
+    let postures = mcap_channel(&bytes, "posture");
+    let statuses = mcap_channel(&bytes, "status");
+    assert!(!states.is_empty() && !postures.is_empty() && !statuses.is_empty());
+    // the source (Xu) hand's joints, named
+    assert_eq!(
+        postures[0]["name"].as_array().unwrap().len(),
+        postures[0]["position"].as_array().unwrap().len()
+    );
+    assert_eq!(postures[0]["name"][0], "T_rot");
+    assert_eq!(
+        statuses.last().unwrap()["counters"]["inputs_accepted"]
+            .as_u64()
+            .unwrap()
+            + statuses.last().unwrap()["counters"]["inputs_missed"]
+                .as_u64()
+                .unwrap(),
+        rows.len() as u64
+    );
+    // the schema, again at the status rate for late subscribers
+    assert!(!mcap_channel(&bytes, "schema").is_empty());
+
+    // Replayed into a fresh node: the inputs alone, at their recorded pace.
+    let node = Proc::start("run2", &dir, &["run", s(&cfg)]);
+    let mut m = monitor(&cfg);
+    assert!(m.wait_until(Duration::from_secs(20), |m| m.schema().is_some()));
+    let o = Command::new(env!("CARGO_BIN_EXE_synhand"))
+        .args(["replay", s(&mcap_path), "--only", "input", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["published"]["input"], rows.len() as u64, "{r}");
+    // 400 inputs sent at 1 kHz take at least 0.35 s to replay
+    assert!(r["seconds"].as_f64().unwrap() > 0.35, "{r}");
+    assert!(
+        m.wait_until(Duration::from_secs(10), |m| m
+            .command()
+            .is_some_and(|c| max_diff(&values(&c.values), &want) < 1e-12)),
+        "the replayed inputs did not give the recorded command; node: {}",
+        node.log()
+    );
+}

@@ -9,6 +9,7 @@ pub mod hands;
 pub mod mapping;
 pub mod node;
 pub mod play;
+pub mod record;
 pub mod synergies;
 
 use std::path::Path;

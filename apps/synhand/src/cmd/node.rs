@@ -38,6 +38,9 @@ pub struct RunArgs {
     /// No messages from the supervisor on stderr.
     #[arg(long)]
     pub quiet: bool,
+    /// Record everything the hand's services carry to this MCAP file while the node runs.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
 }
 
 impl RunArgs {
@@ -55,6 +58,7 @@ impl RunArgs {
             lock_memory,
             cpu_dma_latency_us,
             quiet,
+            record,
         } = self;
         let o = synhand_runtime::node::NodeOverrides {
             wait,
@@ -68,7 +72,7 @@ impl RunArgs {
             cpu_dma_latency_us,
             quiet,
         };
-        crate::runtime::run_node(&config, &o)?;
+        crate::runtime::run_node(&config, &o, record.as_deref())?;
         Ok(())
     }
 }

@@ -574,6 +574,7 @@ fn check_settings(
     pipeline: &PipelineSettings,
     runtime: &crate::runtime::RuntimeSettings,
     sim: &crate::runtime::SimSettings,
+    ros2: &crate::runtime::Ros2Settings,
     grasp: &crate::grasp::GraspSettings,
 ) -> Result<(), ConfigError> {
     let text = &doc.text;
@@ -597,6 +598,7 @@ fn check_settings(
         ("runtime", runtime.check()),
         ("runtime.realtime", runtime.realtime.check()),
         ("sim", sim.check()),
+        ("ros2", ros2.check()),
         ("grasp", grasp.check()),
     ] {
         if let Err((field, message)) = check {
@@ -630,6 +632,8 @@ struct RawConfig {
     #[serde(default)]
     sim: crate::runtime::SimSettings,
     #[serde(default)]
+    ros2: crate::runtime::Ros2Settings,
+    #[serde(default)]
     object: Option<crate::contact::ObjectSettings>,
     #[serde(default)]
     grasp: crate::grasp::GraspSettings,
@@ -647,6 +651,8 @@ pub struct Config {
     pub runtime: crate::runtime::RuntimeSettings,
     /// The simulated hand of `synhand sim-hand` (`[sim]`).
     pub sim: crate::runtime::SimSettings,
+    /// The ROS 2 bridge of `synhand ros2` (`[ros2]`).
+    pub ros2: crate::runtime::Ros2Settings,
     /// The object a hand closes on (`[object]`), in the target hand's base frame.
     pub object: Option<crate::contact::Object>,
     /// The object's mass, friction and contact stiffness (`[object]`).
@@ -737,7 +743,14 @@ impl Config {
             };
             doc.error_at(e.span(), field, format!("{msg}{hint}"))
         })?;
-        check_settings(&doc, &raw.pipeline, &raw.runtime, &raw.sim, &raw.grasp)?;
+        check_settings(
+            &doc,
+            &raw.pipeline,
+            &raw.runtime,
+            &raw.sim,
+            &raw.ros2,
+            &raw.grasp,
+        )?;
         let object_error = |(field, message): (&'static str, String)| {
             doc.error_at(
                 find_field_span(text, "object", field),
@@ -812,6 +825,7 @@ impl Config {
             pipeline: raw.pipeline,
             runtime: raw.runtime,
             sim: raw.sim,
+            ros2: raw.ros2,
             object,
             object_properties,
             grasp: raw.grasp,
@@ -834,6 +848,7 @@ impl Config {
             &self.pipeline,
             &self.runtime,
             &self.sim,
+            &self.ros2,
             &self.grasp,
         )
     }

@@ -482,3 +482,102 @@ fn check_name_part(field: &'static str, s: &str) -> Result<(), (&'static str, St
     }
     Ok(())
 }
+
+/// How a ROS 2 topic's samples are delivered.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Ros2Reliability {
+    #[default]
+    Reliable,
+    BestEffort,
+}
+
+/// The QoS of the ROS 2 bridge's topics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Ros2Qos {
+    #[serde(default)]
+    pub reliability: Ros2Reliability,
+    /// History depth (keep last), samples.
+    #[serde(default = "default_ros2_depth")]
+    pub depth: i32,
+    /// The deadline each topic promises and expects, seconds (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deadline_s: Option<f64>,
+}
+
+fn default_ros2_depth() -> i32 {
+    10
+}
+
+impl Default for Ros2Qos {
+    fn default() -> Self {
+        Self {
+            reliability: Ros2Reliability::default(),
+            depth: default_ros2_depth(),
+            deadline_s: None,
+        }
+    }
+}
+
+/// The `[ros2]` section: `synhand ros2`, the bridge between a hand's services and ROS 2 topics.
+/// Topic names default from the hand id (`[runtime] hand_id`, else the target hand's name).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Ros2Settings {
+    /// The DDS domain; absent: `ROS_DOMAIN_ID`, else 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub domain_id: Option<u16>,
+    /// `sensor_msgs/msg/JointState` of the target commands; default `/<hand_id>/joint_commands`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub commands_topic: Option<String>,
+    /// `sensor_msgs/msg/JointState` of the source posture; default `/<hand_id>/source_posture`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub posture_topic: Option<String>,
+    /// `std_msgs/msg/String` of the node's status as JSON; default `/<hand_id>/status`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub status_topic: Option<String>,
+    /// `std_msgs/msg/Float64MultiArray` of synergy inputs; default `/<hand_id>/synergy_input`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_topic: Option<String>,
+    /// `sensor_msgs/msg/JointState` of the hand's measured state; default `/joint_states`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_states_topic: Option<String>,
+    #[serde(default)]
+    pub qos: Ros2Qos,
+}
+
+impl Ros2Settings {
+    pub(crate) fn check(&self) -> Result<(), (&'static str, String)> {
+        if self.qos.depth < 1 {
+            return Err((
+                "qos.depth",
+                format!("expected at least 1 sample, found {}", self.qos.depth),
+            ));
+        }
+        if let Some(d) = self.qos.deadline_s {
+            in_range("qos.deadline_s", d, 1e-6, 1e6, "s")?;
+        }
+        for (field, t) in [
+            ("commands_topic", &self.commands_topic),
+            ("posture_topic", &self.posture_topic),
+            ("status_topic", &self.status_topic),
+            ("input_topic", &self.input_topic),
+            ("joint_states_topic", &self.joint_states_topic),
+        ] {
+            if let Some(t) = t {
+                if !t.starts_with('/') || t.len() < 2 || t.ends_with('/') || t.contains("//") {
+                    return Err((
+                        field,
+                        format!(
+                            "`{t}`: expected an absolute ROS name such as /hand/joint_commands"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}

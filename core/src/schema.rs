@@ -109,6 +109,10 @@ pub(crate) fn config(
         lift_defs(of::<crate::runtime::SimSettings>(), &mut defs),
     );
     sections.insert(
+        "ros2",
+        lift_defs(of::<crate::runtime::Ros2Settings>(), &mut defs),
+    );
+    sections.insert(
         "object",
         lift_defs(of::<crate::contact::ObjectSettings>(), &mut defs),
     );

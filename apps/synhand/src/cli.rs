@@ -72,6 +72,8 @@ enum Command {
     Record(crate::cmd::record::RecordArgs),
     /// Publish an MCAP recording again at its original rate.
     Replay(crate::cmd::record::ReplayArgs),
+    /// Bridge a hand's services and ROS 2 topics over DDS (no ROS installation needed).
+    Ros2(crate::cmd::ros2::Ros2Args),
     /// Measure the runtime across processes: end-to-end latency and the highest sustained step rate.
     BenchRuntime(crate::cmd::node::BenchRuntimeArgs),
     /// The peer `bench-runtime` measures the bare transport with: answers each input at once.
@@ -183,6 +185,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Status(a) => a.run(),
         Command::Record(a) => a.run(),
         Command::Replay(a) => a.run(),
+        Command::Ros2(a) => a.run(),
         Command::BenchRuntime(a) => a.run(),
         Command::BenchEcho(a) => a.run(),
         Command::Bench(a) => a.run(),

@@ -260,8 +260,10 @@ pub fn status(
 ) -> Result<(), Error> {
     let config = load(path, hand_id, prefix)?;
     let mut m = synhand_runtime::client::Monitor::for_config(&config).map_err(err(path))?;
+    // the hand's state too, where a hand publishes one (its history reaches a new subscriber
+    // with the hand's next message or connection update)
     m.wait_until(Duration::from_millis(500), |m| {
-        m.status().is_some() && m.schema().is_some()
+        m.status().is_some() && m.schema().is_some() && m.state().is_some()
     });
     let names: Vec<String> = m
         .schema()

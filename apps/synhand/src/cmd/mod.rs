@@ -10,6 +10,7 @@ pub mod mapping;
 pub mod node;
 pub mod play;
 pub mod record;
+pub mod ros2;
 pub mod synergies;
 
 use std::path::Path;

@@ -1,0 +1,77 @@
+//! `synhand ros2`: the bridge between a hand's services and ROS 2 topics
+//! ([`synhand_ros2`]).
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+use synhand_core::Error;
+use synhand_runtime::signals;
+
+/// Bridge a hand's services and ROS 2 topics over DDS (commands, source posture and status out;
+/// synergy inputs and joint states in).
+#[derive(clap::Args, Debug, Clone)]
+pub struct Ros2Args {
+    pub config: PathBuf,
+    /// Override `[ros2] domain_id` (and `ROS_DOMAIN_ID`).
+    #[arg(long)]
+    pub domain_id: Option<u16>,
+    #[arg(long)]
+    pub hand_id: Option<String>,
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Print the bridge's counters as JSON (stdout) when stopped.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl Ros2Args {
+    pub fn run(self) -> Result<(), Error> {
+        signals::install();
+        let mut config =
+            crate::runtime::load(&self.config, self.hand_id.clone(), self.prefix.clone())?;
+        if let Some(d) = self.domain_id {
+            config.ros2.domain_id = Some(d);
+        }
+        let names: Vec<String> = crate::registry()
+            .build_hand(&config.source)?
+            .actuators()
+            .iter()
+            .map(|a| a.name.clone())
+            .collect();
+        let err = |e: synhand_runtime::RuntimeError| Error::io(&self.config, e);
+        let mut bridge = synhand_ros2::Ros2Bridge::new(&config, names).map_err(err)?;
+        let t = bridge.topics().clone();
+        eprintln!(
+            "synhand ros2 [{}]: domain {}; out {} {} {}; in {} {}",
+            synhand_runtime::hand_id(&config),
+            synhand_ros2::domain_id(&config.ros2).map_err(err)?,
+            t.commands,
+            t.posture,
+            t.status,
+            t.input,
+            t.joint_states
+        );
+        let mut last_note = Instant::now();
+        let mut said: Option<String> = None;
+        while !signals::stop_requested() {
+            if bridge.poll().map_err(err)? == 0 {
+                std::thread::sleep(Duration::from_micros(500));
+            }
+            if last_note.elapsed() > Duration::from_secs(1) {
+                last_note = Instant::now();
+                if bridge.last_refusal != said {
+                    if let Some(r) = &bridge.last_refusal {
+                        eprintln!("synhand ros2: {r}");
+                    }
+                    said = bridge.last_refusal.clone();
+                }
+            }
+        }
+        let c = bridge.run(|| true).map_err(err)?;
+        if self.json {
+            super::print_json(&c);
+        } else {
+            eprintln!("synhand ros2: stopped: {c:?}");
+        }
+        Ok(())
+    }
+}

@@ -185,6 +185,15 @@ pub fn state_from_ros(m: &JointStateMsg, actuators: &[String]) -> Result<JointSt
     Ok(s)
 }
 
+/// The hand's state service, once the bridge forwards `/joint_states`: its publisher, the
+/// claim on it, its layout and the iceoryx2 node that holds them.
+type StatePort = (
+    iceoryx2::port::publisher::Publisher<iceoryx2::service::ipc::Service, JointState, ()>,
+    synhand_runtime::presence::Owner,
+    Layout,
+    iceoryx2::node::Node<iceoryx2::service::ipc::Service>,
+);
+
 /// The bridge of one hand (see the crate docs).
 pub struct Ros2Bridge {
     config: Config,
@@ -202,12 +211,7 @@ pub struct Ros2Bridge {
     monitor: Monitor,
     sender: Option<Sender>,
     last_connect: Option<Instant>,
-    state_port: Option<(
-        iceoryx2::port::publisher::Publisher<iceoryx2::service::ipc::Service, JointState, ()>,
-        synhand_runtime::presence::Owner,
-        Layout,
-        iceoryx2::node::Node<iceoryx2::service::ipc::Service>,
-    )>,
+    state_port: Option<StatePort>,
     state_seq: u64,
     last_posture_seq: u64,
     last_status_seq: u64,

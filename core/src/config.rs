@@ -575,6 +575,7 @@ fn check_settings(
     runtime: &crate::runtime::RuntimeSettings,
     sim: &crate::runtime::SimSettings,
     ros2: &crate::runtime::Ros2Settings,
+    zenoh: &crate::runtime::ZenohSettings,
     grasp: &crate::grasp::GraspSettings,
 ) -> Result<(), ConfigError> {
     let text = &doc.text;
@@ -599,6 +600,7 @@ fn check_settings(
         ("runtime.realtime", runtime.realtime.check()),
         ("sim", sim.check()),
         ("ros2", ros2.check()),
+        ("zenoh", zenoh.check()),
         ("grasp", grasp.check()),
     ] {
         if let Err((field, message)) = check {
@@ -634,6 +636,8 @@ struct RawConfig {
     #[serde(default)]
     ros2: crate::runtime::Ros2Settings,
     #[serde(default)]
+    zenoh: crate::runtime::ZenohSettings,
+    #[serde(default)]
     object: Option<crate::contact::ObjectSettings>,
     #[serde(default)]
     grasp: crate::grasp::GraspSettings,
@@ -653,6 +657,8 @@ pub struct Config {
     pub sim: crate::runtime::SimSettings,
     /// The ROS 2 bridge of `synhand ros2` (`[ros2]`).
     pub ros2: crate::runtime::Ros2Settings,
+    /// The Zenoh bridge of `synhand bridge zenoh` (`[zenoh]`).
+    pub zenoh: crate::runtime::ZenohSettings,
     /// The object a hand closes on (`[object]`), in the target hand's base frame.
     pub object: Option<crate::contact::Object>,
     /// The object's mass, friction and contact stiffness (`[object]`).
@@ -749,6 +755,7 @@ impl Config {
             &raw.runtime,
             &raw.sim,
             &raw.ros2,
+            &raw.zenoh,
             &raw.grasp,
         )?;
         let object_error = |(field, message): (&'static str, String)| {
@@ -826,6 +833,7 @@ impl Config {
             runtime: raw.runtime,
             sim: raw.sim,
             ros2: raw.ros2,
+            zenoh: raw.zenoh,
             object,
             object_properties,
             grasp: raw.grasp,
@@ -849,6 +857,7 @@ impl Config {
             &self.runtime,
             &self.sim,
             &self.ros2,
+            &self.zenoh,
             &self.grasp,
         )
     }

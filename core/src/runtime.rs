@@ -581,3 +581,52 @@ impl Ros2Settings {
         Ok(())
     }
 }
+
+/// Zenoh's session mode.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum ZenohMode {
+    #[default]
+    Peer,
+    Client,
+}
+
+/// The `[zenoh]` section: `synhand bridge zenoh`, a hand's services between machines.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ZenohSettings {
+    /// A Zenoh configuration file (JSON5, Zenoh's own format), relative to this config; the
+    /// fields below override it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub config_file: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mode: Option<ZenohMode>,
+    /// Endpoints to listen on, e.g. `["tcp/0.0.0.0:7447"]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub listen: Vec<String>,
+    /// Endpoints to connect to, e.g. `["tcp/192.168.1.20:7447"]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub connect: Vec<String>,
+    /// Find peers by UDP multicast scouting (Zenoh's default); off unless set, so a bridge talks
+    /// only to the endpoints it is given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub multicast_scouting: Option<bool>,
+}
+
+impl ZenohSettings {
+    pub(crate) fn check(&self) -> Result<(), (&'static str, String)> {
+        for (field, eps) in [("listen", &self.listen), ("connect", &self.connect)] {
+            for e in eps {
+                if !e.contains('/') {
+                    return Err((
+                        field,
+                        format!("`{e}`: expected a Zenoh endpoint such as tcp/127.0.0.1:7447"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -113,6 +113,10 @@ pub(crate) fn config(
         lift_defs(of::<crate::runtime::Ros2Settings>(), &mut defs),
     );
     sections.insert(
+        "zenoh",
+        lift_defs(of::<crate::runtime::ZenohSettings>(), &mut defs),
+    );
+    sections.insert(
         "object",
         lift_defs(of::<crate::contact::ObjectSettings>(), &mut defs),
     );

@@ -74,6 +74,11 @@ enum Command {
     Replay(crate::cmd::record::ReplayArgs),
     /// Bridge a hand's services and ROS 2 topics over DDS (no ROS installation needed).
     Ros2(crate::cmd::ros2::Ros2Args),
+    /// Carry a hand's services between machines (over Zenoh).
+    Bridge {
+        #[command(subcommand)]
+        what: crate::cmd::bridge::BridgeCommand,
+    },
     /// Measure the runtime across processes: end-to-end latency and the highest sustained step rate.
     BenchRuntime(crate::cmd::node::BenchRuntimeArgs),
     /// The peer `bench-runtime` measures the bare transport with: answers each input at once.
@@ -186,6 +191,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Record(a) => a.run(),
         Command::Replay(a) => a.run(),
         Command::Ros2(a) => a.run(),
+        Command::Bridge { what } => what.run(),
         Command::BenchRuntime(a) => a.run(),
         Command::BenchEcho(a) => a.run(),
         Command::Bench(a) => a.run(),

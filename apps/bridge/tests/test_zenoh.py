@@ -91,7 +91,8 @@ def test_two_machines_over_zenoh(tmp_path):
         procs["node"] = start("node", ["run", str(cfg["a"]), "--quiet"])
         procs["sim"] = start("sim", ["sim-hand", str(cfg["a"])])
         procs["bridge_a"] = start("bridge_a", ["bridge", "zenoh", str(cfg["a"]), "--side", "node",
-                                               "--listen", f"tcp/127.0.0.1:{port}", "--json"],
+                                               "--listen", f"tcp/127.0.0.1:{port}", "--json",
+                                               "--record", str(tmp_path / "a.mcap")],
                                   stdout=open(tmp_path / "bridge_a.json", "w"))
         procs["bridge_b"] = start("bridge_b", ["bridge", "zenoh", str(cfg["b"]), "--side", "remote",
                                                "--connect", f"tcp/127.0.0.1:{port}"])
@@ -155,5 +156,13 @@ def test_two_machines_over_zenoh(tmp_path):
                 p.send_signal(signal.SIGINT)
                 p.wait(timeout=15)
     counters = json.loads((tmp_path / "bridge_a.json").read_text())
+    # the node side's bridge recorded its local services meanwhile, losing nothing
+    from mcap.reader import make_reader
+    with open(tmp_path / "a.mcap", "rb") as f:
+        reader = make_reader(f)
+        n_inputs = sum(1 for _, ch, _ in reader.iter_messages() if ch.topic.endswith("/input"))
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}["synhand"]
+    assert n_inputs == counters["imported"]["input"], (n_inputs, counters)
+    assert all(v == "0" for k, v in meta.items() if k.startswith("missed.")), meta
     assert counters["imported"]["input"] >= len(rows)
     assert (counters["rejected_malformed"], counters["rejected_not_finite"], counters["rejected_length"]) == (1, 1, 1), counters

@@ -46,6 +46,8 @@ pub struct BridgeCounters {
     pub rejected_foreign: u64,
     pub rejected_length: u64,
     pub rejected_not_finite: u64,
+    /// Samples that do not decode as the topic's type.
+    pub rejected_malformed: u64,
     /// Inputs that arrived while no node served the hand's input.
     pub rejected_no_node: u64,
     pub joint_states_received: u64,
@@ -368,7 +370,25 @@ impl Ros2Bridge {
                 moved += 1;
             }
         }
-        while let Ok(Some((m, _))) = self.input_sub.take() {
+        loop {
+            let m = match self.input_sub.take() {
+                Ok(Some((m, _))) => m,
+                Ok(None) => break,
+                // a sample that does not decode as a Float64MultiArray: counted, not forwarded
+                Err(e) => {
+                    self.counters.inputs_received += 1;
+                    self.counters.rejected_malformed += 1;
+                    self.last_refusal = Some(format!(
+                        "a sample on {} that is not a std_msgs/msg/Float64MultiArray: {e:?}",
+                        self.topics.input
+                    ));
+                    moved += 1;
+                    if moved > 10_000 {
+                        break;
+                    }
+                    continue;
+                }
+            };
             self.counters.inputs_received += 1;
             moved += 1;
             let Some(sender) = self.sender.as_mut() else {
@@ -400,7 +420,24 @@ impl Ros2Bridge {
                 }
             }
         }
-        while let Ok(Some((m, _))) = self.states_sub.take() {
+        loop {
+            let m = match self.states_sub.take() {
+                Ok(Some((m, _))) => m,
+                Ok(None) => break,
+                Err(e) => {
+                    self.counters.joint_states_received += 1;
+                    self.counters.joint_states_rejected += 1;
+                    self.last_refusal = Some(format!(
+                        "a sample on {} that is not a sensor_msgs/msg/JointState: {e:?}",
+                        self.topics.joint_states
+                    ));
+                    moved += 1;
+                    if moved > 10_000 {
+                        break;
+                    }
+                    continue;
+                }
+            };
             self.counters.joint_states_received += 1;
             moved += 1;
             if actuators.is_empty() {

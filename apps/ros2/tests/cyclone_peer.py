@@ -6,7 +6,8 @@ publishes the hand's state as a ROS 2 driver would (`/joint_states`).
     python cyclone_peer.py HAND_ID INPUTS.csv OUT.json
 
 INPUTS.csv: a header of the node's input names, then one input per row. Besides those rows it
-sends three bad inputs (a NaN, a wrong length, foreign labels), which the bridge must refuse.
+sends three bad inputs (a NaN, a wrong length, foreign labels) and one malformed sample (other
+fields under the input's type name), which the bridge must refuse.
 """
 
 import csv
@@ -71,6 +72,12 @@ class Float64MultiArray(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiAr
     data: sequence[float64]
 
 
+@dataclass
+class NotAnArray(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiArray_"):
+    """A malformed sample: the input's type name over other fields."""
+    text: str
+
+
 def main():
     hand, inputs_csv, out = sys.argv[1:4]
     with open(inputs_csv) as f:
@@ -102,12 +109,18 @@ def main():
         dims = [MultiArrayDimension(label=l, size=1, stride=1) for l in labels]
         writer.write(Float64MultiArray(layout=MultiArrayLayout(dim=dims, data_offset=0), data=data))
 
+    # a second participant, whose writer puts bytes that are not a Float64MultiArray on the topic
+    dp_bad = DomainParticipant(0)
+    bad_writer = DataWriter(dp_bad, Topic(dp_bad, f"rt/{hand}/synergy_input", NotAnArray), qos=qos)
+    while not bad_writer.get_matched_subscriptions() and time.time() - t0 < 30:
+        time.sleep(0.05)
     for i, r in enumerate(rows):
         send(names, r)
         if i == len(rows) // 2:  # the bad ones, in the middle of the run
             send(names, [math.nan] + r[1:])
             send(names, r[:-1])
             send([n + "_other" for n in names], r)
+            bad_writer.write(NotAnArray(text="not an array"))
         time.sleep(0.005)
         received += [list(s.position) for s in commands.take(N=1000)]
     # the hand's measured state, as a ROS 2 driver publishes it (names in reverse order)

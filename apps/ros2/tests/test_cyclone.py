@@ -80,6 +80,7 @@ def test_ros2_bridge_against_cyclone_dds(tmp_path):
     bridge = peer["status"]["bridge"]
     assert bridge["inputs_forwarded"] == len(rows), bridge
     assert (bridge["rejected_not_finite"], bridge["rejected_length"], bridge["rejected_foreign"]) == (1, 1, 1), bridge
+    assert bridge["rejected_malformed"] == 1, bridge
     assert peer["status"]["node"]["inputs_accepted"] == len(rows), peer["status"]
     final = json.loads((tmp_path / "bridge.json").read_text())
     assert final["joint_states_forwarded"] == 5, final

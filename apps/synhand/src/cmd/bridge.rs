@@ -38,6 +38,9 @@ pub struct ZenohArgs {
     pub hand_id: Option<String>,
     #[arg(long)]
     pub prefix: Option<String>,
+    /// Record everything the hand's local services carry to this MCAP file meanwhile.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     /// Print the counters as JSON (stdout) when stopped.
     #[arg(long)]
     pub json: bool,
@@ -60,6 +63,14 @@ impl ZenohArgs {
         };
         let err = |e: synhand_runtime::RuntimeError| Error::io(&self.config, e);
         let mut bridge = synhand_bridge::ZenohBridge::new(&config, side).map_err(err)?;
+        let recorder = match &self.record {
+            Some(out) => Some(crate::cmd::record::RecorderThread::start(
+                &config,
+                out,
+                &[&self.config],
+            )?),
+            None => None,
+        };
         eprintln!(
             "synhand bridge zenoh [{}]: side {}, keys synhand/{}/*; listen {:?}, connect {:?}",
             bridge.hand_id(),
@@ -85,6 +96,9 @@ impl ZenohArgs {
             }
         }
         let c = bridge.counters.clone();
+        if let Some(r) = recorder {
+            crate::cmd::record::print_record_report(&r.finish()?);
+        }
         if self.json {
             super::print_json(&c);
         } else {

@@ -18,6 +18,9 @@ pub struct Ros2Args {
     pub hand_id: Option<String>,
     #[arg(long)]
     pub prefix: Option<String>,
+    /// Record everything the hand's local services carry to this MCAP file meanwhile.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     /// Print the bridge's counters as JSON (stdout) when stopped.
     #[arg(long)]
     pub json: bool,
@@ -39,6 +42,14 @@ impl Ros2Args {
             .collect();
         let err = |e: synhand_runtime::RuntimeError| Error::io(&self.config, e);
         let mut bridge = synhand_ros2::Ros2Bridge::new(&config, names).map_err(err)?;
+        let recorder = match &self.record {
+            Some(out) => Some(crate::cmd::record::RecorderThread::start(
+                &config,
+                out,
+                &[&self.config],
+            )?),
+            None => None,
+        };
         let t = bridge.topics().clone();
         eprintln!(
             "synhand ros2 [{}]: domain {}; out {} {} {}; in {} {}",
@@ -67,6 +78,9 @@ impl Ros2Args {
             }
         }
         let c = bridge.run(|| true).map_err(err)?;
+        if let Some(r) = recorder {
+            crate::cmd::record::print_record_report(&r.finish()?);
+        }
         if self.json {
             super::print_json(&c);
         } else {

@@ -22,6 +22,7 @@
 //! history depth, deadline) comes from `[ros2.qos]`; the domain from `[ros2] domain_id`, else
 //! `ROS_DOMAIN_ID`, else 0.
 
+pub mod bench;
 pub mod msg;
 
 use msg::{Float64MultiArray, Header, JointStateMsg, StringMsg, Time};
@@ -66,8 +67,26 @@ pub struct Topics {
 }
 
 impl Topics {
-    /// The `[ros2]` names, or the defaults from `hand_id`.
+    /// The `[ros2]` names, or the defaults from `hand_id` (with every character a ROS name may
+    /// not hold, such as `-`, made `_`, and `_` put before a leading digit).
     pub fn new(s: &Ros2Settings, hand_id: &str) -> Self {
+        let mut ns: String = hand_id
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        if !ns.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+            ns.insert(0, '_');
+        }
+        while ns.contains("__") {
+            ns = ns.replace("__", "_");
+        }
+        let hand_id = ns.as_str();
         let or = |t: &Option<String>, d: &str| t.clone().unwrap_or_else(|| d.to_string());
         Self {
             commands: or(&s.commands_topic, &format!("/{hand_id}/joint_commands")),
@@ -600,5 +619,12 @@ mod tests {
         assert_eq!(t.joint_states, "/joint_states");
         assert!(ros_name("/allegro/joint_commands").is_ok());
         assert!(ros_name("/joint_states").is_ok());
+        let t = Topics::new(&Ros2Settings::default(), "bench-12");
+        assert_eq!(t.commands, "/bench_12/joint_commands");
+        assert!(ros_name(&t.commands).is_ok());
+        assert_eq!(
+            Topics::new(&Ros2Settings::default(), "7a").input,
+            "/_7a/synergy_input"
+        );
     }
 }

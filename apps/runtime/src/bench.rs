@@ -218,7 +218,8 @@ fn spawn_node(
     })
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
+/// The `p`-th percentile of sorted values (nearest rank); NaN when empty.
+pub fn percentile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
     }
@@ -228,16 +229,18 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 
 /// Ping-pong at `rate` for `seconds`; latencies (µs) of the inputs answered within `timeout_ns`,
 /// and how many were answered before the next one was due.
-struct PingPong {
-    sent: u64,
+pub struct PingPong {
+    pub sent: u64,
     /// End-to-end latencies, µs.
-    latency: Vec<f64>,
+    pub latency: Vec<f64>,
     /// Input stamp to the node's step start, µs.
-    to_node: Vec<f64>,
-    on_time: u64,
+    pub to_node: Vec<f64>,
+    pub on_time: u64,
 }
 
-fn ping_pong(
+/// Ping-pong with the node `config` describes, over its own services (whatever carries them:
+/// the node itself, or a bridge that offers them).
+pub fn ping_pong(
     config: &Config,
     rate: f64,
     seconds: f64,

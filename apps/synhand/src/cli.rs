@@ -74,6 +74,8 @@ enum Command {
     Replay(crate::cmd::record::ReplayArgs),
     /// Bridge a hand's services and ROS 2 topics over DDS (no ROS installation needed).
     Ros2(crate::cmd::ros2::Ros2Args),
+    /// Latency and sustained rate through each path to a node: iceoryx2, Zenoh, ROS 2.
+    BenchBridges(crate::cmd::bench_bridges::BenchBridgesArgs),
     /// Carry a hand's services between machines (over Zenoh).
     Bridge {
         #[command(subcommand)]
@@ -192,6 +194,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Replay(a) => a.run(),
         Command::Ros2(a) => a.run(),
         Command::Bridge { what } => what.run(),
+        Command::BenchBridges(a) => a.run(),
         Command::BenchRuntime(a) => a.run(),
         Command::BenchEcho(a) => a.run(),
         Command::Bench(a) => a.run(),

@@ -4,6 +4,7 @@
 //! [`crate::grasp`], [`crate::grasp_net`], [`crate::muscle`], [`crate::runtime`].
 
 pub mod bench;
+pub mod bench_bridges;
 pub mod bridge;
 pub mod glove;
 pub mod hands;

@@ -138,7 +138,11 @@ def test_two_machines_over_zenoh(tmp_path):
         inputs.put(b"\x00" * 10, attachment=att)
         inputs.put(input_bytes(hand, input_layout, kind, 10**6, [math.nan, 0.1]), attachment=att)
         inputs.put(input_bytes(hand, input_layout, kind, 10**6 + 1, [0.1]), attachment=att)
-        time.sleep(0.5)
+        # a remote process with another layout (three inputs): refused, both layouts named
+        other = 0x0123456789ABCDEF
+        inputs.put(input_bytes(hand, other, kind, 1, [0.1, 0.2, 0.3]),
+                   attachment=f"hand=allegro;layout={other:016x};len=3;kind=synergy-coordinates")
+        time.sleep(1.5)
         assert status(cfg["a"])["command"] == want
 
         # a bridge that dies leaves the node without input: it goes stale as configured
@@ -166,3 +170,6 @@ def test_two_machines_over_zenoh(tmp_path):
     assert all(v == "0" for k, v in meta.items() if k.startswith("missed.")), meta
     assert counters["imported"]["input"] >= len(rows)
     assert (counters["rejected_malformed"], counters["rejected_not_finite"], counters["rejected_length"]) == (1, 1, 1), counters
+    assert counters["rejected_layout"] == 1, counters
+    log = (tmp_path / "bridge_a.log").read_text()
+    assert f"layout={other:016x}" in log and f"synhand.layout={input_layout:016x}" in log, log

@@ -419,18 +419,19 @@ pub struct Qos {
     pub max_nodes: usize,
 }
 
-/// Inputs: the node drains its buffer each step and keeps the newest valid one.
+/// Inputs: the node drains its buffer each step and keeps the newest valid one. A subscriber
+/// may buffer up to 256 (a recorder on a loaded machine: a quarter of a second at 1 kHz).
 pub const INPUT_QOS: Qos = Qos {
-    buffer: 64,
+    buffer: 256,
     history: 0,
     max_publishers: 4,
     max_subscribers: 4,
     max_nodes: 16,
 };
 /// Commands: a hand that connects late gets the last command. A hand needs only the newest
-/// (it subscribes with a buffer of [`HAND_COMMAND_BUFFER`]); a recorder may buffer up to 64.
+/// (it subscribes with a buffer of [`HAND_COMMAND_BUFFER`]); a recorder may buffer up to 256.
 pub const COMMAND_QOS: Qos = Qos {
-    buffer: 64,
+    buffer: 256,
     history: 1,
     max_publishers: 2,
     max_subscribers: 8,
@@ -439,10 +440,10 @@ pub const COMMAND_QOS: Qos = Qos {
 /// The command buffer of a hand's subscriber: it applies the newest command each tick.
 pub const HAND_COMMAND_BUFFER: usize = 4;
 
-/// Monitoring streams (posture, state, status). A subscriber may buffer up to 64 samples (64 ms
-/// at 1 kHz): a recorder that is late by that much loses nothing.
+/// Monitoring streams (posture, state, status). A subscriber may buffer up to 256 samples
+/// (256 ms at 1 kHz): a recorder that is late by that much loses nothing.
 pub const MONITOR_QOS: Qos = Qos {
-    buffer: 64,
+    buffer: 256,
     history: 1,
     max_publishers: 2,
     max_subscribers: 8,

@@ -72,7 +72,7 @@ def test_two_machines_over_zenoh(tmp_path):
     cfg = {}
     for side in ["a", "b"]:
         cfg[side] = tmp_path / f"{side}.toml"
-        cfg[side].write_text(demo + f'\n[runtime]\nprefix = "zen{side}-{pid}"\n')
+        cfg[side].write_text(demo + f'\n[runtime]\nprefix = "zen{side}-{pid}"\nwait = "blocking"\n')
     rows = [[1.1 * k / 300, 0.3 * k / 300] for k in range(1, 301)]
     with open(tmp_path / "in.csv", "w", newline="") as f:
         w = csv.writer(f)

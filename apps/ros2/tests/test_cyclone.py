@@ -50,7 +50,7 @@ def test_ros2_bridge_against_cyclone_dds(tmp_path):
     assert shutil.which("unshare") and shutil.which("ip"), "needs util-linux unshare and iproute2"
     cfg = (ROOT / "apps/synhand/configs/demo.toml").read_text()
     (tmp_path / "cfg.toml").write_text(
-        cfg + f'\n[runtime]\nprefix = "ros2-{os.getpid()}"\n'
+        cfg + f'\n[runtime]\nprefix = "ros2-{os.getpid()}"\nwait = "blocking"\n'
     )
     rows = [[1.1 * k / 100, 0.3 * k / 100] for k in range(1, 101)]
     with open(tmp_path / "inputs.csv", "w", newline="") as f:

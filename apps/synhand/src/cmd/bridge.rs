@@ -2,7 +2,7 @@
 //! ([`synhand_bridge`]).
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use synhand_core::Error;
 use synhand_runtime::signals;
 
@@ -79,22 +79,12 @@ impl ZenohArgs {
             config.zenoh.listen,
             config.zenoh.connect
         );
-        let mut last_note = Instant::now();
-        let mut said: Option<String> = None;
-        while !signals::stop_requested() {
-            if bridge.poll().map_err(err)? == 0 {
-                std::thread::sleep(Duration::from_micros(200));
-            }
-            if last_note.elapsed() > Duration::from_secs(1) {
-                last_note = Instant::now();
-                if bridge.last_refusal != said {
-                    if let Some(r) = &bridge.last_refusal {
-                        eprintln!("synhand bridge zenoh: {r}");
-                    }
-                    said = bridge.last_refusal.clone();
-                }
-            }
-        }
+        super::bridge_loop(
+            &mut bridge,
+            "synhand bridge zenoh",
+            Duration::from_micros(200),
+            &self.config,
+        )?;
         let c = bridge.counters.clone();
         if let Some(r) = recorder {
             crate::cmd::record::print_record_report(&r.finish()?);
@@ -105,5 +95,14 @@ impl ZenohArgs {
             eprintln!("synhand bridge zenoh: stopped: {c:?}");
         }
         Ok(())
+    }
+}
+
+impl super::Carrier for synhand_bridge::ZenohBridge {
+    fn poll(&mut self) -> Result<usize, synhand_runtime::RuntimeError> {
+        synhand_bridge::ZenohBridge::poll(self)
+    }
+    fn last_refusal(&self) -> Option<&str> {
+        self.last_refusal.as_deref()
     }
 }

@@ -88,6 +88,41 @@ impl TableArgs {
     }
 }
 
+/// A bridge between the bus and another transport, as [`bridge_loop`] drives it.
+pub trait Carrier {
+    /// Carries what waits on either side; how many messages moved.
+    fn poll(&mut self) -> Result<usize, synhand_runtime::RuntimeError>;
+    /// The last message it refused, and why.
+    fn last_refusal(&self) -> Option<&str>;
+}
+
+/// Polls `bridge` until SIGINT or SIGTERM, sleeping `idle` when nothing moved, and prints each
+/// new refusal (at most once a second) as `who: ...`.
+pub fn bridge_loop(
+    bridge: &mut impl Carrier,
+    who: &str,
+    idle: std::time::Duration,
+    config: &Path,
+) -> Result<(), Error> {
+    let mut last_note = std::time::Instant::now();
+    let mut said: Option<String> = None;
+    while !synhand_runtime::signals::stop_requested() {
+        if bridge.poll().map_err(|e| Error::io(config, e))? == 0 {
+            std::thread::sleep(idle);
+        }
+        if last_note.elapsed() > std::time::Duration::from_secs(1) {
+            last_note = std::time::Instant::now();
+            if bridge.last_refusal() != said.as_deref() {
+                if let Some(r) = bridge.last_refusal() {
+                    eprintln!("{who}: {r}");
+                }
+                said = bridge.last_refusal().map(str::to_string);
+            }
+        }
+    }
+    Ok(())
+}
+
 pub fn print_json(v: &impl serde::Serialize) {
     println!("{}", serde_json::to_string_pretty(v).unwrap_or_default());
 }

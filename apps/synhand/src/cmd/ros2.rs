@@ -2,7 +2,7 @@
 //! ([`synhand_ros2`]).
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use synhand_core::Error;
 use synhand_runtime::signals;
 
@@ -61,22 +61,12 @@ impl Ros2Args {
             t.input,
             t.joint_states
         );
-        let mut last_note = Instant::now();
-        let mut said: Option<String> = None;
-        while !signals::stop_requested() {
-            if bridge.poll().map_err(err)? == 0 {
-                std::thread::sleep(Duration::from_micros(500));
-            }
-            if last_note.elapsed() > Duration::from_secs(1) {
-                last_note = Instant::now();
-                if bridge.last_refusal != said {
-                    if let Some(r) = &bridge.last_refusal {
-                        eprintln!("synhand ros2: {r}");
-                    }
-                    said = bridge.last_refusal.clone();
-                }
-            }
-        }
+        super::bridge_loop(
+            &mut bridge,
+            "synhand ros2",
+            Duration::from_micros(500),
+            &self.config,
+        )?;
         let c = bridge.run(|| true).map_err(err)?;
         if let Some(r) = recorder {
             crate::cmd::record::print_record_report(&r.finish()?);
@@ -87,5 +77,14 @@ impl Ros2Args {
             eprintln!("synhand ros2: stopped: {c:?}");
         }
         Ok(())
+    }
+}
+
+impl super::Carrier for synhand_ros2::Ros2Bridge {
+    fn poll(&mut self) -> Result<usize, synhand_runtime::RuntimeError> {
+        synhand_ros2::Ros2Bridge::poll(self)
+    }
+    fn last_refusal(&self) -> Option<&str> {
+        self.last_refusal.as_deref()
     }
 }

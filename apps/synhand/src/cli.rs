@@ -73,10 +73,13 @@ enum Command {
     /// Publish an MCAP recording again at its original rate.
     Replay(crate::cmd::record::ReplayArgs),
     /// Bridge a hand's services and ROS 2 topics over DDS (no ROS installation needed).
+    #[cfg(feature = "ros2")]
     Ros2(crate::cmd::ros2::Ros2Args),
     /// Latency and sustained rate through each path to a node: iceoryx2, Zenoh, ROS 2.
+    #[cfg(feature = "zenoh")]
     BenchBridges(crate::cmd::bench_bridges::BenchBridgesArgs),
     /// Carry a hand's services between machines (over Zenoh).
+    #[cfg(feature = "zenoh")]
     Bridge {
         #[command(subcommand)]
         what: crate::cmd::bridge::BridgeCommand,
@@ -192,8 +195,11 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Status(a) => a.run(),
         Command::Record(a) => a.run(),
         Command::Replay(a) => a.run(),
+        #[cfg(feature = "ros2")]
         Command::Ros2(a) => a.run(),
+        #[cfg(feature = "zenoh")]
         Command::Bridge { what } => what.run(),
+        #[cfg(feature = "zenoh")]
         Command::BenchBridges(a) => a.run(),
         Command::BenchRuntime(a) => a.run(),
         Command::BenchEcho(a) => a.run(),

@@ -4,7 +4,9 @@
 //! [`crate::grasp`], [`crate::grasp_net`], [`crate::muscle`], [`crate::runtime`].
 
 pub mod bench;
+#[cfg(feature = "zenoh")]
 pub mod bench_bridges;
+#[cfg(feature = "zenoh")]
 pub mod bridge;
 pub mod glove;
 pub mod hands;
@@ -12,6 +14,7 @@ pub mod mapping;
 pub mod node;
 pub mod play;
 pub mod record;
+#[cfg(feature = "ros2")]
 pub mod ros2;
 pub mod synergies;
 
@@ -89,6 +92,7 @@ impl TableArgs {
 }
 
 /// A bridge between the bus and another transport, as [`bridge_loop`] drives it.
+#[cfg(any(feature = "ros2", feature = "zenoh"))]
 pub trait Carrier {
     /// Carries what waits on either side; how many messages moved.
     fn poll(&mut self) -> Result<usize, synhand_runtime::RuntimeError>;
@@ -98,6 +102,7 @@ pub trait Carrier {
 
 /// Polls `bridge` until SIGINT or SIGTERM, sleeping `idle` when nothing moved, and prints each
 /// new refusal (at most once a second) as `who: ...`.
+#[cfg(any(feature = "ros2", feature = "zenoh"))]
 pub fn bridge_loop(
     bridge: &mut impl Carrier,
     who: &str,

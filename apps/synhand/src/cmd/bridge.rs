@@ -1,10 +1,8 @@
 //! `synhand bridge zenoh`: a hand's services between machines over Zenoh
 //! ([`synhand_bridge`]).
 
-use std::path::PathBuf;
 use std::time::Duration;
 use synhand_core::Error;
-use synhand_runtime::signals;
 
 /// Carry a hand's services to other machines.
 #[derive(clap::Subcommand, Debug, Clone)]
@@ -24,7 +22,8 @@ impl BridgeCommand {
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct ZenohArgs {
-    pub config: PathBuf,
+    #[command(flatten)]
+    pub common: super::BridgeArgs,
     /// `node`: inputs from Zenoh, everything else to it; `remote`: the other way round.
     #[arg(long, value_parser = ["node", "remote"])]
     pub side: String,
@@ -34,23 +33,12 @@ pub struct ZenohArgs {
     /// Add a Zenoh endpoint to connect to (`tcp/192.168.1.20:7447`), after `[zenoh] connect`.
     #[arg(long)]
     pub connect: Vec<String>,
-    #[arg(long)]
-    pub hand_id: Option<String>,
-    #[arg(long)]
-    pub prefix: Option<String>,
-    /// Record everything the hand's local services carry to this MCAP file meanwhile.
-    #[arg(long)]
-    pub record: Option<PathBuf>,
-    /// Print the counters as JSON (stdout) when stopped.
-    #[arg(long)]
-    pub json: bool,
 }
 
 impl ZenohArgs {
     pub fn run(self) -> Result<(), Error> {
-        signals::install();
-        let mut config =
-            crate::runtime::load(&self.config, self.hand_id.clone(), self.prefix.clone())?;
+        let a = &self.common;
+        let mut config = a.load()?;
         config.zenoh.listen.extend(self.listen.iter().cloned());
         config.zenoh.connect.extend(self.connect.iter().cloned());
         config
@@ -61,16 +49,8 @@ impl ZenohArgs {
         } else {
             synhand_bridge::Side::Remote
         };
-        let err = |e: synhand_runtime::RuntimeError| Error::io(&self.config, e);
-        let mut bridge = synhand_bridge::ZenohBridge::new(&config, side).map_err(err)?;
-        let recorder = match &self.record {
-            Some(out) => Some(crate::cmd::record::RecorderThread::start(
-                &config,
-                out,
-                &[&self.config],
-            )?),
-            None => None,
-        };
+        let mut bridge =
+            synhand_bridge::ZenohBridge::new(&config, side).map_err(|e| Error::io(&a.config, e))?;
         eprintln!(
             "synhand bridge zenoh [{}]: side {}, keys synhand/{}/*; listen {:?}, connect {:?}",
             bridge.hand_id(),
@@ -79,22 +59,13 @@ impl ZenohArgs {
             config.zenoh.listen,
             config.zenoh.connect
         );
-        super::bridge_loop(
+        a.serve(
+            &config,
             &mut bridge,
             "synhand bridge zenoh",
             Duration::from_micros(200),
-            &self.config,
-        )?;
-        let c = bridge.counters.clone();
-        if let Some(r) = recorder {
-            crate::cmd::record::print_record_report(&r.finish()?);
-        }
-        if self.json {
-            super::print_json(&c);
-        } else {
-            eprintln!("synhand bridge zenoh: stopped: {c:?}");
-        }
-        Ok(())
+            |b| Ok(b.counters.clone()),
+        )
     }
 }
 

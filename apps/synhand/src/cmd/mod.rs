@@ -100,32 +100,73 @@ pub trait Carrier {
     fn last_refusal(&self) -> Option<&str>;
 }
 
-/// Polls `bridge` until SIGINT or SIGTERM, sleeping `idle` when nothing moved, and prints each
-/// new refusal (at most once a second) as `who: ...`.
+/// The arguments every bridge takes.
 #[cfg(any(feature = "ros2", feature = "zenoh"))]
-pub fn bridge_loop(
-    bridge: &mut impl Carrier,
-    who: &str,
-    idle: std::time::Duration,
-    config: &Path,
-) -> Result<(), Error> {
-    let mut last_note = std::time::Instant::now();
-    let mut said: Option<String> = None;
-    while !synhand_runtime::signals::stop_requested() {
-        if bridge.poll().map_err(|e| Error::io(config, e))? == 0 {
-            std::thread::sleep(idle);
-        }
-        if last_note.elapsed() > std::time::Duration::from_secs(1) {
-            last_note = std::time::Instant::now();
-            if bridge.last_refusal() != said.as_deref() {
-                if let Some(r) = bridge.last_refusal() {
-                    eprintln!("{who}: {r}");
+#[derive(clap::Args, Debug, Clone)]
+pub struct BridgeArgs {
+    pub config: std::path::PathBuf,
+    #[arg(long)]
+    pub hand_id: Option<String>,
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Record everything the hand's local services carry to this MCAP file meanwhile.
+    #[arg(long)]
+    pub record: Option<std::path::PathBuf>,
+    /// Print the bridge's counters as JSON (stdout) when stopped.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[cfg(any(feature = "ros2", feature = "zenoh"))]
+impl BridgeArgs {
+    /// The config with `--hand-id` and `--prefix` applied (and the signal handlers installed).
+    pub fn load(&self) -> Result<synhand_core::Config, Error> {
+        synhand_runtime::signals::install();
+        crate::runtime::load(&self.config, self.hand_id.clone(), self.prefix.clone())
+    }
+
+    /// Runs `bridge` until SIGINT or SIGTERM, sleeping `idle` when nothing moved and printing
+    /// each new refusal (at most once a second) as `who: ...`, with `--record` recording the
+    /// local services meanwhile; then prints what `counters` says of it.
+    pub fn serve<B: Carrier, C: serde::Serialize + std::fmt::Debug>(
+        &self,
+        config: &synhand_core::Config,
+        bridge: &mut B,
+        who: &str,
+        idle: std::time::Duration,
+        counters: impl FnOnce(&mut B) -> Result<C, synhand_runtime::RuntimeError>,
+    ) -> Result<(), Error> {
+        let recorder = match &self.record {
+            Some(out) => Some(record::RecorderThread::start(config, out, &[&self.config])?),
+            None => None,
+        };
+        let mut last_note = std::time::Instant::now();
+        let mut said: Option<String> = None;
+        while !synhand_runtime::signals::stop_requested() {
+            if bridge.poll().map_err(|e| Error::io(&self.config, e))? == 0 {
+                std::thread::sleep(idle);
+            }
+            if last_note.elapsed() > std::time::Duration::from_secs(1) {
+                last_note = std::time::Instant::now();
+                if bridge.last_refusal() != said.as_deref() {
+                    if let Some(r) = bridge.last_refusal() {
+                        eprintln!("{who}: {r}");
+                    }
+                    said = bridge.last_refusal().map(str::to_string);
                 }
-                said = bridge.last_refusal().map(str::to_string);
             }
         }
+        let c = counters(bridge).map_err(|e| Error::io(&self.config, e))?;
+        if let Some(r) = recorder {
+            record::print_record_report(&r.finish()?);
+        }
+        if self.json {
+            print_json(&c);
+        } else {
+            eprintln!("{who}: stopped: {c:?}");
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 pub fn print_json(v: &impl serde::Serialize) {

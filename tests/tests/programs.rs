@@ -103,9 +103,9 @@ fn bad_programs_name_the_step_and_the_field() {
 
 #[test]
 fn a_grasp_unknown_to_the_method_names_where_it_is_known() {
-    // The Santello source on the paradigmatic hand has no posture table, so no `cup`; the error
-    // says which hand's table defines it.
-    let text = "[[step]]\nkind = \"grasp\"\ngrasp = \"cup\"\nduration = 1.0\n";
+    // The paradigmatic hand's table holds the taxonomy grasps, not the Xu table's gesture signs,
+    // so Santello has no `sign_one`; the error says which hand's table defines it.
+    let text = "[[step]]\nkind = \"grasp\"\ngrasp = \"sign_one\"\nduration = 1.0\n";
     let f = Path::new("p.toml");
     let prog = Program::parse(text, f).unwrap();
     let reg = synhand::registry();
@@ -115,7 +115,7 @@ fn a_grasp_unknown_to_the_method_names_where_it_is_known() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("unknown grasp `cup` for method `santello`")
+        e.contains("unknown grasp `sign_one` for method `santello`")
             && e.contains("hand `xu-prosthetic` (dataset xu2015"),
         "{e}"
     );
@@ -264,4 +264,116 @@ fn taxonomy_grasp_names_mean_one_grasp_where_a_method_can_express_them() {
             && e.contains("method `muscle` (the Feix taxonomy's 33 grasps)"),
         "{e}"
     );
+}
+
+/// One program, unchanged, under three sources (PCA and the GPLVM on the Xu hand, Santello on
+/// the paradigmatic hand), each onto four target hands: every command within limits, every step
+/// reaching its target, and each named grasp's posture on the source hand where its library
+/// defines it. `cup` and `tennis_ball` are postures of the Xu table under PCA and the GPLVM, and
+/// the taxonomy grasps the paradigmatic hand's Feix table gives those objects under Santello.
+#[test]
+fn reach_to_grasp_plays_unchanged_under_three_sources_onto_four_hands() {
+    let path = repo("apps/synhand/programs/reach-to-grasp.toml");
+    let (prog, text) = Program::load(&path).unwrap();
+    let reg = synhand::registry();
+    // the GPLVM is fitted once (its configs differ in the target only)
+    let fitted = pipeline("apps/synhand/configs/xu-gplvm-allegro.toml");
+    let model = std::env::temp_dir().join(format!("synhand-gplvm-{}.json", std::process::id()));
+    std::fs::write(
+        &model,
+        serde_json::to_string(&fitted.source().model_json().unwrap()).unwrap(),
+    )
+    .unwrap();
+    let gplvm = |cfg: &str| {
+        let text = std::fs::read_to_string(repo(cfg)).unwrap();
+        let mut v: toml::Table = toml::from_str(&text).unwrap();
+        let mut s = toml::Table::new();
+        s.insert("method".into(), "gplvm".into());
+        s.insert("model".into(), model.display().to_string().into());
+        v.insert("synergy".into(), s.into());
+        let c = Config::parse(&toml::to_string(&v).unwrap(), &repo(cfg)).unwrap();
+        Pipeline::from_config(&c, &reg).unwrap()
+    };
+    let mut runs: Vec<(String, Pipeline)> = Vec::new();
+    for cfg in [
+        "apps/synhand/configs/demo.toml",
+        "apps/synhand/configs/xu-leap.toml",
+        "apps/synhand/configs/xu-shadow.toml",
+        "apps/synhand/configs/xu-dlr-hit2.toml",
+    ] {
+        runs.push((format!("pca {cfg}"), pipeline(cfg)));
+        runs.push((format!("gplvm {cfg}"), gplvm(cfg)));
+    }
+    for cfg in [
+        "apps/synhand/configs/santello-allegro.toml",
+        "apps/synhand/configs/mapping/leap-virtual-sphere.toml",
+        "apps/synhand/configs/mapping/shadow-virtual-sphere.toml",
+        "apps/synhand/configs/mapping/dlr-hit2-virtual-sphere.toml",
+    ] {
+        runs.push((format!("santello {cfg}"), pipeline(cfg)));
+    }
+    let mut targets = std::collections::BTreeMap::<String, Vec<String>>::new();
+    for (name, mut p) in runs {
+        let lib = GraspLibrary::for_pipeline(&p, &reg);
+        let start = vec![0.0; p.source().input_dim()];
+        let segs = compile(&prog, &text, &path, &p, &lib, &reg, &start, None)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let pb = play(&mut p, &segs, None).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let acts = p.target_hand().actuators().to_vec();
+        for c in &pb.commands {
+            for (v, a) in c.iter().zip(&acts) {
+                assert!(
+                    v.is_finite() && *v >= a.limits[0] && *v <= a.limits[1],
+                    "{name}: {} = {v}",
+                    a.name
+                );
+            }
+        }
+        assert_eq!(pb.step_ends.len(), prog.steps.len(), "{name}");
+        for (k, e) in pb.target_errors.iter().enumerate() {
+            assert!(*e < 1e-9, "{name}: step {} ends {e} from its target", k + 1);
+        }
+        // the cup step ends at the source posture the library's `cup` decodes to
+        let mut q = vec![0.0; p.source_hand().n_actuators()];
+        let mut z = vec![0.0; p.source().synergy_dim()];
+        p.source_mut()
+            .decode(lib.get("cup").unwrap(), &mut z, &mut q)
+            .unwrap();
+        let end = &pb.source_postures[pb.step_ends[1]];
+        let gap = q
+            .iter()
+            .zip(end)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            gap < 1e-9,
+            "{name}: cup ends {gap} rad from its decoded posture"
+        );
+        targets
+            .entry(name.split(' ').next().unwrap().to_string())
+            .or_default()
+            .push(p.target_hand().name().to_string());
+    }
+    let _ = std::fs::remove_file(&model);
+    for (m, t) in &targets {
+        let mut t = t.clone();
+        t.sort();
+        t.dedup();
+        assert!(t.len() >= 4, "{m}: only {t:?}");
+    }
+}
+
+/// Under Santello on the paradigmatic hand, the object names resolve to the Feix grasps the
+/// hand's table assigns them, and every Feix grasp is in the library.
+#[test]
+fn the_paradigmatic_hand_knows_every_taxonomy_grasp_and_the_objects_grasps() {
+    let reg = synhand::registry();
+    let p = pipeline("apps/synhand/configs/santello-allegro.toml");
+    let lib = GraspLibrary::for_pipeline(&p, &reg);
+    assert_eq!(lib.get("cup"), lib.get("Medium Wrap"));
+    assert_eq!(lib.get("tennis_ball"), lib.get("power sphere"));
+    for g in synhand_muscle::taxonomy::grasps().unwrap() {
+        assert!(lib.get(&g.name).is_some(), "{}", g.name);
+    }
+    assert!(lib.sources.contains(&"feix-paradigmatic".to_string()));
 }

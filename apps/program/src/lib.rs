@@ -51,7 +51,10 @@
 //! posture under every method with an inverse on that hand; `open` is the hand's zero posture
 //! (actuators at 0, clamped into their limits), encoded. For a grasp-parameter source, the grasps
 //! the method names itself ([`synhand_core::registry::NamedGrasps`]: the muscle model's 33 Feix
-//! grasps). Names compare in [`grasp_key`] form, so `Large Diameter` and `large_diameter` are one;
+//! grasps). A table's `objects` column names, per posture, the objects it is the grasp for
+//! (`cup;mug`): the paradigmatic hand's Feix table gives `cup`, `tennis_ball`, ... the taxonomy
+//! grasps of those objects, so one program plays under PCA on the Xu hand and under Santello on
+//! the paradigmatic hand. Names compare in [`grasp_key`] form, so `Large Diameter` and `large_diameter` are one;
 //! an unknown name is an error that lists the hands and methods that do know it.
 
 use serde::{Deserialize, Serialize};
@@ -337,7 +340,7 @@ fn dataset_names(csv: &str) -> Vec<String> {
         return vec![];
     };
     let cols: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
-    let idx: Vec<usize> = ["id", "label"]
+    let idx: Vec<usize> = ["id", "label", "objects"]
         .iter()
         .filter_map(|n| cols.iter().position(|c| c == n))
         .collect();
@@ -346,7 +349,7 @@ fn dataset_names(csv: &str) -> Vec<String> {
         let f: Vec<&str> = l.split(',').map(|s| s.trim()).collect();
         for &i in &idx {
             if let Some(v) = f.get(i) {
-                out.push(v.to_string());
+                out.extend(v.split(';').filter(|s| !s.is_empty()).map(String::from));
             }
         }
     }
@@ -394,6 +397,9 @@ impl GraspLibrary {
                 continue;
             };
             let labels = set.metadata("label").map(|l| l.to_vec());
+            // An `objects` column names objects this grasp is the grasp for (`cup;mug`), so a
+            // program naming an object plays on hands whose table knows only grasp types.
+            let objects = set.metadata("objects").map(|l| l.to_vec());
             let mut ok = false;
             for n in 0..set.len() {
                 let q: Vec<f64> = (0..set.postures.nrows())
@@ -406,9 +412,20 @@ impl GraspLibrary {
                 ok = true;
                 lib.grasps.insert(grasp_key(&set.labels[n]), z.clone());
                 lib.definitions.insert(grasp_key(&set.labels[n]), q.clone());
+                let mut names: Vec<String> = Vec::new();
                 if let Some(l) = &labels {
-                    lib.grasps.insert(grasp_key(&l[n]), z);
-                    lib.definitions.insert(grasp_key(&l[n]), q);
+                    names.push(l[n].clone());
+                }
+                if let Some(o) = &objects {
+                    names.extend(
+                        o[n].split(';')
+                            .filter(|s| !s.trim().is_empty())
+                            .map(String::from),
+                    );
+                }
+                for name in names {
+                    lib.grasps.insert(grasp_key(&name), z.clone());
+                    lib.definitions.insert(grasp_key(&name), q.clone());
                 }
             }
             if ok {

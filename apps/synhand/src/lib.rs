@@ -12,6 +12,7 @@ pub mod emg;
 pub mod figures;
 pub mod grasp;
 pub mod grasp_net;
+pub mod human_grasps;
 pub mod io;
 pub mod muscle;
 pub mod runtime;

@@ -137,6 +137,26 @@ pub fn grasps(output: &Path, view: &str, json_out: bool) -> Result<(), Error> {
     Ok(())
 }
 
+/// `synhand muscle human-grasps`: the taxonomy on the paradigmatic hand, as a posture table.
+pub fn human_grasps(output: &Path, json_out: bool) -> Result<(), Error> {
+    let csv = crate::human_grasps::taxonomy_csv()?;
+    synhand_core::output::write_atomic(output, csv.into_bytes())?;
+    let (_, grasps) = crate::human_grasps::taxonomy_on_paradigmatic()?;
+    let worst = grasps.iter().map(|g| g.bone_error_deg).fold(0.0, f64::max);
+    if json_out {
+        crate::cmd::print_json(
+            &json!({"output": output, "grasps": grasps, "worst_bone_error_deg": worst}),
+        );
+    } else {
+        println!(
+            "{} taxonomy grasps on the paradigmatic hand: {} (largest bone error {worst:.1} deg)",
+            grasps.len(),
+            output.display()
+        );
+    }
+    Ok(())
+}
+
 /// The muscle model on the shipped Shadow hand, from the shipped constraint and function files.
 pub(crate) fn shadow_model() -> Result<
     (
@@ -452,6 +472,15 @@ pub enum MuscleCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The 33 Feix taxonomy grasps on the paradigmatic human hand (the muscle model on Shadow,
+    /// its landmarks, the keypoints source's inverse kinematics): the table the paradigmatic
+    /// hand's grasp library ships (hand-plugins/syngrasp/data/feix_taxonomy_paradigmatic.csv).
+    HumanGrasps {
+        #[arg(short, long, default_value = "out/feix_taxonomy_paradigmatic.csv")]
+        output: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
     /// The paper's §IV grasps (palmar pinch, tripod, tripod without the index, large diameter,
     /// fixed hook) against a 33 mm can on Shadow: which digits touched, against the expected.
     Scenes {
@@ -479,6 +508,7 @@ impl MuscleCommand {
             MuscleCommand::Grasps { output, view, json } => {
                 crate::muscle::grasps(&output, &view, json)?
             }
+            MuscleCommand::HumanGrasps { output, json } => human_grasps(&output, json)?,
             MuscleCommand::Scenes { output, view, json } => {
                 crate::muscle::scenes(output.as_deref(), &view, json)?
             }

@@ -110,10 +110,65 @@ pub struct DhHandParams {
     /// Pose of the model's frame in the hand's base frame.
     #[serde(default)]
     pub base: BasePose,
-    /// Per-joint limit overrides, radians.
+    /// Per-joint limit overrides, radians (over `ranges`).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub limits: BTreeMap<String, [f64; 2]>,
+    /// The paradigmatic hand's joint ranges: `"open"` (±π, the default: SynGrasp's own Santello
+    /// mean posture lies outside Table 2 on six joints) or `"hands-dvi-table2"` (HANDS.DVI
+    /// Table 2, [`TABLE2_DEG`]).
+    #[serde(default, skip_serializing_if = "Ranges::is_default")]
+    pub ranges: Ranges,
 }
+
+/// Which ranges a SynGrasp hand's joints take (see [`DhHandParams::ranges`]).
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Ranges {
+    /// The shipped defaults (±π on the paradigmatic hand, `[0, π/2]` on the robot hands).
+    #[default]
+    Open,
+    /// HANDS.DVI Table 2 ("allowed ranges for the joint angle variables"), paradigmatic hand only.
+    HandsDviTable2,
+}
+
+impl Ranges {
+    fn is_default(&self) -> bool {
+        *self == Ranges::Open
+    }
+}
+
+/// HANDS.DVI Table 2's joint ranges, degrees, as the paradigmatic hand's joints take them: per
+/// finger the MCP flexion (the table's q1), abduction (q2), PIP (q3) and DIP (q4); the thumb's
+/// rotation (q1) is `thumb_TM_flex`, its abduction (q2) `thumb_TM_abd`, then MCP (q3) and IP
+/// (q4), whose flexion the table gives as negative. The assignment of the thumb's columns is
+/// ours (the paper names TR, TA, TM, TI; SynGrasp's rows carry no names): it is the one under
+/// which SynGrasp's Santello mean posture is nearest to inside. Even so that posture lies
+/// outside on six joints: thumb TM flexion 100.8° (table ≤ 80°), TM abduction −56.3° (≥ −55°),
+/// IP 5.2° (≤ 0°), index abduction 26.0° (≤ 15°), ring −12.8° (≥ −10°), little −30.3° (≥ −12°).
+pub const TABLE2_DEG: [(&str, [f64; 2]); 20] = [
+    ("thumb_TM_abd", [-55.0, 0.0]),
+    ("thumb_TM_flex", [-10.0, 80.0]),
+    ("thumb_MCP_flex", [-55.0, 0.0]),
+    ("thumb_IP_flex", [-40.0, 0.0]),
+    ("index_MCP_abd", [-15.0, 15.0]),
+    ("index_MCP_flex", [0.0, 90.0]),
+    ("index_PIP_flex", [0.0, 110.0]),
+    ("index_DIP_flex", [0.0, 90.0]),
+    ("middle_MCP_abd", [-12.0, 12.0]),
+    ("middle_MCP_flex", [0.0, 90.0]),
+    ("middle_PIP_flex", [0.0, 110.0]),
+    ("middle_DIP_flex", [0.0, 90.0]),
+    ("ring_MCP_abd", [-10.0, 10.0]),
+    ("ring_MCP_flex", [0.0, 90.0]),
+    ("ring_PIP_flex", [0.0, 110.0]),
+    ("ring_DIP_flex", [0.0, 90.0]),
+    ("little_MCP_abd", [-12.0, 12.0]),
+    ("little_MCP_flex", [0.0, 90.0]),
+    ("little_PIP_flex", [0.0, 110.0]),
+    ("little_DIP_flex", [0.0, 90.0]),
+];
 
 fn model_err(file: &Path, message: impl Into<String>) -> HandError {
     HandError::Model {
@@ -163,6 +218,24 @@ pub fn tree_from_dh(
             })
             .collect()
     }));
+    let table2: BTreeMap<&str, [f64; 2]> = match params.ranges {
+        Ranges::Open => BTreeMap::new(),
+        Ranges::HandsDviTable2 => {
+            if TABLE2_DEG
+                .iter()
+                .any(|(j, _)| !file.joint_order.iter().any(|n| n == j))
+            {
+                return Err(model_err(
+                    origin,
+                    "`ranges = \"hands-dvi-table2\"` is for the paradigmatic hand (HANDS.DVI Table 2 names its joints)",
+                ));
+            }
+            TABLE2_DEG
+                .iter()
+                .map(|(j, [lo, hi])| (*j, [lo.to_radians(), hi.to_radians()]))
+                .collect()
+        }
+    };
     for (k, _) in params.limits.iter() {
         if !file.joint_order.contains(k) {
             return Err(model_err(
@@ -216,6 +289,7 @@ pub fn tree_from_dh(
                 .limits
                 .get(&row.joint)
                 .copied()
+                .or_else(|| table2.get(row.joint.as_str()).copied())
                 .or(default_limits)
                 .unwrap_or([
                     file.joint_limits.lower_rad[ji],
@@ -292,8 +366,22 @@ impl Plugin for SynGraspHandsPlugin {
                 }),
             );
         }
+        registry.register_dataset(synhand_core::registry::Dataset {
+            name: "feix-paradigmatic".into(),
+            description: "the 33 Feix taxonomy grasps on the paradigmatic hand (generated from the muscle model on Shadow by IK; radians)".into(),
+            hand: PARADIGMATIC_NAME.into(),
+            unit: synhand_core::AngleUnit::Rad,
+            csv: FEIX_PARADIGMATIC,
+            origin: "hand-plugins/syngrasp/data/feix_taxonomy_paradigmatic.csv",
+        });
     }
 }
+
+/// The 33 Feix taxonomy grasps on the paradigmatic hand, radians (see `data/README.md`).
+pub const FEIX_PARADIGMATIC: &str = include_str!("../data/feix_taxonomy_paradigmatic.csv");
+
+/// The name the paradigmatic hand reports (its model's `name`), which its datasets name.
+pub const PARADIGMATIC_NAME: &str = "SynGrasp paradigmatic human hand (20 DoF)";
 
 #[cfg(test)]
 mod tests {

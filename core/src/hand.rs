@@ -207,6 +207,17 @@ pub trait HandKinematics: Send + Sync {
         })
     }
 
+    /// The hand's open posture, in actuator space: flat, fingers extended, the thumb abducted
+    /// where the hand can. What a grasp program's `open` step aims at. By default every
+    /// actuator at 0 clamped into its limits (for the shipped hands, fully extended); hands
+    /// declare their own (a config's `open = { actuator = value }` on URDF and SynGrasp hands).
+    /// Allocates; not for control loops.
+    fn open_posture(&self) -> Vec<f64> {
+        let mut q = vec![0.0; self.n_actuators()];
+        clamp_to_limits(self.actuators(), &mut q);
+        q
+    }
+
     /// Number of actuators.
     fn n_actuators(&self) -> usize {
         self.actuators().len()
@@ -434,4 +445,41 @@ impl HandKinematics for JointSpaceHand {
     fn reference_jacobian(&self, q_a: &[f64], out: faer::MatMut<'_, f64>) -> Result<(), HandError> {
         check_jacobian_args(self, q_a, out.nrows(), out.ncols())
     }
+}
+
+/// The open posture a hand declares (`open`: actuator name → value), checked: every name an
+/// actuator, every value finite and within that actuator's limits; the others at 0, clamped.
+pub fn declared_open(
+    hand: &str,
+    actuators: &[ActuatorInfo],
+    open: &std::collections::BTreeMap<String, f64>,
+) -> Result<Vec<f64>, HandError> {
+    let mut q = vec![0.0; actuators.len()];
+    clamp_to_limits(actuators, &mut q);
+    for (name, &v) in open {
+        let i = actuators
+            .iter()
+            .position(|a| &a.name == name)
+            .ok_or_else(|| HandError::Invalid {
+                hand: hand.to_string(),
+                message: format!(
+                    "`open` names `{name}`, which is not an actuator; actuators are {:?}",
+                    actuators
+                        .iter()
+                        .map(|a| a.name.as_str())
+                        .collect::<Vec<_>>()
+                ),
+            })?;
+        let [lo, hi] = actuators[i].limits;
+        if !v.is_finite() || v < lo || v > hi {
+            return Err(HandError::Invalid {
+                hand: hand.to_string(),
+                message: format!(
+                    "`open.{name}` = {v}: expected a finite value within the actuator's limits [{lo}, {hi}] (rad, or m if prismatic)"
+                ),
+            });
+        }
+        q[i] = v;
+    }
+    Ok(q)
 }

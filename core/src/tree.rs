@@ -75,6 +75,10 @@ pub struct KinematicTreeBuilder {
     /// Effort limits of joints (URDF `<limit effort>`, N·m or N), by joint name; an actuator
     /// takes the effort of the joint that owns it ([`ActuatorInfo::effort`]).
     pub efforts: BTreeMap<String, f64>,
+    /// The hand's declared open posture ([`HandKinematics::open_posture`]): actuator values by
+    /// actuator name (radians, metres for prismatic ones); actuators not named are at 0,
+    /// clamped into their limits.
+    pub open: BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -126,6 +130,7 @@ pub struct KinematicTree {
     actuators: Vec<ActuatorInfo>,
     reference_points: Vec<ReferencePoint>,
     paths: Vec<Path>,
+    open: Vec<f64>,
 }
 
 fn invalid(hand: &str, message: impl Into<String>) -> HandError {
@@ -144,6 +149,7 @@ impl KinematicTreeBuilder {
             reference_points: None,
             collision_radii: BTreeMap::new(),
             efforts: BTreeMap::new(),
+            open: BTreeMap::new(),
         }
     }
 
@@ -410,6 +416,7 @@ impl KinematicTreeBuilder {
                 limits,
             })
             .collect();
+        let open = crate::hand::declared_open(hand, &actuators, &self.open)?;
 
         let mut tree = KinematicTree {
             name,
@@ -421,6 +428,7 @@ impl KinematicTreeBuilder {
             actuators,
             reference_points: Vec::new(),
             paths: Vec::new(),
+            open,
         };
         let specs = match self.reference_points {
             Some(s) => s,
@@ -664,6 +672,9 @@ impl HandKinematics for KinematicTree {
     }
     fn reference_points(&self) -> &[ReferencePoint] {
         &self.reference_points
+    }
+    fn open_posture(&self) -> Vec<f64> {
+        self.open.clone()
     }
 
     /// One walk per point: the joint axes and origins on the way are kept on the stack, then the

@@ -377,3 +377,97 @@ fn the_paradigmatic_hand_knows_every_taxonomy_grasp_and_the_objects_grasps() {
     }
     assert!(lib.sources.contains(&"feix-paradigmatic".to_string()));
 }
+
+/// `open` on every shipped config whose source takes synergy coordinates: how far the source's
+/// encoded `open` lands from the source hand's declared open posture, and how far the target's
+/// last command of a one-step `open` program lands from the target hand's. Where the source
+/// expresses the open hand (within 0.1 rad) and the mapping is joint by joint, the target must
+/// end within 0.1 rad of its own open posture; every other case is reported with its reason
+/// (too few synergies for the open hand; a velocity-level mapping, whose end depends on the
+/// path). The README's table is this test's output (`cargo test ... -- --nocapture`).
+#[test]
+fn open_lands_near_each_hands_declared_open_posture_or_says_why_not() {
+    let reg = synhand::registry();
+    let text = "[[step]]\nkind = \"open\"\nduration = 0.5\n";
+    let f = Path::new("open.toml");
+    let prog = Program::parse(text, f).unwrap();
+    let root = repo("apps/synhand/configs");
+    let mut files = Vec::new();
+    for d in [root.clone(), root.join("mapping")] {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    let (mut checked, mut reported) = (0, 0);
+    for path in files {
+        let c = Config::load(&path).unwrap();
+        let Ok(mut p) = Pipeline::from_config(&c, &reg) else {
+            continue; // configs that need files made by other commands (models, recordings)
+        };
+        if p.source().input_kind() != synhand_core::InputKind::SynergyCoordinates {
+            continue;
+        }
+        let lib = GraspLibrary::for_pipeline(&p, &reg);
+        let z = lib
+            .get("open")
+            .unwrap_or_else(|| panic!("{}: no open", path.display()));
+        let src_open = p.source_hand().open_posture();
+        let mut q = vec![0.0; src_open.len()];
+        let mut zz = vec![0.0; p.source().synergy_dim()];
+        p.source_mut().decode(z, &mut zz, &mut q).unwrap();
+        let e_src = q
+            .iter()
+            .zip(&src_open)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let start = vec![0.0; p.source().input_dim()];
+        let segs = compile(&prog, text, f, &p, &lib, &reg, &start, None).unwrap();
+        let pb = play(&mut p, &segs, None).unwrap();
+        let last = pb.commands.last().unwrap();
+        let tgt_open = p.target_hand().open_posture();
+        let e_tgt = last
+            .iter()
+            .zip(&tgt_open)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let joint_level = matches!(p.mapping().method(), "identity" | "joint-to-joint");
+        let why = if e_src > 0.1 {
+            format!(
+                "{} synergies of `{}` cannot express the open hand",
+                p.source().synergy_dim(),
+                p.source().method()
+            )
+        } else if !joint_level {
+            format!(
+                "`{}` is velocity-level: it ends where the path leads",
+                p.mapping().method()
+            )
+        } else {
+            assert!(
+                e_tgt <= 0.1,
+                "{}: the source expresses open ({e_src:.3} rad) but the target ends {e_tgt:.3} rad from its open posture",
+                path.display()
+            );
+            checked += 1;
+            "within 0.1 rad".to_string()
+        };
+        if why != "within 0.1 rad" {
+            reported += 1;
+        }
+        println!(
+            "| {} | {} k={} on {} | {} | {:.3} | {:.3} | {why} |",
+            path.file_name().unwrap().to_string_lossy(),
+            p.source().method(),
+            p.source().synergy_dim(),
+            p.source_hand().name(),
+            p.target_hand().name(),
+            e_src,
+            e_tgt,
+        );
+    }
+    assert!(checked + reported >= 20, "{checked} + {reported}");
+}

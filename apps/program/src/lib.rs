@@ -48,8 +48,9 @@
 //! **Grasp libraries** map grasp names to a method's inputs. For a synergy-coordinate source,
 //! per hand: each posture of a posture table recorded on the source hand is encoded by the
 //! source (`z = encode(q)`) and named by its `label` and `id` columns, so `cup` means the same
-//! posture under every method with an inverse on that hand; `open` is the hand's zero posture
-//! (actuators at 0, clamped into their limits), encoded. For a grasp-parameter source, the grasps
+//! posture under every method with an inverse on that hand; `open` is the hand's declared open
+//! posture ([`synhand_core::HandKinematics::open_posture`]), encoded within its limits where the
+//! method can. For a grasp-parameter source, the grasps
 //! the method names itself ([`synhand_core::registry::NamedGrasps`]: the muscle model's 33 Feix
 //! grasps). A table's `objects` column names, per posture, the objects it is the grasp for
 //! (`cup;mug`): the paradigmatic hand's Feix table gives `cup`, `tennis_ball`, ... the taxonomy
@@ -382,12 +383,15 @@ impl GraspLibrary {
             return lib;
         }
         let hand = pipe.source_hand();
-        // `open`: the hand's zero posture (every actuator at 0, clamped into its limits; for the
-        // hands shipped, fully extended), encoded.
-        let mut q0 = vec![0.0; hand.n_actuators()];
-        synhand_core::hand::clamp_to_limits(hand.actuators(), &mut q0);
+        // `open`: the hand's declared open posture (HandKinematics::open_posture), encoded
+        // within the hand's limits where the method can (Xu et al., Eq. 19), else by its
+        // inverse: the synergy coordinates nearest to it.
+        let q0 = hand.open_posture();
+        let limits: Vec<[f64; 2]> = hand.actuators().iter().map(|a| a.limits).collect();
         let mut z0 = vec![0.0; src.synergy_dim()];
-        if src.encode(&q0, &mut z0).is_ok() {
+        if src.encode_within_limits(&q0, &limits, &mut z0).is_ok()
+            || src.encode(&q0, &mut z0).is_ok()
+        {
             lib.grasps.insert("open".into(), z0);
             lib.definitions.insert("open".into(), q0.clone());
         }

@@ -16,6 +16,8 @@ pub struct HandSummary {
     pub reference_points_at_zero: Vec<PointRow>,
     /// Actuators whose range excludes 0.
     pub zero_outside_limits: Vec<String>,
+    /// The declared open posture (what a program's `open` aims at), per actuator, radians.
+    pub open_posture: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -110,6 +112,7 @@ pub fn summarize(hand: &dyn HandKinematics) -> Result<HandSummary, Error> {
             .filter(|a| a.limits[0] > 0.0 || a.limits[1] < 0.0)
             .map(|a| a.name.clone())
             .collect(),
+        open_posture: hand.open_posture(),
     })
 }
 
@@ -156,6 +159,21 @@ pub fn render(s: &HandSummary) -> String {
     if s.reference_points_at_zero.is_empty() {
         o.push_str("  (none: a joint-space hand)\n");
     }
+    let declared: Vec<String> = s
+        .actuators
+        .iter()
+        .zip(&s.open_posture)
+        .filter(|(_, v)| **v != 0.0)
+        .map(|(a, v)| format!("{} = {v:.4}", a.name))
+        .collect();
+    o.push_str(&format!(
+        "\nopen posture: {}\n",
+        if declared.is_empty() {
+            "every actuator at 0".to_string()
+        } else {
+            format!("every actuator at 0 but {}", declared.join(", "))
+        }
+    ));
     if !s.zero_outside_limits.is_empty() {
         o.push_str(&format!(
             "\nnote: q = 0 lies outside the limits of {:?}\n",

@@ -118,6 +118,10 @@ pub struct DhHandParams {
     /// Table 2, [`TABLE2_DEG`]).
     #[serde(default, skip_serializing_if = "Ranges::is_default")]
     pub ranges: Ranges,
+    /// The hand's open posture (what a program's `open` aims at): joint name → radians; the
+    /// others at 0 (flat: every SynGrasp hand is extended at 0), clamped into their limits.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub open: BTreeMap<String, f64>,
 }
 
 /// Which ranges a SynGrasp hand's joints take (see [`DhHandParams::ranges`]).
@@ -208,6 +212,7 @@ pub fn tree_from_dh(
     }
     let mut b = KinematicTreeBuilder::new(file.name.clone());
     b.base = params.base.isometry();
+    b.open = params.open.clone();
     b.reference_points = Some(params.reference_points.clone().unwrap_or_else(|| {
         file.fingers
             .iter()

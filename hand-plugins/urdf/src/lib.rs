@@ -24,6 +24,7 @@
 //! ```
 
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use synhand_core::error::{Error, HandError};
@@ -42,6 +43,9 @@ pub struct ShippedHand {
     /// Path of the URDF inside this crate.
     pub path: &'static str,
     pub urdf: &'static str,
+    /// The hand's declared open posture where it is not every actuator at 0 (clamped): actuator
+    /// name → value, radians. A config's `open` overrides it per actuator.
+    pub open: &'static [(&'static str, f64)],
 }
 
 /// The shipped URDF hands (from dex-urdf; see `models/README.md` for provenance and licences).
@@ -51,12 +55,15 @@ pub const SHIPPED: &[ShippedHand] = &[
         description: "Wonik Allegro hand, right (URDF, 16 DoF; BSD)",
         path: "hand-plugins/urdf/models/allegro/allegro_hand_right.urdf",
         urdf: include_str!("../models/allegro/allegro_hand_right.urdf"),
+        // the thumb's rotation cannot reach 0: at its lower limit it lies beside the palm
+        open: &[("joint_12.0", 0.263)],
     },
     ShippedHand {
         name: "leap",
         description: "LEAP hand, right (URDF, 16 DoF; MIT)",
         path: "hand-plugins/urdf/models/leap/leap_hand_right.urdf",
         urdf: include_str!("../models/leap/leap_hand_right.urdf"),
+        open: &[],
     },
     ShippedHand {
         name: "shadow",
@@ -64,24 +71,29 @@ pub const SHIPPED: &[ShippedHand] = &[
             "Shadow Dexterous Hand, right, with forearm and wrist (URDF, 24 DoF; Apache-2.0)",
         path: "hand-plugins/urdf/models/shadow/shadow_hand_right.urdf",
         urdf: include_str!("../models/shadow/shadow_hand_right.urdf"),
+        // the thumb abducted (THJ4, palmar abduction, [0, 1.22] rad) to half its range
+        open: &[("THJ4", 0.61)],
     },
     ShippedHand {
         name: "dclaw",
         description: "ROBEL D'Claw gripper (URDF, 9 DoF; Apache-2.0)",
         path: "hand-plugins/urdf/models/dclaw/dclaw_gripper.urdf",
         urdf: include_str!("../models/dclaw/dclaw_gripper.urdf"),
+        open: &[],
     },
     ShippedHand {
         name: "dexmart",
         description: "DEXMART-like hand (URDF written for synhand, 15 DoF, Eq. 1-2 ranges; distal = medial by the passive tendon)",
         path: "hand-plugins/urdf/models/dexmart/dexmart_like.urdf",
         urdf: include_str!("../models/dexmart/dexmart_like.urdf"),
+        open: &[],
     },
     ShippedHand {
         name: "barrett",
         description: "BarrettHand BH8 (URDF, 8 joints as modelled, no couplings; BSD)",
         path: "hand-plugins/urdf/models/barrett/bhand_model_glb.urdf",
         urdf: include_str!("../models/barrett/bhand_model_glb.urdf"),
+        open: &[],
     },
 ];
 
@@ -98,6 +110,11 @@ pub struct UrdfHandParams {
     /// Pose of the URDF root link in the hand's base frame.
     #[serde(default)]
     pub base: BasePose,
+    /// The hand's open posture (what a program's `open` aims at): actuator name → value,
+    /// radians (metres if prismatic), each within its limits; actuators not named keep the
+    /// shipped hand's declaration, else 0 clamped into their limits.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub open: BTreeMap<String, f64>,
 }
 
 fn model_err(file: &Path, line: Option<usize>, message: impl Into<String>) -> HandError {
@@ -287,6 +304,7 @@ pub fn tree_from_urdf(
         ));
     }
     b.collision_radii = collision_radii(&robot);
+    b.open = params.open.clone();
     for j in &robot.joints {
         let (line, has_limit) = elements.get(&j.name);
         let kind = match j.joint_type {
@@ -369,10 +387,13 @@ pub fn load_urdf(path: &Path, params: &UrdfHandParams) -> Result<KinematicTree, 
 
 /// Loads a shipped hand by name.
 pub fn shipped(name: &str, params: &UrdfHandParams) -> Option<Result<KinematicTree, HandError>> {
-    SHIPPED
-        .iter()
-        .find(|h| h.name == name)
-        .map(|h| tree_from_urdf(h.urdf, Path::new(h.path), params))
+    SHIPPED.iter().find(|h| h.name == name).map(|h| {
+        let mut p = params.clone();
+        for (n, v) in h.open {
+            p.open.entry(n.to_string()).or_insert(*v);
+        }
+        tree_from_urdf(h.urdf, Path::new(h.path), &p)
+    })
 }
 
 /// Registers `urdf` and every shipped hand.

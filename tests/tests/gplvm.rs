@@ -6,7 +6,7 @@ use synhand_core::{reconstruct, AngleUnit, Config, Pipeline, PostureSet, Synergy
 use synhand_gplvm::{fit, FitOptions, GplvmSource};
 use synhand_pca::{Centring, PcaSource};
 
-fn xu() -> (synhand_core::JointSpaceHand, PostureSet) {
+fn xu() -> (synhand_core::KinematicTree, PostureSet) {
     let hand = synhand_hand_xu_prosthetic::xu_prosthetic_hand().unwrap();
     let set = PostureSet::parse(
         synhand_hand_xu_prosthetic::XU2015_TABLE1,
@@ -38,7 +38,59 @@ fn gplvm_halves_midpoint_pca_xi_on_each_set_and_is_reproducible() {
             xi_g <= 0.5 * xi_pca,
             "sets {sets:?}: GPLVM xi {xi_g:.2} deg vs PCA {xi_pca:.2} deg"
         );
+        if sets.len() == 3 {
+            // Xu et al. Fig. 5: fingertip position errors of the reproduced postures, on the
+            // hand's (approximate) geometry. The paper, on the real hand: PCA 4.80-78.24 mm,
+            // mean 26.29 mm; GPLVM 3.26-34.89 mm, mean 9.14 mm.
+            let (p_mean, p_max) = tip_errors(&mut pca, &set, &hand);
+            let (g_mean, g_max) = tip_errors(&mut g, &set, &hand);
+            println!(
+                "fingertip errors, 18 postures x 5 tips: PCA mean {:.2} mm (max {:.2}), GPLVM mean {:.2} mm (max {:.2})",
+                p_mean * 1e3,
+                p_max * 1e3,
+                g_mean * 1e3,
+                g_max * 1e3
+            );
+            assert!(g_mean < 0.6 * p_mean, "{g_mean} vs {p_mean}");
+        }
     }
+}
+
+/// Mean and largest fingertip position error (m) of `set`'s postures reproduced by `source`
+/// (encode, decode), over every posture and fingertip.
+fn tip_errors(
+    source: &mut dyn SynergySource,
+    set: &PostureSet,
+    hand: &synhand_core::KinematicTree,
+) -> (f64, f64) {
+    use synhand_core::HandKinematics;
+    let n_pts = hand.reference_points().len();
+    let (mut a, mut b) = (
+        vec![nalgebra::Point3::origin(); n_pts],
+        vec![nalgebra::Point3::origin(); n_pts],
+    );
+    let (mut z, mut zz) = (
+        vec![0.0; source.synergy_dim()],
+        vec![0.0; source.synergy_dim()],
+    );
+    let mut back = vec![0.0; hand.n_actuators()];
+    let (mut sum, mut max, mut n) = (0.0, 0.0f64, 0);
+    for k in 0..set.len() {
+        let q: Vec<f64> = (0..hand.n_actuators())
+            .map(|r| set.postures[(r, k)])
+            .collect();
+        source.encode(&q, &mut z).unwrap();
+        source.decode(&z, &mut zz, &mut back).unwrap();
+        hand.reference_positions(&q, &mut a).unwrap();
+        hand.reference_positions(&back, &mut b).unwrap();
+        for (p, r) in a.iter().zip(&b) {
+            let e = (p - r).norm();
+            sum += e;
+            max = max.max(e);
+            n += 1;
+        }
+    }
+    (sum / n as f64, max)
 }
 
 #[test]

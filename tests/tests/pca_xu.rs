@@ -7,7 +7,7 @@ use std::path::Path;
 use synhand_core::{reconstruct, AngleUnit, Config, HandKinematics, PostureSet, SynergySource};
 use synhand_pca::{fit, Centring, PcaSource};
 
-fn xu_table() -> (synhand_core::JointSpaceHand, PostureSet) {
+fn xu_table() -> (synhand_core::KinematicTree, PostureSet) {
     let hand = synhand_hand_xu_prosthetic::xu_prosthetic_hand().unwrap();
     let set = PostureSet::parse(
         synhand_hand_xu_prosthetic::XU2015_TABLE1,

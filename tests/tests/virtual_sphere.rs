@@ -377,3 +377,35 @@ fn saturated_joints_stop_at_their_limit_and_the_others_take_over() {
         tip_err(&clamped)
     );
 }
+
+/// The Xu hand, with its approximate geometry, drives the virtual-sphere mapping onto Allegro
+/// from the shipped config: along its first synergy the robot's fingertips move (the sphere is
+/// carried over), every command finite and within Allegro's limits.
+#[test]
+fn the_xu_hand_drives_the_virtual_sphere_onto_allegro_from_a_shipped_config() {
+    use synhand_core::HandKinematics;
+    let c = Config::load(repo("apps/synhand/configs/xu-allegro-virtual-sphere.toml")).unwrap();
+    let mut p = Pipeline::from_config(&c, &synhand::registry()).unwrap();
+    assert_eq!(p.source_hand().reference_points().len(), 5);
+    let mut cmd = vec![0.0; p.command_layout().len()];
+    let acts = p.target_hand().actuators().to_vec();
+    p.step(&[0.0, 0.0], &mut cmd).unwrap();
+    let first = cmd.clone();
+    for k in 1..=500 {
+        let z1 = 0.8 * k as f64 / 500.0;
+        p.step(&[z1, 0.0], &mut cmd).unwrap();
+        for (v, a) in cmd.iter().zip(&acts) {
+            assert!(
+                v.is_finite() && *v >= a.limits[0] && *v <= a.limits[1],
+                "{} = {v}",
+                a.name
+            );
+        }
+    }
+    let moved = first
+        .iter()
+        .zip(&cmd)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(moved > 0.05, "Allegro moved only {moved} rad");
+}

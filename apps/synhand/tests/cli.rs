@@ -433,7 +433,7 @@ fn hands_render_to_svg() {
     let o = synhand(&[
         "hand",
         "show",
-        "xu-prosthetic",
+        "cyberglove",
         "--render",
         f.to_str().unwrap(),
     ]);

@@ -203,6 +203,39 @@ pub fn tree_from_dh(
     default_limits: Option<[f64; 2]>,
     params: &DhHandParams,
 ) -> Result<KinematicTree, HandError> {
+    let tree = builder_from_dh(file, origin, default_limits, params)?.build()?;
+    // SynGrasp's joint order is the model's: check that the tree kept it.
+    let names: Vec<&str> = tree.actuators().iter().map(|a| a.name.as_str()).collect();
+    if names
+        != file
+            .joint_order
+            .iter()
+            .map(|s| s.as_str())
+            .collect::<Vec<_>>()
+    {
+        return Err(model_err(
+            origin,
+            "the DH rows are not in joint_order's order",
+        ));
+    }
+    Ok(tree)
+}
+
+/// The shipped paradigmatic hand's DH model file (for hands built on its geometry).
+pub fn paradigmatic_file() -> Result<DhHandFile, HandError> {
+    let h = &SHIPPED[0];
+    serde_json::from_str::<DhHandFile>(h.json)
+        .map_err(|e| model_err(Path::new(h.path), e.to_string()))
+}
+
+/// The tree builder of a SynGrasp model file, before it is built: for hands that take a
+/// SynGrasp hand's geometry with their own joints (the Xu hand).
+pub fn builder_from_dh(
+    file: &DhHandFile,
+    origin: &Path,
+    default_limits: Option<[f64; 2]>,
+    params: &DhHandParams,
+) -> Result<KinematicTreeBuilder, HandError> {
     let n = file.joint_order.len();
     if file.joint_limits.lower_rad.len() != n || file.joint_limits.upper_rad.len() != n {
         return Err(model_err(
@@ -324,22 +357,7 @@ pub fn tree_from_dh(
             mimic: None,
         });
     }
-    let tree = b.build()?;
-    // SynGrasp's joint order is the model's: check that the tree kept it.
-    let names: Vec<&str> = tree.actuators().iter().map(|a| a.name.as_str()).collect();
-    if names
-        != file
-            .joint_order
-            .iter()
-            .map(|s| s.as_str())
-            .collect::<Vec<_>>()
-    {
-        return Err(model_err(
-            origin,
-            "the DH rows are not in joint_order's order",
-        ));
-    }
-    Ok(tree)
+    Ok(b)
 }
 
 /// Loads a shipped model by name.

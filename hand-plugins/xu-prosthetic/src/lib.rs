@@ -1,7 +1,8 @@
 //! # synhand-hand-xu-prosthetic
 //!
-//! The anthropomorphic prosthetic hand of Xu, Liu, Du and Zhu (IJHR 2016), as a joint-space hand:
-//! 19 joints driven by 13 servomotors.
+//! The anthropomorphic prosthetic hand of Xu, Liu, Du and Zhu (IJHR 2016): 19 joints driven by
+//! 13 servomotors, on approximate geometry (the paradigmatic hand's links; see [`geometry`]), so
+//! it has fingertips for the virtual-sphere mapping and the paper's Fig. 5 errors.
 //!
 //! - Thumb: `T_rot`, `T_abd`, `T_mcp`, `T_ip`, each with its own motor.
 //! - Fingers: `X_mcp` and `X_pip` with their own motors; each `X_dip` follows its `X_pip` 1:1
@@ -17,6 +18,8 @@
 //! The actuators are in the order of the paper's Table 1, which is the order of the shipped
 //! posture table (`dataset = "xu2015"`, in degrees).
 
+pub mod geometry;
+
 use std::sync::Arc;
 use synhand_core::error::HandError;
 use synhand_core::registry::{Dataset, HandContext, Plugin, Registry};
@@ -31,8 +34,13 @@ pub const ACTUATORS: [&str; 13] = [
 /// The shipped posture table (degrees).
 pub const XU2015_TABLE1: &str = include_str!("../data/xu2015_table1.csv");
 
-/// Builds the hand.
-pub fn xu_prosthetic_hand() -> Result<JointSpaceHand, HandError> {
+/// Builds the hand, with geometry ([`geometry`]: the paradigmatic hand's links; approximate).
+pub fn xu_prosthetic_hand() -> Result<synhand_core::KinematicTree, HandError> {
+    geometry::xu_tree(&geometry::THUMB)
+}
+
+/// The hand as joints only (no geometry): the joint-space model the geometry is checked against.
+pub fn xu_prosthetic_joint_space() -> Result<JointSpaceHand, HandError> {
     let deg = std::f64::consts::PI / 180.0;
     let act = |n: &str| ACTUATORS.iter().position(|a| *a == n).unwrap();
     let range = |n: &str| -> [f64; 2] {
@@ -122,8 +130,17 @@ mod tests {
         qa[act("I_abd")] = 0.2;
         h.joint_positions(&qa, &mut q).unwrap();
         assert_eq!(q[h.joint_index("I_dip").unwrap()], 0.5);
-        assert_eq!(q[h.joint_index("L_abd").unwrap()], 0.2);
-        assert_eq!(q[h.joint_index("R_abd").unwrap()], 0.2);
+        // on the paradigmatic hand's links, abduction away from the middle finger is negative
+        assert_eq!(q[h.joint_index("L_abd").unwrap()], -0.2);
+        assert_eq!(q[h.joint_index("R_abd").unwrap()], -0.2);
+        // the same actuators, limits and joint names as the joint-space model
+        let js = xu_prosthetic_joint_space().unwrap();
+        assert_eq!(js.actuators(), h.actuators());
+        let mut a: Vec<&str> = js.joints().iter().map(|j| j.name.as_str()).collect();
+        let mut b: Vec<&str> = h.joints().iter().map(|j| j.name.as_str()).collect();
+        a.sort();
+        b.sort();
+        assert_eq!(a, b);
     }
 
     fn act(n: &str) -> usize {

@@ -43,6 +43,8 @@ pub fn registry() -> Registry {
         .add_plugin(&synhand_hand_table::TableHandPlugin)
         .add_plugin(&synhand_pca::PcaPlugin)
         .add_plugin(&synhand_santello::SantelloPlugin)
+        .add_plugin(&synhand_basis::BasisPlugin)
+        .add_plugin(&synhand_hand_graspit::GraspitHandsPlugin)
         .add_plugin(&synhand_joint_map::JointMapPlugin)
         .add_plugin(&synhand_virtual_sphere::VirtualSpherePlugin)
         .add_plugin(&synhand_gplvm::GplvmPlugin)

@@ -383,7 +383,6 @@ fn saturated_joints_stop_at_their_limit_and_the_others_take_over() {
 /// carried over), every command finite and within Allegro's limits.
 #[test]
 fn the_xu_hand_drives_the_virtual_sphere_onto_allegro_from_a_shipped_config() {
-    use synhand_core::HandKinematics;
     let c = Config::load(repo("apps/synhand/configs/xu-allegro-virtual-sphere.toml")).unwrap();
     let mut p = Pipeline::from_config(&c, &synhand::registry()).unwrap();
     assert_eq!(p.source_hand().reference_points().len(), 5);
@@ -408,4 +407,44 @@ fn the_xu_hand_drives_the_virtual_sphere_onto_allegro_from_a_shipped_config() {
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     assert!(moved > 0.05, "Allegro moved only {moved} rad");
+}
+
+/// The DLR/HIT II as built (each distal joint coupled 1:1 to its middle joint: 15 actuators)
+/// still follows the first three synergies within one degree: its fingertip Jacobian is
+/// 15 × 15 and of full rank, so the "practically zero" error of the 20-joint model is not an
+/// artefact of the independent distal joints. The coupled joints move together in every command.
+#[test]
+fn the_coupled_dlr_hit2_follows_the_synergies_as_closely_as_the_20_joint_model() {
+    let r = report("apps/synhand/configs/mapping/dlr-hit2-coupled-virtual-sphere.toml");
+    let free = report("apps/synhand/configs/mapping/dlr-hit2-virtual-sphere.toml");
+    for (t, f) in r.trajectories.iter().zip(&free.trajectories) {
+        assert!(
+            t.linear_velocity_angle_deg < 1.0,
+            "{}: {}",
+            t.trajectory,
+            t.linear_velocity_angle_deg
+        );
+        assert!(
+            (t.linear_velocity_angle_deg - f.linear_velocity_angle_deg).abs() < 0.05,
+            "{}: {} vs {}",
+            t.trajectory,
+            t.linear_velocity_angle_deg,
+            f.linear_velocity_angle_deg
+        );
+    }
+    let c = Config::load(repo(
+        "apps/synhand/configs/mapping/dlr-hit2-coupled-virtual-sphere.toml",
+    ))
+    .unwrap();
+    let p = Pipeline::from_config(&c, &synhand::registry()).unwrap();
+    let h = p.target_hand();
+    assert_eq!(h.n_actuators(), 15);
+    let mut q = vec![0.0; h.joints().len()];
+    let qa: Vec<f64> = (0..15).map(|i| 0.05 * i as f64).collect();
+    h.joint_positions(&qa, &mut q).unwrap();
+    for f in ["thumb", "index", "middle", "ring", "little"] {
+        let j3 = h.joint_index(&format!("{f}_J3_flex")).unwrap();
+        let j4 = h.joint_index(&format!("{f}_J4_flex")).unwrap();
+        assert_eq!(q[j3], q[j4], "{f}");
+    }
 }

@@ -5,6 +5,8 @@
 //!   object-based mapping (5 fingers × 4 joints), the hand the Santello synergies live on;
 //! - `dlr-hit2`: the DLR/HIT II hand (5 × 4 joints, as SynGrasp models it: the last two joints of
 //!   each finger independent, although the real hand couples them);
+//! - `dlr-hit2-coupled`: the same model with each distal joint following its middle joint 1:1,
+//!   as the real hand is built (15 actuators);
 //! - `modular`: the ModHa modular hand (3 planar fingers × 3 joints).
 //!
 //! The DH convention is SynGrasp's (`SGDHMatrix.m`): row `[alpha, a, theta, d]`,
@@ -74,7 +76,22 @@ pub struct ShippedDhHand {
     pub json: &'static str,
     /// Limits to use instead of the file's placeholder (see the crate docs).
     pub limits_override: Option<[f64; 2]>,
+    /// Joints that follow another joint 1:1 (`(joint, master)`), where the real hand couples
+    /// them and the SynGrasp model does not; empty for SynGrasp's own models.
+    pub couplings: &'static [(&'static str, &'static str)],
+    /// The hand's name, where it is not the model file's.
+    pub rename: Option<&'static str>,
 }
+
+/// The DLR/HIT II's coupled joints: in each finger the distal joint follows the middle joint
+/// 1:1 (a steel-wire coupling in the real hand: 3 actuators per finger, 15 in all).
+pub const DLR_HIT2_COUPLINGS: &[(&str, &str)] = &[
+    ("thumb_J4_flex", "thumb_J3_flex"),
+    ("index_J4_flex", "index_J3_flex"),
+    ("middle_J4_flex", "middle_J3_flex"),
+    ("ring_J4_flex", "ring_J3_flex"),
+    ("little_J4_flex", "little_J3_flex"),
+];
 
 pub const SHIPPED: &[ShippedDhHand] = &[
     ShippedDhHand {
@@ -83,6 +100,8 @@ pub const SHIPPED: &[ShippedDhHand] = &[
         path: "hand-plugins/syngrasp/models/paradigmatic_hand.json",
         json: include_str!("../models/paradigmatic_hand.json"),
         limits_override: Some([-std::f64::consts::PI, std::f64::consts::PI]),
+        couplings: &[],
+        rename: None,
     },
     ShippedDhHand {
         name: "dlr-hit2",
@@ -90,6 +109,17 @@ pub const SHIPPED: &[ShippedDhHand] = &[
         path: "hand-plugins/syngrasp/models/dlr_hit2_hand.json",
         json: include_str!("../models/dlr_hit2_hand.json"),
         limits_override: None,
+        couplings: &[],
+        rename: None,
+    },
+    ShippedDhHand {
+        name: "dlr-hit2-coupled",
+        description: "DLR/HIT II hand as built: SynGrasp's DH model with each distal joint coupled 1:1 to its middle joint (15 actuators; placeholder limits [0, pi/2])",
+        path: "hand-plugins/syngrasp/models/dlr_hit2_hand.json",
+        json: include_str!("../models/dlr_hit2_hand.json"),
+        limits_override: None,
+        couplings: DLR_HIT2_COUPLINGS,
+        rename: Some("DLR/HIT II hand (SynGrasp's DH model, distal joints coupled 1:1: 15 actuators)"),
     },
     ShippedDhHand {
         name: "modular",
@@ -97,6 +127,8 @@ pub const SHIPPED: &[ShippedDhHand] = &[
         path: "hand-plugins/syngrasp/models/modular_hand.json",
         json: include_str!("../models/modular_hand.json"),
         limits_override: None,
+        couplings: &[],
+        rename: None,
     },
 ];
 
@@ -366,7 +398,25 @@ pub fn shipped(name: &str, params: &DhHandParams) -> Option<Result<KinematicTree
     Some(
         serde_json::from_str::<DhHandFile>(h.json)
             .map_err(|e| model_err(Path::new(h.path), e.to_string()))
-            .and_then(|f| tree_from_dh(&f, Path::new(h.path), h.limits_override, params)),
+            .and_then(|f| {
+                if h.couplings.is_empty() && h.rename.is_none() {
+                    return tree_from_dh(&f, Path::new(h.path), h.limits_override, params);
+                }
+                let mut b = builder_from_dh(&f, Path::new(h.path), h.limits_override, params)?;
+                if let Some(n) = h.rename {
+                    b.name = n.to_string();
+                }
+                for j in b.joints.iter_mut() {
+                    if let Some((_, master)) = h.couplings.iter().find(|(c, _)| *c == j.name) {
+                        j.mimic = Some(synhand_core::tree::Mimic {
+                            joint: master.to_string(),
+                            multiplier: 1.0,
+                            offset: 0.0,
+                        });
+                    }
+                }
+                b.build()
+            }),
     )
 }
 

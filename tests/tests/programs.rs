@@ -312,6 +312,11 @@ fn reach_to_grasp_plays_unchanged_under_three_sources_onto_four_hands() {
     ] {
         runs.push((format!("santello {cfg}"), pipeline(cfg)));
     }
+    // the taxonomy's own synergies on the CyberGlove hand (its geometry feeds the sphere)
+    runs.push((
+        "glove-pca cyberglove-taxonomy-allegro".into(),
+        pipeline("apps/synhand/configs/cyberglove-taxonomy-allegro.toml"),
+    ));
     let mut targets = std::collections::BTreeMap::<String, Vec<String>>::new();
     for (name, mut p) in runs {
         let lib = GraspLibrary::for_pipeline(&p, &reg);
@@ -359,7 +364,9 @@ fn reach_to_grasp_plays_unchanged_under_three_sources_onto_four_hands() {
         let mut t = t.clone();
         t.sort();
         t.dedup();
-        assert!(t.len() >= 4, "{m}: only {t:?}");
+        if m != "glove-pca" {
+            assert!(t.len() >= 4, "{m}: only {t:?}");
+        }
     }
 }
 
@@ -376,6 +383,37 @@ fn the_paradigmatic_hand_knows_every_taxonomy_grasp_and_the_objects_grasps() {
         assert!(lib.get(&g.name).is_some(), "{}", g.name);
     }
     assert!(lib.sources.contains(&"feix-paradigmatic".to_string()));
+}
+
+/// A source on the CyberGlove hand (PCA of the taxonomy on the glove) knows every Feix grasp and
+/// the objects' grasps, each within 12 degrees (largest joint) of its definition with 4
+/// synergies, as `synhand grasps` reports them (README).
+#[test]
+fn the_cyberglove_hand_knows_every_taxonomy_grasp_within_a_documented_error() {
+    let reg = synhand::registry();
+    let mut p = pipeline("apps/synhand/configs/cyberglove-taxonomy-allegro.toml");
+    let lib = GraspLibrary::for_pipeline(&p, &reg);
+    assert!(lib.sources.contains(&"feix-cyberglove".to_string()));
+    assert_eq!(lib.get("cup"), lib.get("Medium Wrap"));
+    let n = p.source_hand().n_actuators();
+    for g in synhand_muscle::taxonomy::grasps().unwrap() {
+        let z = lib.get(&g.name).unwrap_or_else(|| panic!("{}", g.name));
+        let def = &lib.definitions[&synhand_core::registry::grasp_key(&g.name)];
+        let mut q = vec![0.0; n];
+        let mut zz = vec![0.0; z.len()];
+        p.source_mut().decode(z, &mut zz, &mut q).unwrap();
+        let worst = q
+            .iter()
+            .zip(def)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst.to_degrees() < 12.0,
+            "{}: {:.2} deg",
+            g.name,
+            worst.to_degrees()
+        );
+    }
 }
 
 /// `open` on every shipped config whose source takes synergy coordinates: how far the source's

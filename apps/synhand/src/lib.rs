@@ -45,6 +45,7 @@ pub fn registry() -> Registry {
         .add_plugin(&synhand_santello::SantelloPlugin)
         .add_plugin(&synhand_basis::BasisPlugin)
         .add_plugin(&synhand_hand_graspit::GraspitHandsPlugin)
+        .add_plugin(&synhand_hand_cyberglove::CyberGlovePlugin)
         .add_plugin(&synhand_joint_map::JointMapPlugin)
         .add_plugin(&synhand_virtual_sphere::VirtualSpherePlugin)
         .add_plugin(&synhand_gplvm::GplvmPlugin)

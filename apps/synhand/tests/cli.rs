@@ -430,10 +430,18 @@ fn hands_render_to_svg() {
     ]);
     let svg = std::fs::read_to_string(&sheet).unwrap();
     assert!(svg.contains(">paradigmatic</text>") && svg.contains(">dclaw</text>"));
+    // a joint-space hand (a posture table's columns) has nothing to draw
+    std::fs::write(d.join("t.csv"), "a,b\n0.1,0.2\n0.3,0.1\n0.2,0.4\n").unwrap();
+    let cfg = d.join("table.toml");
+    std::fs::write(
+        &cfg,
+        "[source]\nhand = \"table\"\ntable = \"t.csv\"\n[synergy]\nmethod = \"pca\"\ndataset = \"t.csv\"\ncomponents = 1\n",
+    )
+    .unwrap();
     let o = synhand(&[
         "hand",
         "show",
-        "cyberglove",
+        cfg.to_str().unwrap(),
         "--render",
         f.to_str().unwrap(),
     ]);

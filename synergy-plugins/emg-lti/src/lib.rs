@@ -19,7 +19,7 @@
 //!
 //! ```toml
 //! [source]
-//! hand = "cyberglove"            # the 22 glove sensors as a joint-space hand
+//! hand = "cyberglove"            # the 22 glove sensors as a hand (synhand-hand-cyberglove)
 //! [synergy]
 //! method = "emg-lti"
 //! model = "my-model.json"        # saved by `synhand emg-lti identify -o`
@@ -47,37 +47,14 @@ pub mod synthetic;
 pub mod tracking;
 
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
-use synhand_core::registry::{HandContext, Plugin, Registry, SynergyContext};
-use synhand_core::{Coupling, HandKinematics, JointInfo, JointKind, JointSpaceHand, SynergySource};
+use synhand_core::registry::{Plugin, Registry, SynergyContext};
+use synhand_core::SynergySource;
 
 pub use source::{EmgLtiModel, EmgLtiSource};
 
-/// The CyberGlove II's 22 sensors (the paper's glove), in the model's joint order.
-pub const CYBERGLOVE_JOINTS: [&str; 22] = [
-    "thumb_rotation",
-    "thumb_mcp",
-    "thumb_ip",
-    "thumb_index_abduction",
-    "index_mcp",
-    "index_pip",
-    "index_dip",
-    "middle_mcp",
-    "middle_pip",
-    "middle_dip",
-    "middle_index_abduction",
-    "ring_mcp",
-    "ring_pip",
-    "ring_dip",
-    "ring_middle_abduction",
-    "little_mcp",
-    "little_pip",
-    "little_dip",
-    "little_ring_abduction",
-    "palm_arch",
-    "wrist_flexion",
-    "wrist_abduction",
-];
+/// The CyberGlove II's 22 sensors (the paper's glove), in the model's joint order: the
+/// `cyberglove` hand's actuators (`synhand-hand-cyberglove`).
+pub use synhand_hand_cyberglove::CYBERGLOVE_JOINTS;
 
 /// The 8 muscles the paper records.
 pub const MUSCLES: [&str; 8] = [
@@ -90,32 +67,6 @@ pub const MUSCLES: [&str; 8] = [
     "abductor_pollicis_longus",
     "flexor_pollicis_brevis",
 ];
-
-/// The glove as a joint-space hand: 22 revolute joints, each within [−π, π] (the sensors' raw
-/// range; a robot hand's limits apply after mapping).
-pub fn cyberglove_hand() -> JointSpaceHand {
-    let pi = std::f64::consts::PI;
-    let joints = CYBERGLOVE_JOINTS
-        .iter()
-        .enumerate()
-        .map(|(k, n)| JointInfo {
-            name: n.to_string(),
-            kind: JointKind::Revolute,
-            limits: [-pi, pi],
-            coupling: Coupling::direct(k),
-            mimic: false,
-        })
-        .collect();
-    JointSpaceHand::new(
-        "cyberglove",
-        CYBERGLOVE_JOINTS
-            .iter()
-            .map(|n| (n.to_string(), JointKind::Revolute))
-            .collect(),
-        joints,
-    )
-    .expect("a well-formed joint list")
-}
 
 /// Identifies a model from a synchronised recording ([`io`]): EMG of any channel count at
 /// ≥ 1 kHz, glove joints in radians; the record is split into `trials` equal parts for training,
@@ -254,23 +205,12 @@ struct EmgLtiParams {
     synthetic: Option<Synthetic>,
 }
 
-/// Registers the `cyberglove` hand and the `emg-lti` source.
+/// Registers the `emg-lti` source (its glove's hand, `cyberglove`, is `synhand-hand-cyberglove`'s).
 pub struct EmgLtiPlugin;
 
 impl Plugin for EmgLtiPlugin {
     fn build(&self, registry: &mut Registry) {
-        registry.describe_params::<synhand_core::schema::NoParams>(
-            synhand_core::SectionKind::Source,
-            "cyberglove",
-        );
         registry.describe_params::<EmgLtiParams>(synhand_core::SectionKind::Synergy, "emg-lti");
-        registry.register_hand(
-            "cyberglove",
-            "the CyberGlove II's 22 sensors as a joint-space hand (the EMG-LTI model's glove)",
-            Box::new(|_ctx: &HandContext<'_>| {
-                Ok(Arc::new(cyberglove_hand()) as Arc<dyn HandKinematics>)
-            }),
-        );
         registry.register_synergy(
             "emg-lti",
             "EMG-driven LTI synergies: 8 EMG channels -> 5 muscle synergies -> order-n model -> 5 kinematic synergies -> 22 glove joints",

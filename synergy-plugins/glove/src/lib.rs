@@ -2,7 +2,7 @@
 //!
 //! The `glove` synergy source: a data glove's raw sensor readings → the joint angles of the
 //! glove's hand, `q_i = g_i r_i + o_i` per sensor, each clamped into its joint's limits. The
-//! glove's hand is any joint-space hand whose actuators are the sensors: the 22-sensor
+//! glove's hand is any hand whose actuators are the sensors: the 22-sensor
 //! `cyberglove` hand, or a `table` hand whose columns name them (a CyberGlove recording).
 //!
 //! ```toml

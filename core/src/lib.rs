@@ -29,6 +29,7 @@ pub mod pipeline;
 pub mod progress;
 pub mod registry;
 pub mod rng;
+pub mod roles;
 pub mod runtime;
 pub mod schema;
 pub mod synergy;

@@ -64,6 +64,11 @@ pub struct Dataset {
     pub csv: &'static str,
     /// Where the file lives in the repository (for messages).
     pub origin: &'static str,
+    /// The registered name that builds [`hand`](Self::hand) with default parameters, where
+    /// the table is a library of named grasps for every human-like hand: grasp libraries then
+    /// carry it by joint role ([`crate::roles`]) onto source hands that have no table of their
+    /// own. `None`: the table serves its own hand only.
+    pub carry_from: Option<&'static str>,
 }
 
 /// Grasps a synergy method names in its own input space: a grasp-parameter source's taxonomy

@@ -312,6 +312,11 @@ fn reach_to_grasp_plays_unchanged_under_three_sources_onto_four_hands() {
     ] {
         runs.push((format!("santello {cfg}"), pipeline(cfg)));
     }
+    // GraspIt!'s eigengrasps on its human hand: the taxonomy carried there by joint role
+    runs.push((
+        "basis graspit-eigengrasps-allegro".into(),
+        pipeline("apps/synhand/configs/graspit-eigengrasps-allegro.toml"),
+    ));
     // the taxonomy's own synergies on the CyberGlove hand (its geometry feeds the sphere)
     runs.push((
         "glove-pca cyberglove-taxonomy-allegro".into(),
@@ -364,7 +369,7 @@ fn reach_to_grasp_plays_unchanged_under_three_sources_onto_four_hands() {
         let mut t = t.clone();
         t.sort();
         t.dedup();
-        if m != "glove-pca" {
+        if m != "glove-pca" && m != "basis" {
             assert!(t.len() >= 4, "{m}: only {t:?}");
         }
     }
@@ -413,6 +418,33 @@ fn the_cyberglove_hand_knows_every_taxonomy_grasp_within_a_documented_error() {
             g.name,
             worst.to_degrees()
         );
+    }
+}
+
+/// GraspIt!'s human hand has no table of its own: its library is the paradigmatic hand's
+/// taxonomy carried by joint role, every Feix grasp included, and says where it came from.
+#[test]
+fn graspit_human_takes_the_taxonomy_carried_by_joint_role() {
+    let reg = synhand::registry();
+    let p = pipeline("apps/synhand/configs/graspit-eigengrasps-allegro.toml");
+    let lib = GraspLibrary::for_pipeline(&p, &reg);
+    assert!(
+        lib.sources
+            .iter()
+            .any(|s| s.starts_with("feix-paradigmatic (carried by joint role")),
+        "{:?}",
+        lib.sources
+    );
+    for g in synhand_muscle::taxonomy::grasps().unwrap() {
+        assert!(lib.get(&g.name).is_some(), "{}", g.name);
+    }
+    assert_eq!(lib.get("cup"), lib.get("Medium Wrap"));
+    // each definition is a graspit-human posture within its limits
+    let acts = p.source_hand().actuators().to_vec();
+    for q in lib.definitions.values() {
+        for (v, a) in q.iter().zip(&acts) {
+            assert!(*v >= a.limits[0] && *v <= a.limits[1], "{} = {v}", a.name);
+        }
     }
 }
 

@@ -63,7 +63,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use synhand_core::contact::{ContactHold, Object};
 pub use synhand_core::registry::grasp_key;
-use synhand_core::{InputKind, Pipeline, PostureSet, Registry, StepError};
+use synhand_core::{InputKind, Pipeline, PostureSet, Registry, StepError, SynergySource};
 
 /// How a step moves from where it starts to its target.
 #[derive(
@@ -358,6 +358,49 @@ fn dataset_names(csv: &str) -> Vec<String> {
 }
 
 impl GraspLibrary {
+    /// Encodes every posture of `set`, each first turned into a source-hand posture by `to_source`
+    /// (the identity for the source hand's own tables), under its label and its `label` and
+    /// `objects` names. `false` when the source encodes none.
+    fn add_set(
+        &mut self,
+        set: &PostureSet,
+        src: &dyn SynergySource,
+        to_source: impl Fn(&[f64]) -> Option<Vec<f64>>,
+    ) -> bool {
+        let labels = set.metadata("label").map(|l| l.to_vec());
+        // An `objects` column names objects this grasp is the grasp for (`cup;mug`), so a
+        // program naming an object plays on hands whose table knows only grasp types.
+        let objects = set.metadata("objects").map(|l| l.to_vec());
+        let mut ok = false;
+        for n in 0..set.len() {
+            let q: Vec<f64> = (0..set.postures.nrows())
+                .map(|r| set.postures[(r, n)])
+                .collect();
+            let Some(q) = to_source(&q) else { continue };
+            let mut z = vec![0.0; src.synergy_dim()];
+            if src.encode(&q, &mut z).is_err() {
+                break;
+            }
+            ok = true;
+            let mut names = vec![set.labels[n].clone()];
+            if let Some(l) = &labels {
+                names.push(l[n].clone());
+            }
+            if let Some(o) = &objects {
+                names.extend(
+                    o[n].split(';')
+                        .filter(|s| !s.trim().is_empty())
+                        .map(String::from),
+                );
+            }
+            for name in names {
+                self.grasps.insert(grasp_key(&name), z.clone());
+                self.definitions.insert(grasp_key(&name), q.clone());
+            }
+        }
+        ok
+    }
+
     /// The inputs of a grasp, by name in any [`grasp_key`] spelling.
     pub fn get(&self, name: &str) -> Option<&Vec<f64>> {
         self.grasps.get(&grasp_key(name))
@@ -395,45 +438,55 @@ impl GraspLibrary {
             lib.grasps.insert("open".into(), z0);
             lib.definitions.insert("open".into(), q0.clone());
         }
-        for d in registry.datasets().filter(|d| d.hand == hand.name()) {
+        let own: Vec<&synhand_core::Dataset> = registry
+            .datasets()
+            .filter(|d| d.hand == hand.name())
+            .collect();
+        for d in &own {
             let Ok(set) = PostureSet::parse(d.csv, Path::new(d.origin), d.unit, hand.as_ref())
             else {
                 continue;
             };
-            let labels = set.metadata("label").map(|l| l.to_vec());
-            // An `objects` column names objects this grasp is the grasp for (`cup;mug`), so a
-            // program naming an object plays on hands whose table knows only grasp types.
-            let objects = set.metadata("objects").map(|l| l.to_vec());
-            let mut ok = false;
-            for n in 0..set.len() {
-                let q: Vec<f64> = (0..set.postures.nrows())
-                    .map(|r| set.postures[(r, n)])
-                    .collect();
-                let mut z = vec![0.0; src.synergy_dim()];
-                if src.encode(&q, &mut z).is_err() {
-                    break;
-                }
-                ok = true;
-                lib.grasps.insert(grasp_key(&set.labels[n]), z.clone());
-                lib.definitions.insert(grasp_key(&set.labels[n]), q.clone());
-                let mut names: Vec<String> = Vec::new();
-                if let Some(l) = &labels {
-                    names.push(l[n].clone());
-                }
-                if let Some(o) = &objects {
-                    names.extend(
-                        o[n].split(';')
-                            .filter(|s| !s.trim().is_empty())
-                            .map(String::from),
-                    );
-                }
-                for name in names {
-                    lib.grasps.insert(grasp_key(&name), z.clone());
-                    lib.definitions.insert(grasp_key(&name), q.clone());
-                }
-            }
-            if ok {
+            if lib.add_set(&set, src, |q| Some(q.to_vec())) {
                 lib.sources.push(d.name.clone());
+            }
+        }
+        if own.is_empty() {
+            // A hand with no table of its own takes the tables meant for every human-like
+            // hand, carried by joint role from the hand they were written on.
+            for d in registry.datasets() {
+                let Some(from) = d.carry_from else { continue };
+                let Ok(from_hand) = registry.build_hand(&synhand_core::Section::named(
+                    synhand_core::SectionKind::Source,
+                    from,
+                )) else {
+                    continue;
+                };
+                let Ok(pairs) =
+                    synhand_core::roles::correspondence(from_hand.as_ref(), hand.as_ref())
+                else {
+                    continue;
+                };
+                let Ok(set) =
+                    PostureSet::parse(d.csv, Path::new(d.origin), d.unit, from_hand.as_ref())
+                else {
+                    continue;
+                };
+                let limits: Vec<[f64; 2]> = hand.actuators().iter().map(|a| a.limits).collect();
+                let carry = |q: &[f64]| {
+                    let mut out = hand.open_posture();
+                    for p in &pairs {
+                        let v = p.scale * p.source_coupling.apply(q[p.source_coupling.actuator])
+                            + p.offset;
+                        let [lo, hi] = limits[p.target_actuator];
+                        out[p.target_actuator] = v.clamp(lo, hi);
+                    }
+                    out.iter().all(|v| v.is_finite()).then_some(out)
+                };
+                if lib.add_set(&set, src, carry) {
+                    lib.sources
+                        .push(format!("{} (carried by joint role from `{from}`)", d.name));
+                }
             }
         }
         lib

@@ -293,6 +293,7 @@ impl Plugin for CyberGlovePlugin {
             unit: synhand_core::AngleUnit::Rad,
             csv: FEIX_CYBERGLOVE,
             origin: "hand-plugins/cyberglove/data/feix_taxonomy_cyberglove.csv",
+            carry_from: None,
         });
     }
 }

@@ -446,6 +446,7 @@ impl Plugin for SynGraspHandsPlugin {
             unit: synhand_core::AngleUnit::Rad,
             csv: FEIX_PARADIGMATIC,
             origin: "hand-plugins/syngrasp/data/feix_taxonomy_paradigmatic.csv",
+            carry_from: Some("paradigmatic"),
         });
     }
 }

@@ -110,6 +110,7 @@ impl Plugin for XuProstheticPlugin {
             unit: AngleUnit::Deg,
             csv: XU2015_TABLE1,
             origin: "hand-plugins/xu-prosthetic/data/xu2015_table1.csv",
+            carry_from: None,
         });
     }
 }

@@ -7,7 +7,9 @@
 //! - `joint-to-joint`: a name-correspondence table, `q_target = scale · q_source + offset`.
 //!   A source name may be any joint of the source hand (a coupled joint is computed through its
 //!   coupling); a target name must be an actuator of the target hand. Target actuators that no
-//!   row names hold the posture the hand started from.
+//!   row names hold the posture the hand started from. Without `joints` (or with `by_role =
+//!   true`, the table then overriding per target actuator), the joints pair by their roles,
+//!   read off both hands' geometry ([`roles`]): finger, flexion from the tip, spread.
 //!
 //! ```toml
 //! [mapping]
@@ -17,6 +19,8 @@
 //!   { source = "T_rot", target = "joint_12.0", scale = 0.8, offset = 0.26 },
 //! ]
 //! ```
+
+pub use synhand_core::roles;
 
 use serde::{Deserialize, Serialize};
 use synhand_core::error::MappingError;
@@ -85,7 +89,14 @@ fn one() -> f64 {
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct JointToJointParams {
+    /// The correspondence table. Absent: by role (see `by_role`).
+    #[serde(default)]
     joints: Vec<JointPair>,
+    /// Pair the hands' joints by their roles (finger, flexion from the tip or spread), read off
+    /// both hands' geometry at their open postures ([`roles`]); rows in `joints` override the
+    /// inferred row of the same target actuator. Default: true when `joints` is empty.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    by_role: Option<bool>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -198,6 +209,17 @@ impl Plugin for JointMapPlugin {
                 let th = ctx.target_hand;
                 let mut rows = Vec::with_capacity(p.joints.len());
                 let mut used = vec![false; th.n_actuators()];
+                let by_role = p.by_role.unwrap_or(p.joints.is_empty());
+                let inferred = if by_role {
+                    roles::correspondence(sh.as_ref(), th.as_ref()).map_err(|e| {
+                        ctx.section.error(
+                            "joints",
+                            format!("no table given and the joints cannot be paired by role: {e}"),
+                        )
+                    })?
+                } else {
+                    Vec::new()
+                };
                 for (i, pair) in p.joints.iter().enumerate() {
                     let field = format!("joints[{i}]");
                     let Some(sj) = sh.joint_index(&pair.source) else {
@@ -243,6 +265,23 @@ impl Plugin for JointMapPlugin {
                         scale: pair.scale,
                         offset: pair.offset,
                     });
+                }
+                for r in inferred {
+                    if !used[r.target_actuator] {
+                        used[r.target_actuator] = true;
+                        rows.push(Row {
+                            source: r.source_coupling,
+                            target: r.target_actuator,
+                            scale: r.scale,
+                            offset: r.offset,
+                        });
+                    }
+                }
+                if rows.is_empty() {
+                    return Err(ctx
+                        .section
+                        .error("joints", "no joint of the target is mapped: give `joints`, or hands whose roles match")
+                        .into());
                 }
                 Ok(Box::new(JointToJoint {
                     rows,

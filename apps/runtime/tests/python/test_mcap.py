@@ -49,6 +49,7 @@ def test_a_recording_reads_back_in_the_mcap_python_reader(tmp_path):
     assert "none missed" in log, log
 
     counts, last_status, schemas = {}, None, {}
+    postures, input_seqs = [], []
     with open(rec, "rb") as f:
         reader = make_reader(f)
         for schema, channel, message in reader.iter_messages():
@@ -62,6 +63,10 @@ def test_a_recording_reads_back_in_the_mcap_python_reader(tmp_path):
             schemas[kind] = schema.name
             if kind == "status":
                 last_status = body
+            if kind == "posture":
+                postures.append((body["header"]["seq"], body["input_seq"]))
+            if kind == "input":
+                input_seqs.append(body["header"]["seq"])
         meta = {m.name: m.metadata for m in reader.iter_metadata()}["synhand"]
     c = last_status["counters"]
     assert last_status["mode"] == "stopped"
@@ -69,7 +74,16 @@ def test_a_recording_reads_back_in_the_mcap_python_reader(tmp_path):
     assert counts["input"] == c["inputs_accepted"] + c["rejected_not_finite"] == len(rows) + 1
     assert c["rejected_not_finite"] == 1
     assert counts["command"] == c["steps"] + 2, (counts, c)  # activation and shutdown too
-    assert counts["posture"] == c["inputs_accepted"] + 1, (counts, c)  # one at activation
+    # one posture at activation, then one per step on new input: the node steps on the newest
+    # of the inputs that arrived since its last step (under load several arrive together), so
+    # every posture the node published is recorded (its numbering 1..n without a gap), each
+    # names an input the recording holds, in order, and the last accepted input was stepped on
+    seqs = [p[0] for p in postures]
+    assert seqs == list(range(1, len(postures) + 1)), seqs
+    assert 1 < len(postures) <= c["inputs_accepted"] + 1, (counts, c)
+    stepped = [p[1] for p in postures[1:]]
+    assert stepped == sorted(set(stepped)) and set(stepped) <= set(input_seqs), stepped
+    assert stepped[-1] == max(input_seqs) - 1, (stepped[-1], max(input_seqs))  # the NaN is last
     assert all(int(meta[f"missed.{k}"]) == 0 for k in counts), meta
     assert all(int(meta[f"messages.{k}"]) == n for k, n in counts.items()), meta
     assert schemas["command"] == "synhand.v1.command"

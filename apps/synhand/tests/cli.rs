@@ -1175,3 +1175,24 @@ fn shipped_defaults_work_from_another_directory() {
     assert!(d.join("pictures/reach-to-grasp-allegro.svg").exists());
     assert!(d.join("reach.csv").exists() && d.join("demo/commands.csv").exists());
 }
+
+/// `check` shows the rows a by-role joint-to-joint mapping inferred (text and JSON).
+#[test]
+fn check_lists_the_joints_paired_by_role() {
+    let text = ok(&["check", "apps/synhand/configs/mapping/shadow-by-role.toml"]);
+    assert!(text.contains("# joints paired by role"), "{text}");
+    let out = ok(&[
+        "check",
+        "apps/synhand/configs/mapping/shadow-by-role.toml",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = v["joint_roles"].as_array().unwrap();
+    assert_eq!(rows.len(), 20);
+    assert!(rows
+        .iter()
+        .any(|r| r["source"] == "index_PIP_flex" && r["target"] == "FFJ2"));
+    let table = ok(&["check", "apps/synhand/configs/demo.toml", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&table).unwrap();
+    assert!(v["joint_roles"].is_null(), "a written table infers nothing");
+}

@@ -28,9 +28,14 @@ impl CheckArgs {
         };
         synhand_runtime::check_node(&c, &p).map_err(rt)?;
         synhand_runtime::check_sim(&c, p.target_hand().as_ref()).map_err(rt)?;
+        let roles = joint_roles(&c, &p);
         if json {
             crate::cmd::print_json(&serde_json::json!({
                 "config": config, "ok": true,
+                "joint_roles": roles.as_ref().map(|r| r.iter().map(|(p, overridden)| serde_json::json!({
+                    "role": p.role.to_string(), "source": p.source, "target": p.target,
+                    "scale": p.scale, "offset": p.offset, "overridden": overridden,
+                })).collect::<Vec<_>>()),
                 "source_hand": p.source_hand().name(), "source_actuators": p.source_hand().n_actuators(),
                 "method": p.source().method(), "mapping": p.mapping().method(),
                 "target_hand": p.target_hand().name(), "target_actuators": p.target_hand().n_actuators(),
@@ -40,10 +45,65 @@ impl CheckArgs {
         }
         println!("# {}: OK. source hand `{}` ({} actuators) -> {} -> {} -> target hand `{}` ({} actuators)",
             config.display(), p.source_hand().name(), p.source_hand().n_actuators(), p.source().method(), p.mapping().method(), p.target_hand().name(), p.target_hand().n_actuators());
+        if let Some(r) = &roles {
+            println!("# joints paired by role (q_target = scale * q_source + offset; a `joints` row overrides):");
+            for (p, overridden) in r {
+                println!(
+                    "#   {:<28} {:>18} -> {:<14} scale {:+} offset {:+.4}{}",
+                    p.role.to_string(),
+                    p.source,
+                    p.target,
+                    p.scale,
+                    p.offset,
+                    if *overridden {
+                        "  (overridden by the table)"
+                    } else {
+                        ""
+                    }
+                );
+            }
+        }
         println!("# resolved config:");
         print!("{}", c.resolved());
         Ok(())
     }
+}
+
+/// The rows a `joint-to-joint` mapping pairs by role (`by_role`, or no `joints` table), each
+/// with whether a table row overrides it; `None` for other mappings.
+fn joint_roles(c: &Config, p: &Pipeline) -> Option<Vec<(synhand_core::roles::RolePair, bool)>> {
+    if p.mapping().method() != "joint-to-joint" {
+        return None;
+    }
+    let t: serde_json::Map<String, serde_json::Value> = c.mapping.params().ok()?;
+    let table: Vec<String> = t
+        .get("joints")
+        .and_then(|v| v.as_array())
+        .map(|a| {
+            a.iter()
+                .filter_map(|r| r.get("target").and_then(|x| x.as_str()).map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    let by_role = t
+        .get("by_role")
+        .and_then(|v| v.as_bool())
+        .unwrap_or(table.is_empty());
+    if !by_role {
+        return None;
+    }
+    let pairs =
+        synhand_core::roles::correspondence(p.source_hand().as_ref(), p.target_hand().as_ref())
+            .ok()?;
+    Some(
+        pairs
+            .into_iter()
+            .map(|r| {
+                let o = table.contains(&r.target);
+                (r, o)
+            })
+            .collect(),
+    )
 }
 
 /// `synhand hands`: the registered hands, synergy methods, mappings and datasets.

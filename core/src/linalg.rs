@@ -67,7 +67,186 @@ pub fn singular_values(a: MatRef<'_, f64>) -> Vec<f64> {
 /// Used for the joint-limit–constrained synergy decode (Xu et al., Eq. 19), where `H = EᵀE`,
 /// `g = Eᵀ r` and the rows of `A` are the limit constraints on the reconstructed posture.
 /// Returns `None` if `z0` is infeasible or the method does not converge.
+///
+/// Each iteration solves its equality-constrained step in range-space form, with `H`'s
+/// Cholesky factor computed once and `H⁻¹ A_Wᵀ` kept as the working set changes:
+/// `(A_W H⁻¹ A_Wᵀ) λ = A_W H⁻¹ r`, `p = H⁻¹ (r − A_Wᵀ λ)` (Nocedal and Wright, §16.5); no
+/// allocation inside the iterations. Where `H` is not positive definite or the working set's
+/// rows are dependent, it falls back to the KKT system solved by pseudo-inverse.
 pub fn active_set_qp(
+    h: MatRef<'_, f64>,
+    g: &[f64],
+    a: MatRef<'_, f64>,
+    b: &[f64],
+    z0: &[f64],
+) -> Option<Vec<f64>> {
+    match active_set_qp_range_space(h, g, a, b, z0) {
+        Qp::Solved(z) => Some(z),
+        Qp::Failed => None,
+        Qp::Degenerate => active_set_qp_kkt(h, g, a, b, z0),
+    }
+}
+
+enum Qp {
+    Solved(Vec<f64>),
+    Failed,
+    Degenerate,
+}
+
+/// In-place Cholesky `m = L Lᵀ` of an `n × n` row-major matrix (lower triangle written);
+/// `false` unless clearly positive definite.
+fn cholesky_in_place(m: &mut [f64], n: usize) -> bool {
+    let scale = (0..n).map(|i| m[i * n + i].abs()).fold(0.0, f64::max);
+    for j in 0..n {
+        let mut d = m[j * n + j];
+        for k in 0..j {
+            d -= m[j * n + k] * m[j * n + k];
+        }
+        if !(d > 1e-13 * scale.max(f64::MIN_POSITIVE)) {
+            return false;
+        }
+        let d = d.sqrt();
+        m[j * n + j] = d;
+        for i in j + 1..n {
+            let mut v = m[i * n + j];
+            for k in 0..j {
+                v -= m[i * n + k] * m[j * n + k];
+            }
+            m[i * n + j] = v / d;
+        }
+    }
+    true
+}
+
+/// Solves `L Lᵀ x = x` in place with the factor of [`cholesky_in_place`].
+fn cholesky_solve(l: &[f64], n: usize, x: &mut [f64]) {
+    for i in 0..n {
+        let mut v = x[i];
+        for k in 0..i {
+            v -= l[i * n + k] * x[k];
+        }
+        x[i] = v / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut v = x[i];
+        for k in i + 1..n {
+            v -= l[k * n + i] * x[k];
+        }
+        x[i] = v / l[i * n + i];
+    }
+}
+
+fn active_set_qp_range_space(
+    h: MatRef<'_, f64>,
+    g: &[f64],
+    a: MatRef<'_, f64>,
+    b: &[f64],
+    z0: &[f64],
+) -> Qp {
+    let k = h.nrows();
+    let m = a.nrows();
+    let feas_tol = 1e-10;
+    let dot_row = |i: usize, z: &[f64]| (0..k).map(|c| a[(i, c)] * z[c]).sum::<f64>();
+    let mut z = z0.to_vec();
+    if (0..m).any(|i| dot_row(i, &z) > b[i] + feas_tol * (1.0 + b[i].abs())) {
+        return Qp::Failed;
+    }
+    let mut l = vec![0.0; k * k];
+    for r in 0..k {
+        for c in 0..k {
+            l[r * k + c] = h[(r, c)];
+        }
+    }
+    if !cholesky_in_place(&mut l, k) {
+        return Qp::Degenerate;
+    }
+    // the working set, and column j of `t` = H⁻¹ a_{work[j]} (k values each)
+    let mut work: Vec<usize> = Vec::with_capacity(k);
+    let mut t = vec![0.0; k * k];
+    let mut mm = vec![0.0; k * k];
+    let (mut y, mut p, mut lam) = (vec![0.0; k], vec![0.0; k], vec![0.0; k]);
+    for _ in 0..(50 * (m + k) + 50) {
+        let nw = work.len();
+        // y = H⁻¹ (g − H z)
+        for r in 0..k {
+            y[r] = g[r] - (0..k).map(|c| h[(r, c)] * z[c]).sum::<f64>();
+        }
+        cholesky_solve(&l, k, &mut y);
+        p.copy_from_slice(&y);
+        if nw > 0 {
+            // M = A_W H⁻¹ A_Wᵀ, λ = M⁻¹ A_W y
+            for i in 0..nw {
+                for j in 0..nw {
+                    mm[i * nw + j] = (0..k).map(|c| a[(work[i], c)] * t[j * k + c]).sum();
+                }
+                lam[i] = dot_row(work[i], &y);
+            }
+            if !cholesky_in_place(&mut mm[..nw * nw], nw) {
+                return Qp::Degenerate;
+            }
+            cholesky_solve(&mm[..nw * nw], nw, &mut lam[..nw]);
+            for (j, lj) in lam[..nw].iter().enumerate() {
+                for c in 0..k {
+                    p[c] -= t[j * k + c] * lj;
+                }
+            }
+        }
+        let pnorm = p.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let znorm = z.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if pnorm <= 1e-12 * (1.0 + znorm) {
+            let mut worst = None;
+            let mut worst_l = -1e-12;
+            for (wi, &lw) in lam[..nw].iter().enumerate() {
+                if lw < worst_l {
+                    worst_l = lw;
+                    worst = Some(wi);
+                }
+            }
+            match worst {
+                None => return Qp::Solved(z),
+                Some(wi) => {
+                    work.remove(wi);
+                    t.copy_within((wi + 1) * k..nw * k, wi * k);
+                }
+            }
+        } else {
+            let mut alpha = 1.0;
+            let mut block = None;
+            for i in 0..m {
+                if work.contains(&i) {
+                    continue;
+                }
+                let ap = dot_row(i, &p);
+                if ap > 1e-14 {
+                    let s = (b[i] - dot_row(i, &z)) / ap;
+                    if s < alpha {
+                        alpha = s.max(0.0);
+                        block = Some(i);
+                    }
+                }
+            }
+            for c in 0..k {
+                z[c] += alpha * p[c];
+            }
+            if let Some(i) = block {
+                if nw == k {
+                    return Qp::Degenerate;
+                }
+                work.push(i);
+                let col = &mut t[nw * k..(nw + 1) * k];
+                for (c, v) in col.iter_mut().enumerate() {
+                    *v = a[(i, c)];
+                }
+                cholesky_solve(&l, k, col);
+            }
+        }
+    }
+    Qp::Failed
+}
+
+/// The same method with each step's KKT system solved by pseudo-inverse (the fallback for a
+/// singular `H` or dependent active rows).
+fn active_set_qp_kkt(
     h: MatRef<'_, f64>,
     g: &[f64],
     a: MatRef<'_, f64>,
@@ -164,6 +343,65 @@ mod tests {
                 assert!((back[(r, c)] - a[(r, c)]).abs() < 1e-12);
             }
         }
+    }
+
+    /// The range-space iterations give the pseudo-inverse KKT method's answer on random Eq. 19
+    /// problems (a random basis, limits around a mean, targets inside and far outside them).
+    #[test]
+    fn range_space_qp_agrees_with_the_kkt_method() {
+        let mut s = 7u64;
+        let mut rnd = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut solved = 0;
+        for case in 0..300 {
+            let d = 4 + case % 13;
+            let k = 1 + case % d.min(6);
+            let e = Mat::from_fn(d, k, |_, _| rnd());
+            let h = e.transpose() * &e;
+            let width: Vec<f64> = (0..d).map(|_| 0.05 + rnd().abs()).collect();
+            let a = Mat::from_fn(
+                2 * d,
+                k,
+                |r, c| if r < d { e[(r, c)] } else { -e[(r - d, c)] },
+            );
+            let b: Vec<f64> = (0..2 * d).map(|r| width[r % d]).collect();
+            let target: Vec<f64> = (0..d).map(|_| 3.0 * rnd()).collect();
+            let g: Vec<f64> = (0..k)
+                .map(|c| (0..d).map(|r| e[(r, c)] * target[r]).sum())
+                .collect();
+            let z0 = vec![0.0; k];
+            let fast = active_set_qp(h.as_ref(), &g, a.as_ref(), &b, &z0);
+            let kkt = active_set_qp_kkt(h.as_ref(), &g, a.as_ref(), &b, &z0);
+            match (fast, kkt) {
+                (Some(x), Some(y)) => {
+                    let gap = x
+                        .iter()
+                        .zip(&y)
+                        .map(|(u, v)| (u - v).abs())
+                        .fold(0.0, f64::max);
+                    assert!(gap < 1e-8, "case {case} (d {d}, k {k}): {x:?} vs {y:?}");
+                    solved += 1;
+                }
+                (x, y) => panic!("case {case}: {x:?} vs {y:?}"),
+            }
+        }
+        assert_eq!(solved, 300);
+        // a singular H falls back to the KKT method: min ½ (z0 + z1)² − 2 (z0 + z1), z ≤ 1
+        let h = Mat::from_fn(2, 2, |_, _| 1.0);
+        let a = Mat::<f64>::identity(2, 2);
+        let z = active_set_qp(
+            h.as_ref(),
+            &[2.0, 2.0],
+            a.as_ref(),
+            &[1.0, 1.0],
+            &[0.0, 0.0],
+        )
+        .unwrap();
+        assert!((z[0] + z[1] - 2.0).abs() < 1e-9, "{z:?}");
     }
 
     #[test]

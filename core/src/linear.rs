@@ -19,6 +19,8 @@ pub struct LinearSynergies {
     mean: Vec<f64>,
     basis: Mat<f64>,
     pinv: Mat<f64>,
+    /// `EᵀE`, the Hessian of the constrained decode (Eq. 19).
+    gram: Mat<f64>,
 }
 
 /// The serialised form of [`LinearSynergies`].
@@ -58,6 +60,7 @@ impl LinearSynergies {
             });
         }
         let (pinv, _) = pseudo_inverse(basis.as_ref(), None, 0.0);
+        let gram = basis.transpose() * &basis;
         Ok(Self {
             method: method.into(),
             input_names: (1..=basis.ncols()).map(|i| format!("z{i}")).collect(),
@@ -65,6 +68,7 @@ impl LinearSynergies {
             mean,
             basis,
             pinv,
+            gram,
         })
     }
 
@@ -161,7 +165,7 @@ impl LinearSynergies {
             }
         }
         let e = &self.basis;
-        let h = e.transpose() * e;
+        let h = &self.gram;
         let g: Vec<f64> = (0..k)
             .map(|c| {
                 (0..d)
@@ -169,7 +173,7 @@ impl LinearSynergies {
                     .sum()
             })
             .collect();
-        let mut rows: Vec<(usize, f64, f64)> = Vec::new(); // (actuator, sign, bound)
+        let mut rows: Vec<(usize, f64, f64)> = Vec::with_capacity(2 * d); // (actuator, sign, bound)
         for (i, l) in limits.iter().enumerate() {
             if l[1].is_finite() {
                 rows.push((i, 1.0, l[1] - self.mean[i]));

@@ -618,6 +618,38 @@ fn report(figures: Vec<Figure>) -> BenchReport {
     }
 }
 
+/// The limit-constrained encode (Xu et al., Eq. 19) of one posture: the Xu hand's PCA, k = 2,
+/// 13 actuators (26 limit rows), of a posture at every actuator's upper limit (constraints
+/// active at the answer).
+fn constrained_encode_figure(
+    demo: &Config,
+    registry: &Registry,
+    calls: usize,
+) -> Result<Figure, Error> {
+    let p = synhand_core::Pipeline::from_config(demo, registry)?;
+    let src = p.source();
+    let limits: Vec<[f64; 2]> = p
+        .source_hand()
+        .actuators()
+        .iter()
+        .map(|a| a.limits)
+        .collect();
+    let q: Vec<f64> = limits.iter().map(|l| l[1]).collect();
+    let mut z = vec![0.0; src.synergy_dim()];
+    src.encode_within_limits(&q, &limits, &mut z)?;
+    Ok(time(
+        &format!(
+            "limit-constrained encode (Xu Eq. 19): Xu hand PCA k={}, {} actuators, one posture",
+            src.synergy_dim(),
+            limits.len()
+        ),
+        calls,
+        || {
+            let _ = src.encode_within_limits(black_box(&q), &limits, &mut z);
+        },
+    ))
+}
+
 /// Runs every benchmark.
 pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     let calls = if quick { 200 } else { 100_000 };
@@ -639,6 +671,7 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
         registry,
         calls,
     )?);
+    figures.push(constrained_encode_figure(&demo, registry, calls)?);
     for (name, text, file) in [
         (
             "virtual-sphere step (FK, Jacobians, spheres, pseudo-inverses, q_r update): paradigmatic (Santello k=15) -> DLR/HIT II",

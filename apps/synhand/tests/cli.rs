@@ -223,11 +223,15 @@ fn bench_quick_prints_its_figures() {
     let out = ok(&["bench", "--quick", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let figs = v["figures"].as_array().unwrap();
-    assert_eq!(figs.len(), 25);
+    assert_eq!(figs.len(), 26);
     assert!(figs.iter().all(|f| f["median_ns"].as_f64().unwrap() > 0.0));
     assert!(figs
         .iter()
         .any(|f| f["name"].as_str().unwrap().starts_with("squeeze:")));
+    assert!(figs.iter().any(|f| f["name"]
+        .as_str()
+        .unwrap()
+        .starts_with("limit-constrained encode")));
     assert!(figs.iter().any(|f| f["name"]
         .as_str()
         .unwrap()

@@ -203,31 +203,19 @@ pub fn feix_table() -> Result<String, String> {
         .expect("the paradigmatic hand is shipped")
         .map_err(|e| e.to_string())?;
     let glove = cyberglove_hand().map_err(|e| e.to_string())?;
-    let mut lines = synhand_hand_syngrasp::FEIX_PARADIGMATIC
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.trim().is_empty());
-    let header: Vec<String> = lines
-        .next()
-        .ok_or("the paradigmatic table is empty")?
-        .split(',')
-        .map(|s| s.trim().to_string())
-        .collect();
-    let first = header
-        .iter()
-        .position(|h| h == "thumb_TM_abd")
-        .ok_or("the paradigmatic table has no joint columns")?;
-    let names: Vec<String> = header[first..].to_vec();
-    let para_order: Vec<usize> = para
-        .actuators()
-        .iter()
-        .map(|a| {
-            names
-                .iter()
-                .position(|n| *n == a.name)
-                .ok_or(a.name.clone())
-        })
-        .collect::<Result<_, _>>()
-        .map_err(|n| format!("the paradigmatic table has no column `{n}`"))?;
+    let set = synhand_core::PostureSet::parse(
+        synhand_hand_syngrasp::FEIX_PARADIGMATIC,
+        Path::new("hand-plugins/syngrasp/data/feix_taxonomy_paradigmatic.csv"),
+        synhand_core::AngleUnit::Rad,
+        &para,
+    )
+    .map_err(|e| e.to_string())?;
+    let column = |name: &str| {
+        set.metadata(name)
+            .map(|v| v.to_vec())
+            .ok_or(format!("the paradigmatic table has no `{name}` column"))
+    };
+    let (label, objects) = (column("label")?, column("objects")?);
     let mut out = String::from(
         "# The 33 grasps of the Feix taxonomy on the `cyberglove` hand (the CyberGlove II's 22 sensors on the\n\
          # paradigmatic hand's links), joint angles in radians. Generated from\n\
@@ -243,14 +231,11 @@ pub fn feix_table() -> Result<String, String> {
     let mut jac_p = synhand_core::faer::Mat::<f64>::zeros(15, 20);
     let mut tips = vec![nalgebra::Point3::origin(); 5];
     let mut tips_p = vec![nalgebra::Point3::origin(); 5];
-    for l in lines {
-        let f: Vec<&str> = l.split(',').map(|s| s.trim()).collect();
-        let q: Vec<f64> = f[first..]
-            .iter()
-            .map(|v| v.parse::<f64>().map_err(|e| format!("`{v}`: {e}")))
-            .collect::<Result<_, _>>()?;
-        let s = from_paradigmatic(&names, &q)?;
-        let qp: Vec<f64> = para_order.iter().map(|&i| q[i]).collect();
+    for n in 0..set.len() {
+        let qp: Vec<f64> = (0..set.postures.nrows())
+            .map(|r| set.postures[(r, n)])
+            .collect();
+        let s = from_paradigmatic(&set.actuators, &qp)?;
         para.reference_kinematics(&qp, &mut tips_p, jac_p.as_mut())
             .map_err(|e| e.to_string())?;
         glove
@@ -261,7 +246,13 @@ pub fn feix_table() -> Result<String, String> {
             .zip(&tips_p)
             .map(|(a, b)| (a - b).norm())
             .fold(0.0, f64::max);
-        out += &format!("{},{},{},{:.2}", f[0], f[1], f[2], err * 1e3);
+        out += &format!(
+            "{},{},{},{:.2}",
+            set.labels[n],
+            label[n],
+            objects[n],
+            err * 1e3
+        );
         for v in s {
             out += &format!(",{:.6}", v + 0.0); // no `-0.000000`
         }

@@ -160,26 +160,28 @@ fn active_set_qp_range_space(
     if !cholesky_in_place(&mut l, k) {
         return Qp::Degenerate;
     }
-    // the working set, and column j of `t` = H⁻¹ a_{work[j]} (k values each)
+    // the working set, and column j of `t` = H⁻¹ a_{work[j]} (k values each); one buffer
     let mut work: Vec<usize> = Vec::with_capacity(k);
-    let mut t = vec![0.0; k * k];
-    let mut mm = vec![0.0; k * k];
-    let (mut y, mut p, mut lam) = (vec![0.0; k], vec![0.0; k], vec![0.0; k]);
+    let mut buf = vec![0.0; 2 * k * k + 3 * k];
+    let (t, rest) = buf.split_at_mut(k * k);
+    let (mm, rest) = rest.split_at_mut(k * k);
+    let (y, rest) = rest.split_at_mut(k);
+    let (p, lam) = rest.split_at_mut(k);
     for _ in 0..(50 * (m + k) + 50) {
         let nw = work.len();
         // y = H⁻¹ (g − H z)
         for r in 0..k {
             y[r] = g[r] - (0..k).map(|c| h[(r, c)] * z[c]).sum::<f64>();
         }
-        cholesky_solve(&l, k, &mut y);
-        p.copy_from_slice(&y);
+        cholesky_solve(&l, k, y);
+        p.copy_from_slice(y);
         if nw > 0 {
             // M = A_W H⁻¹ A_Wᵀ, λ = M⁻¹ A_W y
             for i in 0..nw {
                 for j in 0..nw {
                     mm[i * nw + j] = (0..k).map(|c| a[(work[i], c)] * t[j * k + c]).sum();
                 }
-                lam[i] = dot_row(work[i], &y);
+                lam[i] = dot_row(work[i], y);
             }
             if !cholesky_in_place(&mut mm[..nw * nw], nw) {
                 return Qp::Degenerate;
@@ -216,7 +218,7 @@ fn active_set_qp_range_space(
                 if work.contains(&i) {
                     continue;
                 }
-                let ap = dot_row(i, &p);
+                let ap = dot_row(i, p);
                 if ap > 1e-14 {
                     let s = (b[i] - dot_row(i, &z)) / ap;
                     if s < alpha {

@@ -173,17 +173,24 @@ impl LinearSynergies {
                     .sum()
             })
             .collect();
-        let mut rows: Vec<(usize, f64, f64)> = Vec::with_capacity(2 * d); // (actuator, sign, bound)
+        // one row per finite bound: `±E_i z ≤ ±(bound − q̄_i)`
+        let n_rows: usize = limits
+            .iter()
+            .map(|l| l[0].is_finite() as usize + l[1].is_finite() as usize)
+            .sum();
+        let mut a = Mat::<f64>::zeros(n_rows, k);
+        let mut b = Vec::with_capacity(n_rows);
         for (i, l) in limits.iter().enumerate() {
-            if l[1].is_finite() {
-                rows.push((i, 1.0, l[1] - self.mean[i]));
-            }
-            if l[0].is_finite() {
-                rows.push((i, -1.0, -(l[0] - self.mean[i])));
+            for (sign, bound) in [(1.0, l[1]), (-1.0, l[0])] {
+                if bound.is_finite() {
+                    let r = b.len();
+                    for c in 0..k {
+                        a[(r, c)] = sign * e[(i, c)];
+                    }
+                    b.push(sign * (bound - self.mean[i]));
+                }
             }
         }
-        let a = Mat::from_fn(rows.len(), k, |r, c| rows[r].1 * e[(rows[r].0, c)]);
-        let b: Vec<f64> = rows.iter().map(|r| r.2).collect();
         let sol =
             active_set_qp(h.as_ref(), &g, a.as_ref(), &b, &vec![0.0; k]).ok_or_else(|| {
                 SynergyError::Fit {

@@ -136,6 +136,38 @@ fn cholesky_solve(l: &[f64], n: usize, x: &mut [f64]) {
     }
 }
 
+/// The primal step of an active-set iteration: `z += α p` with the largest `α ≤ 1` that keeps
+/// every constraint outside the working set satisfied; the constraint that blocks it, if any.
+fn step_to_first_block(
+    a: MatRef<'_, f64>,
+    b: &[f64],
+    work: &[usize],
+    z: &mut [f64],
+    p: &[f64],
+) -> Option<usize> {
+    let k = z.len();
+    let dot_row = |i: usize, v: &[f64]| (0..k).map(|c| a[(i, c)] * v[c]).sum::<f64>();
+    let mut alpha = 1.0;
+    let mut block = None;
+    for (i, bi) in b.iter().enumerate() {
+        if work.contains(&i) {
+            continue;
+        }
+        let ap = dot_row(i, p);
+        if ap > 1e-14 {
+            let s = (bi - dot_row(i, z)) / ap;
+            if s < alpha {
+                alpha = s.max(0.0);
+                block = Some(i);
+            }
+        }
+    }
+    for (zc, pc) in z.iter_mut().zip(p) {
+        *zc += alpha * pc;
+    }
+    block
+}
+
 fn active_set_qp_range_space(
     h: MatRef<'_, f64>,
     g: &[f64],
@@ -212,24 +244,7 @@ fn active_set_qp_range_space(
                 }
             }
         } else {
-            let mut alpha = 1.0;
-            let mut block = None;
-            for i in 0..m {
-                if work.contains(&i) {
-                    continue;
-                }
-                let ap = dot_row(i, p);
-                if ap > 1e-14 {
-                    let s = (b[i] - dot_row(i, &z)) / ap;
-                    if s < alpha {
-                        alpha = s.max(0.0);
-                        block = Some(i);
-                    }
-                }
-            }
-            for c in 0..k {
-                z[c] += alpha * p[c];
-            }
+            let block = step_to_first_block(a, b, &work, &mut z, p);
             if let Some(i) = block {
                 if nw == k {
                     return Qp::Degenerate;
@@ -303,24 +318,7 @@ fn active_set_qp_kkt(
                 }
             }
         } else {
-            let mut alpha = 1.0;
-            let mut block = None;
-            for i in 0..m {
-                if work.contains(&i) {
-                    continue;
-                }
-                let ap = dot_row(i, &p);
-                if ap > 1e-14 {
-                    let t = (b[i] - dot_row(i, &z)) / ap;
-                    if t < alpha {
-                        alpha = t.max(0.0);
-                        block = Some(i);
-                    }
-                }
-            }
-            for c in 0..k {
-                z[c] += alpha * p[c];
-            }
+            let block = step_to_first_block(a, b, &work, &mut z, &p);
             if let Some(i) = block {
                 work.push(i);
             }

@@ -108,13 +108,7 @@ fn invalid(message: String) -> HandError {
 
 /// Builds the hand (see the crate docs).
 pub fn cyberglove_hand() -> Result<KinematicTree, HandError> {
-    let file = synhand_hand_syngrasp::paradigmatic_file()?;
-    let mut b: KinematicTreeBuilder = synhand_hand_syngrasp::builder_from_dh(
-        &file,
-        Path::new("hand-plugins/syngrasp/models/paradigmatic_hand.json"),
-        None,
-        &Default::default(),
-    )?;
+    let mut b: KinematicTreeBuilder = synhand_hand_syngrasp::paradigmatic_builder()?;
     b.name = NAME.into();
     let pi = std::f64::consts::PI;
     let children: Vec<String> = b.joints.iter().map(|j| j.child.clone()).collect();

@@ -260,6 +260,17 @@ pub fn paradigmatic_file() -> Result<DhHandFile, HandError> {
         .map_err(|e| model_err(Path::new(h.path), e.to_string()))
 }
 
+/// The paradigmatic hand's tree, not yet built (SynGrasp's ±π placeholder limits, no `ranges`):
+/// the links other hands' approximate geometry is laid on (the Xu and CyberGlove hands).
+pub fn paradigmatic_builder() -> Result<KinematicTreeBuilder, HandError> {
+    builder_from_dh(
+        &paradigmatic_file()?,
+        Path::new(SHIPPED[0].path),
+        None,
+        &Default::default(),
+    )
+}
+
 /// The tree builder of a SynGrasp model file, before it is built: for hands that take a
 /// SynGrasp hand's geometry with their own joints (the Xu hand).
 pub fn builder_from_dh(

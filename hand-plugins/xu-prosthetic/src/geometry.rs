@@ -16,7 +16,6 @@
 //!   middle tips over the nine daily-object grasps of Table 1 (a test re-runs the search).
 
 use nalgebra::Vector3;
-use std::path::Path;
 use synhand_core::error::HandError;
 use synhand_core::tree::{Mimic, TreeJointKind};
 use synhand_core::{KinematicTree, KinematicTreeBuilder};
@@ -34,13 +33,7 @@ pub const THUMB: ThumbMap = [
 
 /// The Xu hand on the paradigmatic hand's links, with thumb assignment `thumb`.
 pub fn xu_tree(thumb: &ThumbMap) -> Result<KinematicTree, HandError> {
-    let file = synhand_hand_syngrasp::paradigmatic_file()?;
-    let mut b: KinematicTreeBuilder = synhand_hand_syngrasp::builder_from_dh(
-        &file,
-        Path::new("hand-plugins/syngrasp/models/paradigmatic_hand.json"),
-        None,
-        &Default::default(),
-    )?;
+    let mut b: KinematicTreeBuilder = synhand_hand_syngrasp::paradigmatic_builder()?;
     b.name = "xu-prosthetic".into();
     let deg = std::f64::consts::PI / 180.0;
     for j in b.joints.iter_mut() {
@@ -128,7 +121,7 @@ mod tests {
     fn opposition(t: &KinematicTree) -> f64 {
         let set = synhand_core::PostureSet::parse(
             crate::XU2015_TABLE1,
-            Path::new("xu2015_table1.csv"),
+            std::path::Path::new("xu2015_table1.csv"),
             synhand_core::AngleUnit::Deg,
             t,
         )

@@ -449,9 +449,13 @@ pub const MONITOR_QOS: Qos = Qos {
     max_subscribers: 8,
     max_nodes: 16,
 };
-/// The schema: one sample, kept for late subscribers.
+/// The schema: the last sample is kept for late subscribers. The node publishes it again at the
+/// status rate, and a subscriber may buffer up to 16 (1.6 s at the default 10 Hz), so that a
+/// recorder that falls behind on a loaded machine misses no copy (a buffer of one lost copies
+/// whenever a recorder's round took longer than one status period; 16 subscribers x 16 samples
+/// of ~7 KiB is ~1.8 MiB of shared memory per publisher).
 pub const SCHEMA_QOS: Qos = Qos {
-    buffer: 1,
+    buffer: 16,
     history: 1,
     max_publishers: 2,
     max_subscribers: 16,

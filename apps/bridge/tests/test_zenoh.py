@@ -167,7 +167,7 @@ def test_two_machines_over_zenoh(tmp_path):
         n_inputs = sum(1 for _, ch, _ in reader.iter_messages() if ch.topic.endswith("/input"))
         meta = {m.name: m.metadata for m in reader.iter_metadata()}["synhand"]
     assert n_inputs == counters["imported"]["input"], (n_inputs, counters)
-    assert all(v == "0" for k, v in meta.items() if k.startswith("missed.")), meta
+    assert all(v == "0" for k, v in meta.items() if k.startswith("missed.")), str(sorted(meta.items()))
     assert counters["imported"]["input"] >= len(rows)
     assert (counters["rejected_malformed"], counters["rejected_not_finite"], counters["rejected_length"]) == (1, 1, 1), counters
     assert counters["rejected_layout"] == 1, counters

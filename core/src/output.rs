@@ -136,15 +136,25 @@ pub fn write_model(path: &Path, model: &impl serde::Serialize) -> Result<(), Err
 }
 
 /// The path of the first `null` in a model's JSON (models have no optional values; a `null` is
-/// a non-finite number).
+/// a non-finite number), apart from the static dimensions of nalgebra matrices and vectors:
+/// those serialise as `[data, nrows, ncols]` with a dimension fixed at compile time (a
+/// `DVector`'s one column) written as `null`.
 fn first_null(v: &serde_json::Value, at: String) -> Option<String> {
+    use serde_json::Value;
     match v {
-        serde_json::Value::Null => Some(if at.is_empty() {
+        Value::Null => Some(if at.is_empty() {
             "(the model)".into()
         } else {
             at
         }),
-        serde_json::Value::Array(a) => a
+        Value::Array(a)
+            if a.len() == 3
+                && a[0].is_array()
+                && a[1..].iter().all(|d| d.is_null() || d.is_u64()) =>
+        {
+            first_null(&a[0], format!("{at}[0]"))
+        }
+        Value::Array(a) => a
             .iter()
             .enumerate()
             .find_map(|(i, x)| first_null(x, format!("{at}[{i}]"))),
@@ -165,6 +175,24 @@ fn first_null(v: &serde_json::Value, at: String) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_model_with_vectors_is_written_and_a_nan_in_one_is_named() {
+        let d = dir("model-vectors");
+        let mut v = nalgebra::DVector::from_vec(vec![1.0, 2.0, 3.0]);
+        let m = nalgebra::DMatrix::from_vec(2, 2, vec![1.0, 2.0, 3.0, 4.0]);
+        // `synhand emg-lti identify -o` was refused for the DVector's static column count.
+        write_model(&d.join("ok.json"), &(&m, &v)).unwrap();
+        let back: (nalgebra::DMatrix<f64>, nalgebra::DVector<f64>) =
+            serde_json::from_str(&std::fs::read_to_string(d.join("ok.json")).unwrap()).unwrap();
+        assert_eq!((back.0, back.1), (m.clone(), v.clone()));
+        v[2] = f64::NAN;
+        let e = write_model(&d.join("nan.json"), &(&m, &v))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`[1][0][2]`"), "{e}");
+        assert!(!d.join("nan.json").exists());
+    }
 
     fn dir(name: &str) -> PathBuf {
         let d = std::env::temp_dir().join(format!("synhand-output-{name}-{}", std::process::id()));

@@ -97,6 +97,19 @@ pub struct ReferencePoint {
     pub offset: [f64; 3],
 }
 
+/// A mesh file a hand model names for one of its links (a URDF `<visual>`), for viewers. The
+/// model's loader keeps only files that exist.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkMesh {
+    pub link: String,
+    /// The file, resolved against the model's own path.
+    pub file: std::path::PathBuf,
+    /// The mesh's pose in the link frame (the visual's `<origin>`).
+    pub origin: nalgebra::Isometry3<f64>,
+    /// Scale per axis (URDF `scale`; mesh units to metres).
+    pub scale: [f64; 3],
+}
+
 /// One finger of a hand at some posture (see [`HandKinematics::finger_chains`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FingerChain {
@@ -205,6 +218,12 @@ pub trait HandKinematics: Send + Sync {
                 "it gives no link kinematics, so nothing can be placed on link `{link}` (URDF, DH and built-in tree hands do)"
             ),
         })
+    }
+
+    /// The mesh files the model names for its links and that exist (URDF visuals), placed with
+    /// [`link_kinematics`](Self::link_kinematics); empty by default. For viewers.
+    fn link_meshes(&self) -> &[LinkMesh] {
+        &[]
     }
 
     /// The hand's open posture, in actuator space: flat, fingers extended, the thumb abducted

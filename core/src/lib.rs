@@ -42,7 +42,7 @@ pub use config::{Config, InitialPosture, NamedPosture, Section, SectionKind};
 pub use error::{ConfigError, Error, HandError, MappingError, StepError, SynergyError};
 pub use hand::{
     ActuatorInfo, Coupling, FingerChain, HandKinematics, JointInfo, JointKind, JointSpaceHand,
-    ReferencePoint,
+    LinkMesh, ReferencePoint,
 };
 pub use linear::{LinearSynergies, LinearSynergiesModel};
 pub use mapping::{MappingStrategy, SourceMotion};

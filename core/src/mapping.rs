@@ -52,6 +52,14 @@ pub trait MappingStrategy: Send {
     /// integrates from the hand's real command rather than from its own unclamped state.
     fn commanded(&mut self, _command: &[f64]) {}
 
+    /// What the last [`map`](Self::map) computed besides the target posture, as JSON, for
+    /// viewers and logs (the virtual-sphere mapping's two spheres and their scale); `None` (the
+    /// default) where there is nothing more to show. Not called in a control step (it may
+    /// allocate).
+    fn inspect(&self) -> Option<serde_json::Value> {
+        None
+    }
+
     /// The mapped synergies `S_r = ∂q_r/∂z` (target actuators × synergies) at the current
     /// state: how the target's posture moves per unit of synergy coordinate through this
     /// mapping, given the source posture `q_h` and its `S_h = ∂q_h/∂z` (HANDS.DVI §3: the

@@ -226,6 +226,13 @@ impl Pipeline {
         }
     }
 
+    /// The mapping's output in the last step, before the pipeline clamped it to the target's
+    /// limits and to the joint-speed bound: where it differs from the command, the pipeline held
+    /// that actuator back (a viewer marks it).
+    pub fn mapped_target(&self) -> &[f64] {
+        &self.target
+    }
+
     /// One control step: checks `input`, decodes it, maps it and writes the clamped command.
     ///
     /// Allocates nothing. On error `command` is left untouched.

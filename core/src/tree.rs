@@ -79,6 +79,8 @@ pub struct KinematicTreeBuilder {
     /// actuator name (radians, metres for prismatic ones); actuators not named are at 0,
     /// clamped into their limits.
     pub open: BTreeMap<String, f64>,
+    /// Mesh files of links, for viewers ([`HandKinematics::link_meshes`]).
+    pub meshes: Vec<crate::hand::LinkMesh>,
 }
 
 #[derive(Debug, Clone)]
@@ -131,6 +133,7 @@ pub struct KinematicTree {
     reference_points: Vec<ReferencePoint>,
     paths: Vec<Path>,
     open: Vec<f64>,
+    meshes: Vec<crate::hand::LinkMesh>,
 }
 
 fn invalid(hand: &str, message: impl Into<String>) -> HandError {
@@ -150,6 +153,7 @@ impl KinematicTreeBuilder {
             collision_radii: BTreeMap::new(),
             efforts: BTreeMap::new(),
             open: BTreeMap::new(),
+            meshes: Vec::new(),
         }
     }
 
@@ -418,6 +422,20 @@ impl KinematicTreeBuilder {
             .collect();
         let open = crate::hand::declared_open(hand, &actuators, &self.open)?;
 
+        if let Some(m) = self
+            .meshes
+            .iter()
+            .find(|m| !links.iter().any(|l| l.name == m.link))
+        {
+            return Err(invalid(
+                hand,
+                format!(
+                    "mesh {} is on link `{}`, which the tree has not",
+                    m.file.display(),
+                    m.link
+                ),
+            ));
+        }
         let mut tree = KinematicTree {
             name,
             base: self.base,
@@ -429,6 +447,7 @@ impl KinematicTreeBuilder {
             reference_points: Vec::new(),
             paths: Vec::new(),
             open,
+            meshes: self.meshes,
         };
         let specs = match self.reference_points {
             Some(s) => s,
@@ -675,6 +694,9 @@ impl HandKinematics for KinematicTree {
     }
     fn open_posture(&self) -> Vec<f64> {
         self.open.clone()
+    }
+    fn link_meshes(&self) -> &[crate::hand::LinkMesh] {
+        &self.meshes
     }
 
     /// One walk per point: the joint axes and origins on the way are kept on the stack, then the

@@ -180,6 +180,30 @@ pub fn pieces_near(
         .collect())
 }
 
+/// The contacts of `hand` at `q` with `object` as they are: every finger piece within
+/// `tolerance` of the surface ([`pieces_near`]) and its contact ([`contacts_from_closing`]).
+/// Empty when nothing touches. For pictures and viewers; an analysis names its pieces.
+pub fn touching(
+    hand: &dyn HandKinematics,
+    q: &[f64],
+    object: &Object,
+    default_radius: f64,
+    tolerance: f64,
+) -> Result<Vec<Contact>, GraspError> {
+    let pieces = pieces_near(hand, q, object, default_radius, tolerance)?;
+    if pieces.iter().all(|p| p.is_empty()) {
+        return Ok(Vec::new());
+    }
+    contacts_from_closing(
+        hand,
+        q,
+        object,
+        &pieces,
+        default_radius,
+        ContactModel::HardFinger,
+    )
+}
+
 /// The parameter `s ∈ [0, 1]` of the point of segment `a`–`b` nearest the object (golden-section
 /// search on the convex signed distance).
 fn nearest_on_segment(object: &Object, a: &Point3<f64>, b: &Point3<f64>) -> f64 {

@@ -700,6 +700,39 @@ pub fn compile(
     Ok(out)
 }
 
+/// Loads a grasp program file and compiles it for `pipe` (built from `cfg` with `registry`), from the
+/// source's zero input: the program and its segments. Errors name the program file.
+pub fn load_and_compile(
+    program: &std::path::Path,
+    cfg: &synhand_core::Config,
+    pipe: &Pipeline,
+    registry: &Registry,
+) -> Result<(Program, Vec<Segment>), synhand_core::Error> {
+    let here = |e: &dyn std::fmt::Display| {
+        synhand_core::Error::io(
+            program,
+            e.to_string()
+                .trim_start_matches(&format!("{}: ", program.display()))
+                .to_string(),
+        )
+    };
+    let (prog, text) = crate::Program::load(program).map_err(|e| here(&e))?;
+    let lib = crate::GraspLibrary::for_pipeline(pipe, registry);
+    let start = vec![0.0; pipe.source().input_dim()];
+    let segs = crate::compile(
+        &prog,
+        &text,
+        program,
+        pipe,
+        &lib,
+        registry,
+        &start,
+        cfg.object.as_ref(),
+    )
+    .map_err(|e| here(&e))?;
+    Ok((prog, segs))
+}
+
 /// What playing a program produced.
 #[derive(Debug, Clone)]
 pub struct Playback {

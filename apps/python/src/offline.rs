@@ -25,7 +25,7 @@ fn play<'py>(
     let cfg = crate::config::config_arg(config)?;
     let reg = crate::plugins::registry();
     let mut p = Pipeline::from_config(&cfg, &reg).map_err(crate::to_py)?;
-    let (_, segs) = synhand::cmd::play::compile_program(&program, &cfg, &p, &reg)
+    let (_, segs) = synhand_program::load_and_compile(&program, &cfg, &p, &reg)
         .map_err(|e| crate::ConfigError::new_err(e.to_string()))?;
     let grasping = synhand_program::Grasping::of(&cfg);
     let pb = py

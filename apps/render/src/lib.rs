@@ -3,9 +3,10 @@
 //! Any hand's posture as a 3-D capsule figure, projected orthographically from a chosen viewpoint
 //! and written as SVG; several postures side by side as a contact sheet (one common scale, so
 //! frames compare). Hands with a kinematic tree (URDF, SynGrasp models) draw their skeleton, the
-//! segments between link origins; hands known only by their reference points draw those.
-//!
-//! No dependency beyond nalgebra: SVG is text.
+//! segments between link origins, cropped to the ball the fingers move in (no forearm), and a
+//! palm polygon; hands known only by their reference points draw those. With an object, the
+//! points where the fingers touch it are ringed ([`Figure::show_object`], contacts as the grasp
+//! analysis finds them). SVG is text: no drawing library.
 
 use nalgebra::{Point3, Vector3};
 use std::fmt::Write;
@@ -65,13 +66,133 @@ impl View {
 }
 
 /// What is drawn of one posture.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Figure {
     pub title: String,
     pub segments: Vec<[Point3<f64>; 2]>,
     pub points: Vec<(String, Point3<f64>)>,
     /// Thin grey lines drawn behind the hand: an object's wireframe ([`object_wire`]).
     pub outline: Vec<[Point3<f64>; 2]>,
+    /// The palm as a polygon ([`palm_outline`]), drawn filled behind the fingers.
+    pub palm: Vec<Point3<f64>>,
+    /// Where the hand touches the object ([`Figure::show_object`]), drawn as rings on top.
+    pub contacts: Vec<Point3<f64>>,
+    /// The finger pieces as capsules: each segment and its radius from the hand's collision
+    /// geometry ([`FingerChain::capsule_radii`](synhand_core::FingerChain::capsule_radii)),
+    /// metres. The SVG draws the skeleton; the 3-D viewer draws these.
+    pub capsules: Vec<([Point3<f64>; 2], f64)>,
+}
+
+/// A finger piece whose capsule lies this close to an object's surface touches it (metres).
+pub const CONTACT_TOLERANCE: f64 = 1.5e-3;
+
+impl Figure {
+    /// Adds `object` (its wireframe) and the points where `hand` at `q` touches it: every finger
+    /// piece within [`CONTACT_TOLERANCE`] of the surface, as the grasp analysis finds them
+    /// ([`synhand_grasp::contacts::touching`]).
+    pub fn show_object(
+        &mut self,
+        hand: &dyn HandKinematics,
+        q: &[f64],
+        object: &synhand_core::contact::Object,
+    ) {
+        self.outline = object_wire(object);
+        self.contacts = synhand_grasp::contacts::touching(
+            hand,
+            q,
+            object,
+            synhand_core::contact::DEFAULT_FINGER_RADIUS,
+            CONTACT_TOLERANCE,
+        )
+        .map(|c| c.iter().map(|c| c.point).collect())
+        .unwrap_or_default();
+    }
+}
+
+/// The ball the fingers move in: the centroid of their chain points and 1.15 × the farthest of
+/// them. Links beyond it (a forearm) are cropped from pictures ([`clip_to_ball`]).
+pub fn finger_ball(points: &[Point3<f64>]) -> Option<(Point3<f64>, f64)> {
+    if points.is_empty() {
+        return None;
+    }
+    let c = Point3::from(
+        points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / points.len() as f64,
+    );
+    let r = points.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
+    (r > 0.0).then_some((c, 1.15 * r))
+}
+
+/// The part of segment `a`–`b` inside the ball (`c`, `r`), if any.
+pub fn clip_to_ball(
+    a: Point3<f64>,
+    b: Point3<f64>,
+    c: &Point3<f64>,
+    r: f64,
+) -> Option<(Point3<f64>, Point3<f64>)> {
+    let d = b - a;
+    let (dd, f) = (d.norm_squared(), a - c);
+    if dd < 1e-24 {
+        return ((a - c).norm() <= r).then_some((a, b));
+    }
+    // |a + t d - c|^2 = r^2
+    let (bq, cq) = (f.dot(&d) / dd, (f.norm_squared() - r * r) / dd);
+    let disc = bq * bq - cq;
+    if disc < 0.0 {
+        return None;
+    }
+    let (t0, t1) = ((-bq - disc.sqrt()).max(0.0), (-bq + disc.sqrt()).min(1.0));
+    (t0 < t1).then(|| (a + d * t0, a + d * t1))
+}
+
+/// The palm as a flat polygon: the convex hull of the given points (each finger's first joint)
+/// in their best-fit plane (the normal is the covariance's least eigenvector), in order round
+/// it. Empty when fewer than three points span a plane.
+pub fn palm_outline(points: &[Point3<f64>]) -> Vec<Point3<f64>> {
+    if points.len() < 3 {
+        return Vec::new();
+    }
+    let c = points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / points.len() as f64;
+    let cov = points.iter().fold(nalgebra::Matrix3::zeros(), |a, p| {
+        let d = p.coords - c;
+        a + d * d.transpose()
+    });
+    let eig = cov.symmetric_eigen();
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|a, b| eig.eigenvalues[*b].total_cmp(&eig.eigenvalues[*a]));
+    if eig.eigenvalues[order[1]] < 1e-10 {
+        return Vec::new();
+    }
+    let (u, v) = (
+        eig.eigenvectors.column(order[0]).into_owned(),
+        eig.eigenvectors.column(order[1]).into_owned(),
+    );
+    // Andrew's monotone chain in the (u, v) plane.
+    type P = (f64, f64, Point3<f64>);
+    let mut pts: Vec<P> = points
+        .iter()
+        .map(|p| ((p.coords - c).dot(&u), (p.coords - c).dot(&v), *p))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let cross = |o: &P, a: &P, b: &P| (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0);
+    let mut hull: Vec<P> = Vec::new();
+    for pass in 0..2 {
+        let start = hull.len();
+        let it: Box<dyn Iterator<Item = &P>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for p in it {
+            while hull.len() >= start + 2
+                && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(*p);
+        }
+        hull.pop();
+    }
+    hull.into_iter().map(|h| h.2).collect()
 }
 
 /// The wireframe of an object primitive: a sphere's three great circles, a cylinder's two rims
@@ -131,7 +252,36 @@ pub fn figure(
     q_a: &[f64],
     title: impl Into<String>,
 ) -> Result<Figure, HandError> {
-    let segments = hand.skeleton(q_a)?;
+    let chains = hand.finger_chains(q_a)?;
+    let bases: Vec<Point3<f64>> = chains
+        .iter()
+        .filter_map(|c| c.points.first().copied())
+        .collect();
+    let finger_points: Vec<Point3<f64>> = chains
+        .iter()
+        .flat_map(|c| c.points.iter().copied())
+        .collect();
+    let capsules = chains
+        .iter()
+        .flat_map(|c| {
+            let radii = c.capsule_radii(synhand_core::contact::DEFAULT_FINGER_RADIUS);
+            c.points
+                .windows(2)
+                .zip(radii)
+                .map(|(w, r)| ([w[0], w[1]], r))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    // Links outside the fingers' ball (a forearm) are cropped.
+    let ball = finger_ball(&finger_points);
+    let segments = hand
+        .skeleton(q_a)?
+        .into_iter()
+        .filter_map(|[a, b]| match ball {
+            Some((c, r)) => clip_to_ball(a, b, &c, r).map(|(a, b)| [a, b]),
+            None => Some([a, b]),
+        })
+        .collect();
     let mut pts = vec![Point3::origin(); hand.reference_points().len()];
     hand.reference_positions(q_a, &mut pts)?;
     Ok(Figure {
@@ -144,6 +294,9 @@ pub fn figure(
             .zip(pts)
             .collect(),
         outline: Vec::new(),
+        palm: palm_outline(&bases),
+        contacts: Vec::new(),
+        capsules,
     })
 }
 
@@ -170,7 +323,7 @@ fn bounds(frames: &[Figure], view: &View) -> (f64, f64, f64, f64) {
             add(&s[0]);
             add(&s[1]);
         }
-        for (_, p) in &f.points {
+        for p in f.points.iter().map(|(_, p)| p).chain(&f.palm) {
             add(p);
         }
     }
@@ -219,13 +372,40 @@ pub fn contact_sheet(frames: &[Figure], view: &View, columns: usize) -> String {
                 + 0.5 * (0.84 * CELL - (y1 - y0) * scale);
             (x, y)
         };
+        // Titles fit their cell: the font shrinks for long ones (about 0.55 em a character).
+        let chars = f.title.chars().count().max(1) as f64;
+        let size = (((CELL - 16.0) / (0.56 * chars)).min(14.0)).max(8.0);
+        // At the smallest size a title still too long is squeezed to the cell's width.
+        let squeeze = if 0.56 * chars * size > CELL - 16.0 {
+            format!(
+                r#" textLength="{:.0}" lengthAdjust="spacingAndGlyphs""#,
+                CELL - 16.0
+            )
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             o,
-            r##"<text x="{:.1}" y="{:.1}" font-size="14" fill="#222">{}</text>"##,
+            r##"<text x="{:.1}" y="{:.1}" font-size="{size:.1}" fill="#222"{squeeze}>{}</text>"##,
             cx + 8.0,
             cy + 18.0,
             esc(&f.title)
         );
+        if f.palm.len() >= 3 {
+            let pts: Vec<String> = f
+                .palm
+                .iter()
+                .map(|p| {
+                    let (x, y) = to_px(p);
+                    format!("{x:.1},{y:.1}")
+                })
+                .collect();
+            let _ = writeln!(
+                o,
+                r##"<polygon points="{}" fill="#9ab" fill-opacity="0.45" stroke="#789" stroke-width="1"/>"##,
+                pts.join(" ")
+            );
+        }
         for s in &f.outline {
             let (ax, ay) = to_px(&s[0]);
             let (bx, by) = to_px(&s[1]);
@@ -269,6 +449,14 @@ pub fn contact_sheet(frames: &[Figure], view: &View, columns: usize) -> String {
                 r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#d33"><title>{}</title></circle>"##,
                 (0.45 * capsule).max(2.5),
                 esc(name)
+            );
+        }
+        for p in &f.contacts {
+            let (x, y) = to_px(p);
+            let _ = writeln!(
+                o,
+                r##"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="#f5c400" stroke="#222" stroke-width="1.2"><title>contact</title></circle>"##,
+                (0.45 * capsule).max(3.0)
             );
         }
         // axis triad of the base frame
@@ -373,6 +561,49 @@ mod tests {
     }
 
     #[test]
+    fn the_palm_is_the_hull_of_the_finger_bases() {
+        let p = |x, y| Point3::new(x, y, 0.0);
+        // A square with one point inside: the hull is the square, in order round it.
+        let h = palm_outline(&[
+            p(0.0, 0.0),
+            p(1.0, 0.0),
+            p(0.5, 0.4),
+            p(1.0, 1.0),
+            p(0.0, 1.0),
+        ]);
+        assert_eq!(h.len(), 4);
+        assert!(!h.contains(&p(0.5, 0.4)));
+        for w in 0..4 {
+            let (a, b) = (h[w], h[(w + 1) % 4]);
+            assert!(((a - b).norm() - 1.0).abs() < 1e-12, "an edge: {a} {b}");
+        }
+        assert!(palm_outline(&[p(0.0, 0.0), p(1.0, 0.0), p(2.0, 0.0)]).is_empty());
+    }
+
+    #[test]
+    fn a_forearm_is_cropped_at_the_ball() {
+        let c = Point3::origin();
+        let z = |x, z| Point3::new(x, 0.0, z);
+        let (a, b) = clip_to_ball(z(0.0, -5.0), z(0.0, 0.5), &c, 1.0).unwrap();
+        assert!((a.z + 1.0).abs() < 1e-12 && (b.z - 0.5).abs() < 1e-12);
+        assert!(clip_to_ball(z(2.0, -5.0), z(2.0, 5.0), &c, 1.0).is_none());
+    }
+
+    #[test]
+    fn a_long_title_is_shrunk_to_its_cell() {
+        let f = Figure {
+            title: "x".repeat(200),
+            segments: vec![[Point3::origin(), Point3::new(0.0, 0.0, 0.1)]],
+            ..Figure::default()
+        };
+        let s = svg(&f, &View::default());
+        assert!(
+            s.contains(r#"font-size="8.0""#) && s.contains("textLength=\"304\""),
+            "{s}"
+        );
+    }
+
+    #[test]
     fn a_sheet_has_one_title_per_frame_and_every_segment() {
         let f = Figure {
             title: "a<b".into(),
@@ -381,7 +612,7 @@ mod tests {
                 [Point3::new(0.0, 0.0, 0.1), Point3::new(0.0, 0.05, 0.15)],
             ],
             points: vec![("tip".into(), Point3::new(0.0, 0.05, 0.15))],
-            outline: vec![],
+            ..Figure::default()
         };
         let s = contact_sheet(&[f.clone(), f], &View::default(), 2);
         assert_eq!(

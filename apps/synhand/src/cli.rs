@@ -58,8 +58,13 @@ enum Command {
     Grasps(crate::cmd::play::GraspsArgs),
     /// The README's example pictures: the reach-to-grasp program on every example hand (`-o apps/synhand/docs` regenerates the README's own).
     Examples(crate::cmd::play::ExamplesArgs),
+    /// Every figure the README shows, in one command (`-o apps/synhand/docs` rewrites them).
+    Figures(crate::cmd::figures::FiguresArgs),
     /// The PCA and GPLVM pictures (Xu et al. Fig. 3-4) on the shipped table's three sets, as SVG.
     SynergyFigures(crate::cmd::synergies::SynergyFiguresArgs),
+    /// Show a config's two hands in 3-D in the browser, a slider per input stepping the real
+    /// pipeline (a local page on 127.0.0.1).
+    View(crate::cmd::view::ViewArgs),
     /// Run the node: compose the config's pipeline, take inputs over iceoryx2, publish commands.
     Run(crate::cmd::node::RunArgs),
     /// A simulated hand: follows the commands of the config's target hand, publishes joint states.
@@ -188,7 +193,9 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Play(a) => a.run(),
         Command::Grasps(a) => a.run(),
         Command::Examples(a) => a.run(),
+        Command::Figures(a) => a.run(),
         Command::SynergyFigures(a) => a.run(),
+        Command::View(a) => a.run(),
         Command::Run(a) => a.run(),
         Command::SimHand(a) => a.run(),
         Command::Send(a) => a.run(),

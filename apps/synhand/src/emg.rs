@@ -98,6 +98,9 @@ pub struct IdentifyArgs {
     /// Save the model (JSON) for `method = "emg-lti"`, `model = "..."`.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Also draw the per-output correlations (training and held-out trials) to this SVG.
+    #[arg(long)]
+    pub svg: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }
@@ -207,6 +210,24 @@ pub fn identify(a: &IdentifyArgs) -> Result<(), Error> {
     let u_ss = ctl.steady_input(&sigma_d);
     if let Some(out) = &a.output {
         synhand_core::output::write_model(out, &model)?;
+    }
+    if let Some(path) = &a.svg {
+        let title = format!(
+            "EMG-LTI model, order {}: correlation per output{}",
+            id.order,
+            if a.synthetic.is_some() {
+                " (synthetic data)"
+            } else {
+                ""
+            }
+        );
+        let chart = crate::figures::output_correlations(
+            &id.correlation_train,
+            &id.correlation_test,
+            &title,
+        )
+        .map_err(|e| Error::io(path, e))?;
+        synhand_core::output::write_atomic(path, chart)?;
     }
     if a.json {
         let v = json!({

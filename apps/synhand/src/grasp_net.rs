@@ -110,7 +110,7 @@ pub fn generate(output: &Path, view: &str, json: bool) -> Result<(), Error> {
             rec.extend(g.posture.iter().map(|v| format!("{v:.6}")));
             w.write_record(&rec).map_err(|e| Error::io(&csv_path, e))?;
             let mut f = synhand_render::figure(hand.as_ref(), &g.posture, s.label())?;
-            f.outline = synhand_render::object_wire(&g.object);
+            f.show_object(hand.as_ref(), &g.posture, &g.object);
             frames.push(f);
         }
         let svg = output.join(format!("{set}.svg"));
@@ -265,7 +265,7 @@ pub fn evaluate(
                 for (q, who) in [(&g.posture, "generated"), (&o.net_executed_posture, "net")] {
                     let mut f =
                         synhand_render::figure(hand.as_ref(), q, format!("{}: {who}", o.label))?;
-                    f.outline = synhand_render::object_wire(&g.object);
+                    f.show_object(hand.as_ref(), q, &g.object);
                     frames.push(f);
                 }
             }

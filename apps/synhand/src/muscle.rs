@@ -388,7 +388,7 @@ fn report(
         for (s, r) in runs {
             let verdict = if r.success { "ok" } else { "FAILED" };
             let mut f = synhand_render::figure(tree, &r.posture, format!("{}: {verdict}", s.id))?;
-            f.outline = synhand_render::object_wire(&s.object(palm));
+            f.show_object(tree, &r.posture, &s.object(palm));
             frames.push(f);
         }
         let path = dir.join("scenes.svg");

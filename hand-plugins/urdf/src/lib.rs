@@ -12,7 +12,8 @@
 //! - reference points from config, or the fingertips by default
 //!   ([`KinematicTree::default_fingertips`]).
 //!
-//! Meshes are never read: kinematics needs none.
+//! Meshes are never read: kinematics needs none. Those that exist on disk (STL, OBJ) are named
+//! to viewers ([`HandKinematics::link_meshes`]).
 //!
 //! Config:
 //! ```toml
@@ -304,6 +305,7 @@ pub fn tree_from_urdf(
         ));
     }
     b.collision_radii = collision_radii(&robot);
+    b.meshes = visual_meshes(&robot, file);
     b.open = params.open.clone();
     for j in &robot.joints {
         let (line, has_limit) = elements.get(&j.name);
@@ -376,6 +378,56 @@ fn collision_radii(robot: &urdf_rs::Robot) -> std::collections::BTreeMap<String,
                 .map(|r| (l.name.clone(), r))
         })
         .collect()
+}
+
+/// Where a URDF's mesh `filename` is on disk, if it is: `package://<package>/<path>` and
+/// `file://` names, and plain paths relative to the URDF's folder. A `package://` name is looked
+/// for as `<path>` in the URDF's folder and in each folder above it, also under `<package>/`
+/// (a ROS package tree), since no ROS package index is consulted.
+fn resolve_mesh(filename: &str, urdf: &Path) -> Option<PathBuf> {
+    let dir = urdf.parent().unwrap_or(Path::new("."));
+    if let Some(rest) = filename.strip_prefix("package://") {
+        let (package, path) = rest.split_once('/')?;
+        return dir
+            .ancestors()
+            .flat_map(|d| [d.join(path), d.join(package).join(path)])
+            .find(|p| p.is_file());
+    }
+    let path = filename.strip_prefix("file://").unwrap_or(filename);
+    let p = Path::new(path);
+    let p = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        dir.join(p)
+    };
+    p.is_file().then_some(p)
+}
+
+/// The links' visual meshes that exist on disk in a format the viewer draws (STL, OBJ). Meshes
+/// are only named here, never read: kinematics needs none.
+fn visual_meshes(robot: &urdf_rs::Robot, urdf: &Path) -> Vec<synhand_core::LinkMesh> {
+    let mut out = Vec::new();
+    for l in &robot.links {
+        for v in &l.visual {
+            let urdf_rs::Geometry::Mesh { filename, scale } = &v.geometry else {
+                continue;
+            };
+            let drawable = Path::new(filename)
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("stl") || e.eq_ignore_ascii_case("obj"));
+            let Some(file) = resolve_mesh(filename, urdf).filter(|_| drawable) else {
+                continue;
+            };
+            out.push(synhand_core::LinkMesh {
+                link: l.name.clone(),
+                file,
+                origin: pose_xyz_rpy(v.origin.xyz.0, v.origin.rpy.0),
+                scale: scale.map(|s| s.0).unwrap_or([1.0; 3]),
+            });
+        }
+    }
+    out
 }
 
 /// Loads a URDF hand from a file.
@@ -535,5 +587,30 @@ mod tests {
             "{:?}",
             t0.elapsed()
         );
+    }
+
+    #[test]
+    fn mesh_files_that_exist_are_named_to_viewers() {
+        let dir = std::env::temp_dir().join(format!("synhand-urdf-meshes-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("meshes")).unwrap();
+        std::fs::write(dir.join("meshes/a.stl"), "solid a\nendsolid a\n").unwrap();
+        let text = r#"<robot name="r">
+  <link name="a"><visual><origin xyz="0 0 0.01"/><geometry><mesh filename="meshes/a.stl" scale="2 2 2"/></geometry></visual></link>
+  <link name="b"><visual><geometry><mesh filename="package://r/meshes/a.stl"/></geometry></visual>
+    <visual><geometry><mesh filename="meshes/missing.stl"/></geometry></visual>
+    <visual><geometry><mesh filename="meshes/a.dae"/></geometry></visual></link>
+  <joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="1 0 0"/>
+    <limit lower="0" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#;
+        let t = tree_from_urdf(text, &dir.join("r.urdf"), &UrdfHandParams::default()).unwrap();
+        let m = t.link_meshes();
+        // The plain and the package:// names resolve; a missing file and a format the viewer
+        // does not draw are left out.
+        assert_eq!(m.len(), 2, "{m:?}");
+        assert_eq!((m[0].link.as_str(), m[0].scale), ("a", [2.0; 3]));
+        assert!((m[0].origin.translation.vector.z - 0.01).abs() < 1e-15);
+        assert_eq!(m[1].link, "b");
+        assert!(m.iter().all(|m| m.file.is_file()));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

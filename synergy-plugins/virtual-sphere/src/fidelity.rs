@@ -41,6 +41,10 @@ pub struct TrajectoryFidelity {
     /// Steps where a command was clamped to the limits.
     pub steps_clamped: usize,
     pub steps: usize,
+    /// The angle at each step where it is defined: `(t, degrees)`, `t` in seconds from the
+    /// trajectory's start (for plots; not in the JSON report).
+    #[serde(skip)]
+    pub linear_velocity_angle_series: Vec<(f64, f64)>,
 }
 
 /// A report over the first synergies alone and one mixed trajectory.
@@ -112,10 +116,11 @@ fn run_trajectory(
     let mut cmd = vec![0.0; tr_hand.n_actuators()];
     let mut prev: Option<(Vec<Point3<f64>>, Vec<Point3<f64>>, Sphere, Sphere)> = None;
     let (mut angles, mut om, mut rd, mut res, mut ks) = (vec![], vec![], vec![], vec![], vec![]);
+    let mut series = Vec::new();
     let mut clamped = 0;
     let mut first = None;
     let dt = pipe.dt();
-    for u in inputs {
+    for (step, u) in inputs.iter().enumerate() {
         let rep = pipe.step(u, &mut cmd)?;
         clamped += (rep.clamped > 0) as usize;
         let mut ph = vec![Point3::origin(); nh];
@@ -165,7 +170,9 @@ fn run_trajectory(
             let size = os.norm() + ws.norm() * scale + xs[6].abs() * scale;
             if size > 1e-9 {
                 if os.norm() > 1e-3 * size {
-                    angles.push(angle_deg(&os, &orr));
+                    let a = angle_deg(&os, &orr);
+                    angles.push(a);
+                    series.push((step as f64 * dt, a));
                 }
                 if ws.norm() * scale > 1e-3 * size {
                     om.push((wr - ws).norm() / ws.norm());
@@ -203,6 +210,7 @@ fn run_trajectory(
             k_sc_mean: mean(&ks),
             steps_clamped: clamped,
             steps: inputs.len(),
+            linear_velocity_angle_series: series,
         },
         sh0,
         sr0,

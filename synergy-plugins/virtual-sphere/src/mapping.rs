@@ -443,6 +443,13 @@ impl MappingStrategy for VirtualSphereMapping {
     fn commanded(&mut self, command: &[f64]) {
         self.q_r.copy_from_slice(command);
     }
+    /// The last step's [`SphereState`]: the human's and the robot's virtual spheres (each in its
+    /// hand's base frame), `k_sc` and the two sphere motions.
+    fn inspect(&self) -> Option<serde_json::Value> {
+        self.last
+            .as_ref()
+            .and_then(|s| serde_json::to_value(s).ok())
+    }
     /// Column `c` of `S_r` is the robot's joint velocity for `q̇_h = S_h e_c` at the current
     /// postures: the sphere map is linear in `q̇_h` (Eq. 1–10) when no joint limit saturates it.
     fn target_synergy_matrix(

@@ -130,6 +130,9 @@ pub struct FidelityArgs {
     /// How many synergies to activate one at a time.
     #[arg(long, default_value_t = 3)]
     pub synergies: usize,
+    /// Also draw the velocity angle over time, every config in one chart, to this SVG.
+    #[arg(long)]
+    pub svg: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }
@@ -141,9 +144,11 @@ impl FidelityArgs {
         let Self {
             configs,
             synergies,
+            svg,
             json,
         } = self;
         let mut reports = Vec::new();
+        let mut drawn = Vec::new();
         for c in &configs {
             let cfg = Config::load(c)?;
             let mut p = Pipeline::from_config(&cfg, &reg)?;
@@ -153,6 +158,10 @@ impl FidelityArgs {
             };
             let r = synhand_virtual_sphere::fidelity::fidelity(&mut p, opts)?;
             reports.push(json!({ "config": c, "report": r }));
+            let name = c
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
             if !json {
                 println!(
                     "{}: `{}` -> {} -> `{}`",
@@ -189,6 +198,14 @@ impl FidelityArgs {
                         t.steps_clamped
                     );
                 }
+            }
+            drawn.push((name, r));
+        }
+        if let Some(path) = &svg {
+            let chart = crate::figures::fidelity_angles(&drawn).map_err(|e| Error::io(path, e))?;
+            synhand_core::output::write_atomic(path, chart)?;
+            if !json {
+                println!("  -> {}", path.display());
             }
         }
         if json {

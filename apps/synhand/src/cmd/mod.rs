@@ -8,6 +8,7 @@ pub mod bench;
 pub mod bench_bridges;
 #[cfg(feature = "zenoh")]
 pub mod bridge;
+pub mod figures;
 pub mod glove;
 pub mod hands;
 pub mod mapping;
@@ -17,6 +18,7 @@ pub mod record;
 #[cfg(feature = "ros2")]
 pub mod ros2;
 pub mod synergies;
+pub mod view;
 
 use std::path::Path;
 use synhand_core::{AngleUnit, Error, PostureSet};

@@ -4,39 +4,6 @@ use serde_json::json;
 use std::path::PathBuf;
 use synhand_core::{Config, Error, Pipeline};
 
-/// Loads a grasp program and compiles it for `pipe` (built from `cfg` with `registry`), from the
-/// source's zero input: the program and its segments. Errors name the program file.
-pub fn compile_program(
-    program: &std::path::Path,
-    cfg: &Config,
-    pipe: &Pipeline,
-    registry: &synhand_core::Registry,
-) -> Result<(synhand_program::Program, Vec<synhand_program::Segment>), Error> {
-    let here = |e: &dyn std::fmt::Display| {
-        Error::io(
-            program,
-            e.to_string()
-                .trim_start_matches(&format!("{}: ", program.display()))
-                .to_string(),
-        )
-    };
-    let (prog, text) = synhand_program::Program::load(program).map_err(|e| here(&e))?;
-    let lib = synhand_program::GraspLibrary::for_pipeline(pipe, registry);
-    let start = vec![0.0; pipe.source().input_dim()];
-    let segs = synhand_program::compile(
-        &prog,
-        &text,
-        program,
-        pipe,
-        &lib,
-        registry,
-        &start,
-        cfg.object.as_ref(),
-    )
-    .map_err(|e| here(&e))?;
-    Ok((prog, segs))
-}
-
 /// Play a grasp program offline (target commands as CSV and one picture per step), or
 /// online: publish its inputs in real time to a running `synhand run` node of the config.
 #[derive(clap::Args, Debug, Clone)]
@@ -83,7 +50,7 @@ impl PlayArgs {
         let view = synhand_render::View::parse(&view).map_err(|e| Error::io("--view", e))?;
         let cfg = Config::load(&config)?;
         let mut p = Pipeline::from_config(&cfg, &reg)?;
-        let (prog, segs) = compile_program(&program, &cfg, &p, &reg)?;
+        let (prog, segs) = synhand_program::load_and_compile(&program, &cfg, &p, &reg)?;
         let grasping = synhand_program::Grasping::of(&cfg);
         let pb =
             synhand_program::play_with_grasp(&mut p, &segs, cfg.object.as_ref(), Some(&grasping))?;
@@ -137,7 +104,7 @@ impl PlayArgs {
             )?;
             // The object lives in the target hand's frame.
             if let (Some(o), true) = (&cfg.object, std::sync::Arc::ptr_eq(&hand, p.target_hand())) {
-                f.outline = synhand_render::object_wire(o);
+                f.show_object(hand.as_ref(), &postures[end], o);
             }
             frames.push(f);
         }

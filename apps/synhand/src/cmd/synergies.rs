@@ -221,6 +221,7 @@ impl SynergyFiguresArgs {
         let Self { output, json } = self;
         std::fs::create_dir_all(&output).map_err(|e| Error::io(&output, e))?;
         let mut svs = Vec::new();
+        let mut zones = Vec::new();
         let mut written = Vec::new();
         for (tag, sets) in [
             ("sets1", vec![1]),
@@ -261,7 +262,7 @@ impl SynergyFiguresArgs {
                     let g = synhand_gplvm::GplvmSource::new(model, h.as_ref())?;
                     crate::figures::latent_space(
                         &g,
-                        &set.labels,
+                        &crate::figures::posture_names(&set),
                         &format!("GPLVM latent space, {label} ({} postures)", set.len()),
                     )
                 } else {
@@ -272,13 +273,20 @@ impl SynergyFiguresArgs {
                             .unwrap_or_default();
                         svs.push((label.clone(), sv));
                     }
-                    crate::figures::actuation_zone(
+                    let zone = crate::figures::Zone::sample(
+                        &format!("fit on {label}"),
                         src.as_mut(),
                         hand.as_ref(),
                         &set,
+                    );
+                    let svg = crate::figures::actuation_zone(
+                        &zone,
                         &format!("PCA actuation zone, {label} (midpoint centring)"),
-                    )
-                };
+                    );
+                    zones.push(zone);
+                    svg
+                }
+                .map_err(|e| Error::io(&file, e))?;
                 synhand_core::output::write_atomic(&file, svg)?;
                 if !json {
                     println!("  -> {}", file.display());
@@ -286,13 +294,25 @@ impl SynergyFiguresArgs {
                 written.push(file);
             }
         }
-        let file = output.join("pca-singular-values.svg");
-        synhand_core::output::write_atomic(&file, crate::figures::singular_values(&svs))?;
-        written.push(file);
+        for (name, svg) in [
+            (
+                "pca-actuation-zones.svg",
+                crate::figures::actuation_zones(&zones),
+            ),
+            (
+                "pca-singular-values.svg",
+                crate::figures::singular_values(&svs),
+            ),
+        ] {
+            let file = output.join(name);
+            synhand_core::output::write_atomic(&file, svg.map_err(|e| Error::io(&file, e))?)?;
+            if !json {
+                println!("  -> {}", file.display());
+            }
+            written.push(file);
+        }
         if json {
             super::print_json(&json!({ "written": written }));
-        } else {
-            println!("  -> {}", written[written.len() - 1].display());
         }
         Ok(())
     }

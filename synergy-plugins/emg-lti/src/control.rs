@@ -3,15 +3,16 @@
 //!
 //! - **Continuous time**: the exact inverse of the zero-order hold, `[A_c B_c; 0 0] =
 //!   log([A B; 0 I]) / T` ([`to_continuous`]), the matrix logarithm by inverse scaling and
-//!   squaring (Denman–Beavers square roots until `‖M − I‖ < 1/4`, then the series of
-//!   `log(I + X)`).
+//!   squaring (Denman–Beavers square roots until `‖M − I‖₁ ≤ 1/2`, then a Padé approximant of
+//!   `log(I + X)` in partial fractions, [`logm`]).
 //! - **Pole placement** (MIMO, [`place`]): the Sylvester-equation method (Bhattacharyya and de
 //!   Souza, 1982). For a real matrix `Λ` with the desired poles (a 2×2 block `[a b; −b a]` per
 //!   pair `a ± jb`) and a parameter matrix `H` (m × n), solve `A X − X Λ = B H`; then
 //!   `K = H X⁻¹` gives `A − B K = X Λ X⁻¹`, whose eigenvalues are the desired ones. `X` must be
 //!   invertible, which holds generically when `(A, B)` is controllable and `A`, `Λ` share no
-//!   eigenvalue; among a few seeded `H` the best-conditioned `X` is kept. The placed poles are
-//!   checked before `K` is returned.
+//!   eigenvalue; among a few seeded `H` the best-conditioned `X` (1-norm) is kept. The placed
+//!   poles are checked before `K` is returned, by the Bauer–Fike bound on the Sylvester
+//!   residual (no eigenvalue solver).
 //! - **Input gain**: `G = −[C (A − B K)⁻¹ B]⁻¹` (Eq. 8), so `σ → σ_d` with zero steady-state
 //!   error on the model.
 
@@ -34,51 +35,116 @@ fn norm1(m: &DMatrix<f64>) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The principal matrix logarithm of `m` (no eigenvalue on the closed negative real axis).
+/// The `q`-point Gauss–Legendre nodes and weights on `[0, 1]` (Newton on the Legendre
+/// polynomial's three-term recurrence).
+fn gauss_legendre(q: usize) -> Vec<(f64, f64)> {
+    (0..q)
+        .map(|i| {
+            let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (q as f64 + 0.5)).cos();
+            let mut dp = 1.0;
+            for _ in 0..100 {
+                let (mut p0, mut p1) = (1.0, x);
+                for k in 2..=q {
+                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                    p0 = p1;
+                    p1 = p2;
+                }
+                dp = q as f64 * (x * p1 - p0) / (x * x - 1.0);
+                let dx = p1 / dp;
+                x -= dx;
+                if dx.abs() <= 1e-16 {
+                    break;
+                }
+            }
+            ((x + 1.0) / 2.0, 1.0 / ((1.0 - x * x) * dp * dp))
+        })
+        .collect()
+}
+
+/// `r_q(x) = Σ_j w_j x / (1 + x_j x)`, the `[q/q]` Padé approximant of `log(1 + x)` in
+/// partial fractions (Higham, 2001).
+fn pade_log(nodes: &[(f64, f64)], x: f64) -> f64 {
+    nodes.iter().map(|&(xj, wj)| wj * x / (1.0 + xj * x)).sum()
+}
+
+/// The principal matrix logarithm of `m` (no eigenvalue on the closed negative real axis), by
+/// inverse scaling and squaring (Higham, *Functions of Matrices*, 2008, §11.5).
+///
+/// Square roots (Denman–Beavers in product form, one inverse per iteration) are taken until
+/// `ν = ‖M^{1/2^s} − I‖₁ ≤ 1/2`; then `log(I + X) ≈ r_q(X) = Σ_j w_j X (I + x_j X)⁻¹` with the
+/// fewest Gauss–Legendre points `q` whose scalar error at `−ν` is within `4 ε` (relative; the
+/// rounding of its own evaluation is of that order)
+/// (Kenney and Laub: `‖r_q(X) − log(I + X)‖ ≤ |r_q(−ν) − log(1 − ν)|`), and
+/// `log M = 2^s r_q(X)`. A discrete model at 100 Hz (`ν ≈ 0.25`) needs no square root and
+/// `q = 7`: seven `13 × 13` solves, where 40 terms of the power series of `log(I + X)` after a
+/// square root took nine times the arithmetic.
 pub fn logm(m: &DMatrix<f64>) -> Result<DMatrix<f64>, ControlError> {
     let n = m.nrows();
     let eye = DMatrix::<f64>::identity(n, n);
     let mut y = m.clone();
-    let mut k = 0u32;
-    while norm1(&(&y - &eye)) > 0.25 {
-        if k > 40 {
+    let mut s = 0i32;
+    let mut nu = norm1(&(&y - &eye));
+    while nu > 0.5 {
+        if s > 40 {
             return Err(ControlError::Log(
                 "no convergence of the square roots".into(),
             ));
         }
-        // Denman–Beavers: Y → √M.
-        let mut z = eye.clone();
-        let mut yy = y.clone();
+        // Denman–Beavers, product form: M → I, Y → √m.
+        let mut mk = y.clone();
+        let mut converged = false;
         for _ in 0..60 {
-            let yi = yy
+            let mi = mk
                 .clone()
                 .try_inverse()
                 .ok_or_else(|| ControlError::Log("a singular iterate".into()))?;
-            let zi = z
-                .clone()
-                .try_inverse()
-                .ok_or_else(|| ControlError::Log("a singular iterate".into()))?;
-            let next = (&yy + &zi) * 0.5;
-            z = (&z + &yi) * 0.5;
-            let done = norm1(&(&next - &yy)) <= 1e-15 * norm1(&next);
-            yy = next;
-            if done {
+            y = &y * (&eye + &mi) * 0.5;
+            mk = (&eye * 2.0 + &mk + &mi) * 0.25;
+            if norm1(&(&mk - &eye)) <= 1e-15 * n as f64 {
+                converged = true;
                 break;
             }
         }
-        y = yy;
-        k += 1;
+        if !converged || !y.iter().all(|v| v.is_finite()) {
+            return Err(ControlError::Log("no convergence of a square root".into()));
+        }
+        s += 1;
+        nu = norm1(&(&y - &eye));
     }
-    // log(I + X) = Σ (−1)^{j+1} X^j / j, ‖X‖ ≤ 1/4: 40 terms reach 1e-24.
-    let x = &y - &eye;
-    let mut term = x.clone();
-    let mut sum = DMatrix::zeros(n, n);
-    for j in 1..=40 {
-        let sign = if j % 2 == 1 { 1.0 } else { -1.0 };
-        sum += &term * (sign / j as f64);
-        term = &term * &x;
+    let exact = (-nu).ln_1p();
+    let nodes = pade_nodes()
+        .iter()
+        .find(|g| (pade_log(g, -nu) - exact).abs() <= 4.0 * f64::EPSILON * exact.abs())
+        .unwrap_or(&pade_nodes()[MAX_PADE - 1]);
+    // The solves in faer (blocked triangular solves; nalgebra's column-by-column ones took
+    // three quarters of the time at 13 × 13).
+    let x = faer::Mat::<f64>::from_fn(n, n, |r, c| y[(r, c)] - eye[(r, c)]);
+    let mut sum = faer::Mat::<f64>::zeros(n, n);
+    for &(xj, wj) in nodes {
+        let den = faer::Mat::<f64>::from_fn(n, n, |r, c| {
+            if r == c {
+                1.0 + xj * x[(r, c)]
+            } else {
+                xj * x[(r, c)]
+            }
+        });
+        let z = faer::linalg::solvers::Solve::solve(&den.partial_piv_lu(), &x);
+        if !z.as_ref().is_all_finite() {
+            return Err(ControlError::Log("a singular Padé denominator".into()));
+        }
+        sum += &z * faer::Scale(wj);
     }
-    Ok(sum * 2f64.powi(k as i32))
+    let k = 2f64.powi(s);
+    Ok(DMatrix::from_fn(n, n, |r, c| sum[(r, c)] * k))
+}
+
+/// The most Gauss–Legendre points [`logm`] uses.
+const MAX_PADE: usize = 16;
+
+/// The Gauss–Legendre rules of 1 to [`MAX_PADE`] points, computed once.
+fn pade_nodes() -> &'static [Vec<(f64, f64)>] {
+    static NODES: std::sync::OnceLock<Vec<Vec<(f64, f64)>>> = std::sync::OnceLock::new();
+    NODES.get_or_init(|| (1..=MAX_PADE).map(gauss_legendre).collect())
 }
 
 /// `(A_c, B_c)` of the discrete `(A, B)` at period `dt`: the exact inverse of the zero-order hold.
@@ -181,6 +247,9 @@ pub fn place(
                 .into(),
         )
     };
+    // Per block, W = (block system)⁻¹ (I ⊗ B), factored once: the block's columns of X for a
+    // parameter matrix H are then W times H's columns (n × m products per trial instead of
+    // solves).
     let mut blocks = Vec::new();
     let mut i = 0;
     while i < n {
@@ -191,12 +260,14 @@ pub fn place(
             1
         };
         let mut sys = DMatrix::<f64>::zeros(size * n, size * n);
+        let mut bb = DMatrix::<f64>::zeros(size * n, size * m);
         for bk in 0..size {
             let mut d = sys.view_mut((bk * n, bk * n), (n, n));
             d.copy_from(a);
             for r in 0..n {
                 d[(r, r)] -= re;
             }
+            bb.view_mut((bk * n, bk * m), (n, m)).copy_from(b);
         }
         if size == 2 {
             let im = lam[(i, i + 1)];
@@ -205,50 +276,58 @@ pub fn place(
                 sys[(n + r, r)] = -im;
             }
         }
-        blocks.push((i, size, sys.lu()));
+        let w = sys.lu().solve(&bb).ok_or_else(singular)?;
+        if !w.iter().all(|v| v.is_finite()) {
+            return Err(singular());
+        }
+        blocks.push((i, size, w));
         i += size;
     }
-    let mut best: Option<(f64, DMatrix<f64>)> = None;
+    // The best-conditioned trial so far: (cond(X), H, X, X⁻¹).
+    type Trial = (f64, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+    let mut best: Option<Trial> = None;
+    let mut x = DMatrix::<f64>::zeros(n, n);
+    let mut hv = DVector::<f64>::zeros(2 * m);
     for seed in 1..=12u64 {
         let mut r = lcg(seed);
         let h = DMatrix::from_fn(m, n, |_, _| r());
-        let rhs = b * &h;
-        let mut x = DMatrix::<f64>::zeros(n, n);
-        for (start, size, lu) in &blocks {
-            let cols = DVector::from_column_slice(
-                rhs.view((0, *start), (n, *size)).into_owned().as_slice(),
-            );
-            let sol = lu.solve(&cols).ok_or_else(singular)?;
-            x.view_mut((0, *start), (n, *size))
-                .copy_from_slice(sol.as_slice());
+        for (start, size, w) in &blocks {
+            for bk in 0..*size {
+                hv.rows_mut(bk * m, m).copy_from(&h.column(start + bk));
+            }
+            let hb = hv.rows(0, size * m);
+            for bk in 0..*size {
+                let mut col = x.column_mut(start + bk);
+                col.gemv(1.0, &w.rows(bk * n, n), &hb, 0.0);
+            }
         }
-        let sv = x.clone().singular_values();
-        let cond = sv.max() / sv.min();
+        let Some(xi) = x.clone().try_inverse() else {
+            continue;
+        };
+        // The 1-norm condition number, from the inverse that K needs anyway.
+        let cond = norm1(&x) * norm1(&xi);
         if !cond.is_finite() {
             continue;
         }
-        let Some(xi) = x.try_inverse() else { continue };
-        let k = &h * xi;
-        if best.as_ref().is_none_or(|(c, _)| cond < *c) {
-            best = Some((cond, k));
+        if best.as_ref().is_none_or(|(c, ..)| cond < *c) {
+            best = Some((cond, h, x.clone(), xi));
         }
     }
-    let (_, k) = best.ok_or_else(|| {
+    let (_, h, x, xi) = best.ok_or_else(|| {
         ControlError::Place(
             "no parameter matrix gave an invertible X: is (A, B) controllable?".into(),
         )
     })?;
-    // Check the placement.
-    let got: Vec<(f64, f64)> = (a - b * &k)
-        .complex_eigenvalues()
-        .iter()
-        .map(|c| (c.re, c.im))
-        .collect();
+    let k = &h * &xi;
+    // Check the placement: X⁻¹ (A − B K) X = Λ + F with F = X⁻¹ (A X − X Λ − B H), the
+    // Sylvester equation's residual. Λ is normal (real poles and 2 × 2 blocks `[a b; −b a]`),
+    // so by Bauer–Fike every eigenvalue of A − B K lies within ‖F‖₂ ≤ ‖F‖_F of a desired pole.
+    let f = &xi * (a * &x - &x * &lam - b * &h);
     let scale = poles.iter().map(|(r, i)| r.hypot(*i)).fold(1.0, f64::max);
-    let d = crate::lti::pole_distance(&got, poles);
-    if d > 1e-6 * scale {
+    let d = f.norm();
+    if d.is_nan() || d > 1e-6 * scale {
         return Err(ControlError::Place(format!(
-            "the placed poles miss the desired ones by {d:.2e} (ill-conditioned: is (A, B) controllable?)"
+            "the placed poles may miss the desired ones by {d:.2e} (ill-conditioned: is (A, B) controllable?)"
         )));
     }
     Ok(k)
@@ -261,11 +340,11 @@ pub fn output_gain(
     c: &DMatrix<f64>,
     k: &DMatrix<f64>,
 ) -> Result<DMatrix<f64>, ControlError> {
-    let acl = a - b * k;
-    let inv = acl
-        .try_inverse()
+    let acl_b = (a - b * k)
+        .lu()
+        .solve(b)
         .ok_or_else(|| ControlError::Gain("A - B K is singular".into()))?;
-    (c * inv * b)
+    (c * acl_b)
         .try_inverse()
         .map(|m| -m)
         .ok_or_else(|| ControlError::Gain("C (A - B K)^-1 B is singular".into()))

@@ -39,6 +39,7 @@ pub mod filter;
 pub mod identify;
 pub mod io;
 pub mod lti;
+mod normal;
 pub mod pca;
 pub mod pem;
 pub mod source;

@@ -113,12 +113,15 @@ fn normal_equations(
         DMatrix::<f64>::zeros(n, ns),
     );
     let mut xn = DVector::<f64>::zeros(n);
+    // JᵀJ's lower triangle only (most of an iteration's time), mirrored once at the end.
     let flush =
         |jc: &Mat<f64>, ec: &Mat<f64>, rows: usize, jtj: &mut Mat<f64>, jte: &mut Mat<f64>| {
-            let j = jc.as_ref().subrows(0, rows);
-            let e = ec.as_ref().subrows(0, rows);
-            *jtj += j.transpose() * j;
-            *jte += j.transpose() * e;
+            crate::normal::accumulate(
+                jtj.as_mut(),
+                jte.as_mut(),
+                jc.as_ref().subrows(0, rows),
+                ec.as_ref().subrows(0, rows),
+            );
         };
     for k in 0..u.nrows() {
         yk.gemv(1.0, c, &x, 0.0);
@@ -166,6 +169,7 @@ fn normal_equations(
     if row > 0 {
         flush(&jc, &ec, row, &mut jtj, &mut jte);
     }
+    crate::normal::mirror_lower(&mut jtj);
     (jtj, jte)
 }
 

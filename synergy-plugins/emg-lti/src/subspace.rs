@@ -3,7 +3,8 @@
 //!
 //! With `i` block rows, the past inputs and outputs `Z_p = [U_p; Y_p]` instrument the future
 //! outputs `Y_f` after the future inputs `U_f` are projected out. The LQ factorisation of
-//! `[U_f; Z_p; Y_f]` (faer's QR of the transpose) gives `L₃₂`, whose column space is the
+//! `[U_f; Z_p; Y_f]` (the Cholesky factor of its Gram matrix, [`Projection::new`]) gives
+//! `L₃₂`, whose column space is the
 //! extended observability matrix `Γ_i`: its SVD yields the order's singular values and
 //! `Γ_i = U_n S_n^{1/2}`. `C` is the first block row of `Γ_i`, `A` solves the shift equation
 //! `Γ_i↑ A = Γ_i↓` in least squares, and `B` and the initial state solve
@@ -64,32 +65,105 @@ fn check(u: &DMatrix<f64>, y: &DMatrix<f64>, i: usize) -> Result<(), IdentError>
     Ok(())
 }
 
+/// `W = [u y]` (N × (m + p)) as one column-major faer matrix.
+fn signals(u: &DMatrix<f64>, y: &DMatrix<f64>) -> Mat<f64> {
+    let m = u.ncols();
+    Mat::from_fn(u.nrows(), m + y.ncols(), |t, c| {
+        if c < m {
+            u[(t, c)]
+        } else {
+            y[(t, c - m)]
+        }
+    })
+}
+
+/// The signal channel (`0..m` inputs, `m..m+p` outputs) and time offset of row `r` of the
+/// stacked Hankel matrix `[U_f; U_p; Y_p; Y_f]` with `i` block rows.
+fn hankel_row(r: usize, i: usize, m: usize, p: usize) -> (usize, usize) {
+    if r < i * m {
+        (r % m, i + r / m) // U_f
+    } else if r < 2 * i * m {
+        let b = r - i * m;
+        (b % m, b / m) // U_p
+    } else if r < 2 * i * m + i * p {
+        let b = r - 2 * i * m;
+        (m + b % p, b / p) // Y_p
+    } else {
+        let b = r - 2 * i * m - i * p;
+        (m + b % p, i + b / p) // Y_f
+    }
+}
+
+/// The Gram matrix `H Hᵀ` of the stacked Hankel matrix `H = [U_f; U_p; Y_p; Y_f]` (`j` columns)
+/// from its Hankel structure. Its entry for channels `c`, `d` at offsets `o₁`, `o₂` is
+/// `S(o₁, o₂) = Σ_{t<j} w[t+o₁, c] w[t+o₂, d]`; the lag products `S(0, o)` are `2i` matrix
+/// products `W₀ᵀ W_o` (`W_o` the `j` rows of `W` from `o`), and the rest follows by sliding the
+/// window, `S(o₁, o₂) = S(o₁−1, o₂−1) − w[o₁−1] w[o₂−1]ᵀ + w[j+o₁−1] w[j+o₂−1]ᵀ`: `2i (m+p)² j`
+/// multiply-adds instead of the `(2i (m+p))² j` of forming `H Hᵀ` (or of a QR of `Hᵀ`).
+fn hankel_gram(w: &Mat<f64>, i: usize, m: usize, p: usize) -> Mat<f64> {
+    let (nt, q) = (w.nrows(), w.ncols());
+    let offsets = 2 * i;
+    let j = nt - offsets + 1;
+    // s[o1][o2] is the q × q block S(o1, o2), for o2 >= o1 (the rest by symmetry).
+    let mut s: Vec<Vec<Mat<f64>>> = (0..offsets)
+        .map(|_| (0..offsets).map(|_| Mat::zeros(q, q)).collect())
+        .collect();
+    let w0 = w.subrows(0, j);
+    for (o, lag) in s[0].iter_mut().enumerate() {
+        *lag = w0.transpose() * w.subrows(o, j);
+    }
+    for o1 in 1..offsets {
+        for o2 in o1..offsets {
+            let prev = s[o1 - 1][o2 - 1].clone();
+            s[o1][o2] = Mat::from_fn(q, q, |c, d| {
+                prev[(c, d)] - w[(o1 - 1, c)] * w[(o2 - 1, d)]
+                    + w[(j + o1 - 1, c)] * w[(j + o2 - 1, d)]
+            });
+        }
+    }
+    let rows = offsets * q;
+    Mat::from_fn(rows, rows, |a, b| {
+        let ((c, o1), (d, o2)) = (hankel_row(a, i, m, p), hankel_row(b, i, m, p));
+        if o1 <= o2 {
+            s[o1][o2][(c, d)]
+        } else {
+            s[o2][o1][(d, c)]
+        }
+    })
+}
+
 impl Projection {
+    /// The projection of `y` (N × p) under `u` (N × m) with `i` block rows.
+    ///
+    /// The LQ factor `L` of `H = [U_f; U_p; Y_p; Y_f]` is the Cholesky factor of its Gram matrix
+    /// (`H Hᵀ = L Qᵀ Q Lᵀ = L Lᵀ`), which [`hankel_gram`] builds from the Hankel structure: for
+    /// 20 000 samples and 15 block rows, 60 × 10⁶ multiply-adds and a 300 × 300 Cholesky, where
+    /// the QR of the 20 000 × 300 `Hᵀ` took 3.6 × 10⁹ flops. The Gram matrix squares `H`'s
+    /// condition number; where it is not numerically positive definite (a channel constant or
+    /// two collinear) the QR of `Hᵀ` is used instead. `L` is unique up to the signs of its
+    /// columns, which change neither `L₃₂`'s column space nor the model.
     pub fn new(u: &DMatrix<f64>, y: &DMatrix<f64>, i: usize) -> Result<Self, IdentError> {
         check(u, y, i)?;
         let (m, p) = (u.ncols(), y.ncols());
-        let j = u.nrows() - 2 * i + 1;
-        // Hᵀ, j × 2i(m+p): columns U_f, U_p, Y_p, Y_f (block row b at time offset).
-        let rows = 2 * i * (m + p);
-        let ht = Mat::<f64>::from_fn(j, rows, |t, r| {
-            let (blk, start) = if r < i * m {
-                (r, i) // U_f
-            } else if r < 2 * i * m {
-                (r - i * m, 0) // U_p
-            } else if r < 2 * i * m + i * p {
-                (r - 2 * i * m, 0) // Y_p
-            } else {
-                (r - 2 * i * m - i * p, i) // Y_f
-            };
-            let (dim, src) = if r < 2 * i * m { (m, u) } else { (p, y) };
-            let (b, c) = (blk / dim, blk % dim);
-            src[(t + start + b, c)]
-        });
-        let qr = ht.qr();
-        let r = qr.thin_R();
-        // L = Rᵀ; L₃₂ = rows of Y_f, columns of Z_p = [U_p; Y_p].
+        let w = signals(u, y);
         let (z0, zn, y0) = (i * m, i * (m + p), 2 * i * m + i * p);
-        let l32 = DMatrix::from_fn(i * p, zn, |a, b| r[(z0 + b, y0 + a)]);
+        let l32 = match hankel_gram(&w, i, m, p).llt(faer::Side::Lower) {
+            Ok(llt) => {
+                let l = llt.L();
+                DMatrix::from_fn(i * p, zn, |a, b| l[(y0 + a, z0 + b)])
+            }
+            Err(_) => {
+                let rows = 2 * i * (m + p);
+                let j = u.nrows() - 2 * i + 1;
+                let ht = Mat::<f64>::from_fn(j, rows, |t, r| {
+                    let (c, o) = hankel_row(r, i, m, p);
+                    w[(t + o, c)]
+                });
+                let r = ht.qr().thin_R().to_owned();
+                // L = Rᵀ; L₃₂ = rows of Y_f, columns of Z_p = [U_p; Y_p].
+                DMatrix::from_fn(i * p, zn, |a, b| r[(z0 + b, y0 + a)])
+            }
+        };
         let svd = l32.svd(true, false);
         let mut idx: Vec<usize> = (0..svd.singular_values.len()).collect();
         idx.sort_by(|&a, &b| {
@@ -100,7 +174,23 @@ impl Projection {
         let uu = svd
             .u
             .ok_or_else(|| IdentError::Numeric("no left singular vectors".into()))?;
-        let u_sorted = DMatrix::from_fn(uu.nrows(), idx.len(), |a, b| uu[(a, idx[b])]);
+        // Each singular vector's sign fixed (its largest entry positive), so that the model's
+        // basis does not depend on the factorisation's sign conventions.
+        let sign: Vec<f64> = idx
+            .iter()
+            .map(|&k| {
+                let col = uu.column(k);
+                let big = col
+                    .iter()
+                    .fold(0.0f64, |acc, &v| if v.abs() > acc.abs() { v } else { acc });
+                if big < 0.0 {
+                    -1.0
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let u_sorted = DMatrix::from_fn(uu.nrows(), idx.len(), |a, b| uu[(a, idx[b])] * sign[b]);
         let sv: Vec<f64> = idx.iter().map(|&k| svd.singular_values[k]).collect();
         let u_scaled = DMatrix::from_fn(uu.nrows(), idx.len(), |a, b| {
             u_sorted[(a, b)] * sv[b].sqrt()
@@ -134,39 +224,130 @@ impl Projection {
     }
 }
 
+/// `dst += alpha · src` over equal-length slices (the inner loop of the regressor products).
+#[inline(always)]
+fn axpy(dst: &mut [f64], alpha: f64, src: &[f64]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d += alpha * s;
+    }
+}
+
+/// One chunk of [`b_and_x0`]'s regressor rows: for samples `k0..k0 + len`, the outputs
+/// `Φ_k = C S_k` of the stacked state sequences (row-major `p × np` each, into `phi`) and the
+/// step `S_{k+1} = A S_k + [0, u_k ⊗ I]`. A [`pulp::WithSimd`] so that its loops are compiled for
+/// the vector extensions the CPU has.
+struct Regressors<'a> {
+    /// The model's order.
+    n: usize,
+    /// `A`, `C` row-major.
+    a: &'a [f64],
+    c: &'a [f64],
+    u: &'a DMatrix<f64>,
+    y: &'a DMatrix<f64>,
+    k0: usize,
+    len: usize,
+    states: &'a mut Vec<f64>,
+    next: &'a mut Vec<f64>,
+    phi: &'a mut [f64],
+    ys: &'a mut [f64],
+}
+
+impl pulp::WithSimd for Regressors<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let (n, m, p) = (self.n, self.u.ncols(), self.y.ncols());
+        let np = n + n * m;
+        for kl in 0..self.len {
+            let k = self.k0 + kl;
+            for o in 0..p {
+                let dst = &mut self.phi[(kl * p + o) * np..(kl * p + o + 1) * np];
+                dst.fill(0.0);
+                for q in 0..n {
+                    axpy(dst, self.c[o * n + q], &self.states[q * np..(q + 1) * np]);
+                }
+                self.ys[kl * p + o] = self.y[(k, o)];
+            }
+            for r in 0..n {
+                let dst = &mut self.next[r * np..(r + 1) * np];
+                dst.fill(0.0);
+                for q in 0..n {
+                    axpy(dst, self.a[r * n + q], &self.states[q * np..(q + 1) * np]);
+                }
+                for s in 0..m {
+                    dst[n + s * n + r] += self.u[(k, s)];
+                }
+            }
+            std::mem::swap(self.states, self.next);
+        }
+    }
+}
+
+/// Samples whose regressor rows are stacked before one `ΦᵀΦ` product.
+const CHUNK: usize = 256;
+
 /// `B` and `x₀` by least squares given `A`, `C` (the normal equations, solved by Cholesky with
 /// a tiny ridge).
+///
+/// The regressor of `x₀`'s entry `j` at sample `k` is `C A^k e_j`, and of `B`'s entry `(r, s)`
+/// `Σ_{t<k} C A^{k−1−t} e_r u_t[s]`: the outputs of `n + n m` state sequences stepped side by
+/// side (an `n × (n + n m)` row-major array, `A` applied once per sample). The `p` rows of each
+/// sample are stacked [`CHUNK`] samples at a time and `ΦᵀΦ`, `Φᵀy` accumulated by faer's matrix
+/// products.
 pub fn b_and_x0(
     a: &DMatrix<f64>,
     c: &DMatrix<f64>,
     u: &DMatrix<f64>,
     y: &DMatrix<f64>,
 ) -> Result<(DMatrix<f64>, DVector<f64>), IdentError> {
+    use faer::MatRef;
     let (n, m, p, nt) = (a.nrows(), u.ncols(), c.nrows(), u.nrows());
     let np = n + n * m;
-    // Regressors: the output response to each unknown, by simulation.
-    // x0 column j: C A^k e_j; B entry (r, s): Σ C A^{k-1-t} e_r u_t[s].
-    // The states of all `np` regressor systems side by side (n × np), stepped together.
-    let mut ata = DMatrix::<f64>::zeros(np, np);
-    let mut aty = DVector::<f64>::zeros(np);
-    let mut states = DMatrix::<f64>::zeros(n, np);
-    let mut next = DMatrix::<f64>::zeros(n, np);
+    let mut ata = Mat::<f64>::zeros(np, np);
+    let mut aty = Mat::<f64>::zeros(np, 1);
+    // states[q · np + col]: state q of regressor system col.
+    let mut states = vec![0.0; n * np];
+    let mut next = vec![0.0; n * np];
     for j in 0..n {
-        states[(j, j)] = 1.0;
+        states[j * np + j] = 1.0;
     }
-    let mut phi = DMatrix::<f64>::zeros(p, np);
-    for k in 0..nt {
-        phi.gemm(1.0, c, &states, 0.0);
-        ata.gemm_tr(1.0, &phi, &phi, 1.0);
-        aty.gemv_tr(1.0, &phi, &y.row(k).transpose(), 1.0);
-        next.gemm(1.0, a, &states, 0.0);
-        for s in 0..m {
-            for r in 0..n {
-                next[(r, n + s * n + r)] += u[(k, s)];
-            }
-        }
-        std::mem::swap(&mut states, &mut next);
+    let mut phi = vec![0.0; CHUNK * p * np];
+    let mut ys = vec![0.0; CHUNK * p];
+    let mut flush = |phi: &[f64], ys: &[f64], rows: usize| {
+        crate::normal::accumulate(
+            ata.as_mut(),
+            aty.as_mut(),
+            MatRef::from_row_major_slice(&phi[..rows * np], rows, np),
+            MatRef::from_column_major_slice(&ys[..rows], rows, 1),
+        );
+    };
+    // Row-major copies for the kernel, which pulp compiles for the CPU's vector extensions
+    // (AVX2 and FMA where present; the binary itself targets baseline x86-64).
+    let a_rows: Vec<f64> = (0..n * n).map(|e| a[(e / n, e % n)]).collect();
+    let c_rows: Vec<f64> = (0..p * n).map(|e| c[(e / n, e % n)]).collect();
+    let arch = pulp::Arch::new();
+    let mut k0 = 0;
+    while k0 < nt {
+        let len = CHUNK.min(nt - k0);
+        arch.dispatch(Regressors {
+            n,
+            a: &a_rows,
+            c: &c_rows,
+            u,
+            y,
+            k0,
+            len,
+            states: &mut states,
+            next: &mut next,
+            phi: &mut phi,
+            ys: &mut ys,
+        });
+        flush(&phi, &ys, len * p);
+        k0 += len;
     }
+    crate::normal::mirror_lower(&mut ata);
+    let mut ata = DMatrix::from_fn(np, np, |r, c| ata[(r, c)]);
+    let aty = DVector::from_fn(np, |r, _| aty[(r, 0)]);
     let ridge = 1e-12 * ata.diagonal().max().max(1e-300);
     for d in 0..np {
         ata[(d, d)] += ridge;

@@ -43,6 +43,25 @@ fn one_step_allocates_nothing() {
     }
 }
 
+/// The virtual-sphere step on every shipped hand (issue 23: allocation-free on each), over a
+/// slow oscillation of the first synergy so the spheres move and limits engage.
+#[test]
+fn a_virtual_sphere_step_allocates_nothing_on_any_shipped_hand() {
+    for (hand, file, text) in synhand::bench::VS_EVERY_HAND {
+        let mut p = pipeline(text, &format!("apps/synhand/configs/mapping/{file}"));
+        let mut cmd = vec![0.0; p.target_hand().n_actuators()];
+        let mut z = vec![0.0; p.source().input_dim()];
+        p.step(&z, &mut cmd).unwrap();
+        let before = allocations();
+        for i in 0..500 {
+            z[0] = 0.1 * (i as f64 * 0.02).sin();
+            p.step(&z, &mut cmd).unwrap();
+        }
+        let n = allocations() - before;
+        assert_eq!(n, 0, "{hand}: {n} allocations in 500 virtual-sphere steps");
+    }
+}
+
 #[test]
 fn nan_and_wrong_length_are_errors_and_leave_the_command_alone() {
     let mut p = demo();

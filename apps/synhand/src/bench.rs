@@ -14,6 +14,37 @@ pub const SANTELLO_ALLEGRO: &str = include_str!("../configs/santello-allegro.tom
 /// Virtual-sphere configs timed by the benchmark.
 pub const VS_DLR: &str = include_str!("../configs/mapping/dlr-hit2-virtual-sphere.toml");
 pub const VS_ALLEGRO: &str = include_str!("../configs/mapping/allegro-virtual-sphere.toml");
+/// Every shipped hand's virtual-sphere config: (hand, file under apps/synhand/configs/mapping,
+/// text). Issue 23 asks for the step on each.
+pub const VS_EVERY_HAND: [(&str, &str, &str); 7] = [
+    ("DLR/HIT II", "dlr-hit2-virtual-sphere.toml", VS_DLR),
+    (
+        "ModHa",
+        "modular-virtual-sphere.toml",
+        include_str!("../configs/mapping/modular-virtual-sphere.toml"),
+    ),
+    ("Allegro", "allegro-virtual-sphere.toml", VS_ALLEGRO),
+    (
+        "LEAP",
+        "leap-virtual-sphere.toml",
+        include_str!("../configs/mapping/leap-virtual-sphere.toml"),
+    ),
+    (
+        "Shadow",
+        "shadow-virtual-sphere.toml",
+        include_str!("../configs/mapping/shadow-virtual-sphere.toml"),
+    ),
+    (
+        "D'Claw",
+        "dclaw-virtual-sphere.toml",
+        include_str!("../configs/mapping/dclaw-virtual-sphere.toml"),
+    ),
+    (
+        "Barrett",
+        "barrett-virtual-sphere.toml",
+        include_str!("../configs/mapping/barrett-virtual-sphere.toml"),
+    ),
+];
 /// The shipped EMG-LTI model (identified from synthetic seed 1), streamed by the benchmark.
 pub const EMG_LTI_MODEL: &str = include_str!("../configs/models/emg-lti-synthetic-seed1.json");
 
@@ -23,6 +54,10 @@ pub struct Figure {
     pub median_ns: f64,
     pub min_ns: f64,
     pub calls_per_batch: usize,
+    /// The problem's sizes, so a figure can be compared with a peer's on the same problem
+    /// (issue 23); absent where the name says them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub problem: Option<serde_json::Value>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -51,6 +86,7 @@ fn time(name: &str, calls: usize, mut f: impl FnMut()) -> Figure {
         median_ns: per[per.len() / 2],
         min_ns: per[0],
         calls_per_batch: calls,
+        problem: None,
     }
 }
 
@@ -291,6 +327,11 @@ fn gplvm_figures(quick: bool) -> Result<Vec<Figure>, Error> {
             median_ns: per,
             min_ns: per,
             calls_per_batch: m.iterations_run as usize,
+            problem: Some(serde_json::json!({
+                "rows": m.postures.len(),
+                "iterations": m.iterations_run,
+                "latent_dim": 2,
+            })),
         });
     }
     Ok(out)
@@ -341,6 +382,7 @@ fn runtime_figures(quick: bool) -> Result<Vec<Figure>, Error> {
         median_ns: cycle_ns[cycle_ns.len() / 2],
         min_ns: cycle_ns[0],
         calls_per_batch: 1,
+        problem: None,
     };
     let _ = node.shutdown();
     Ok(vec![send, cycle])
@@ -377,6 +419,7 @@ fn emg_figures(quick: bool) -> Result<Vec<Figure>, Error> {
             median_ns: t_sub,
             min_ns: t_sub,
             calls_per_batch: 1,
+            problem: Some(serde_json::json!({"samples": samples, "order": 8, "inputs": 5, "outputs": 5, "block_rows": identify::BLOCK_ROWS})),
         },
         Figure {
             name: format!(
@@ -386,6 +429,7 @@ fn emg_figures(quick: bool) -> Result<Vec<Figure>, Error> {
             median_ns: t_all,
             min_ns: t_all,
             calls_per_batch: 1,
+            problem: Some(serde_json::json!({"samples": samples, "order": 8, "inputs": 5, "outputs": 5, "block_rows": identify::BLOCK_ROWS, "lm_iterations": rep.iterations})),
         },
     ];
     if !quick {
@@ -406,14 +450,57 @@ fn emg_figures(quick: bool) -> Result<Vec<Figure>, Error> {
             median_ns: ns,
             min_ns: ns,
             calls_per_batch: 1,
+            problem: Some(serde_json::json!({"samples": n, "trials": 30, "orders": [1, 12], "inputs": 5, "outputs": 5})),
         });
+    }
+    if !quick {
+        // Issue 23's scaling: the subspace step (Gram matrix, Cholesky, B and x0) against the
+        // record's length.
+        let rec = synthetic::recording(8, 4 * trials, 7);
+        let (xi, _) = synthetic::emg_synergies(&rec.emg, None);
+        let (sigma, _) = synthetic::kinematic_synergies(&rec.glove, xi.nrows(), None);
+        for n in [5_000, 10_000, 20_000, 40_000]
+            .into_iter()
+            .filter(|&n| n <= xi.nrows())
+        {
+            let (u, y) = (xi.rows(0, n).into_owned(), sigma.rows(0, n).into_owned());
+            let mut f = time(
+                &format!("emg-lti identification, PO-MOESP only, order 8, {n} samples (scaling)"),
+                3,
+                || {
+                    let p = subspace::Projection::new(&u, &y, identify::BLOCK_ROWS);
+                    if let Ok(p) = p {
+                        let _ =
+                            black_box(subspace::moesp(&p, 8, &u, &y, 1.0 / synthetic::MODEL_HZ));
+                    }
+                },
+            );
+            f.problem = Some(
+                serde_json::json!({"samples": n, "order": 8, "inputs": 5, "outputs": 5, "block_rows": identify::BLOCK_ROWS}),
+            );
+            out.push(f);
+        }
     }
     let (ac, bc) =
         control::to_continuous(&model.a, &model.b, model.dt).map_err(|m| e(m.to_string()))?;
     let poles = control::default_poles(8);
+    let calls = if quick { 5 } else { 2_000 };
+    let mut f = time(
+        "emg-lti continuous-time conversion (d2c: log of the 13 x 13 [A B; 0 I])",
+        calls,
+        || {
+            let _ = black_box(control::to_continuous(
+                black_box(&model.a),
+                &model.b,
+                model.dt,
+            ));
+        },
+    );
+    f.problem = Some(serde_json::json!({"order": 8, "inputs": 5}));
+    out.push(f);
     out.push(time(
         "emg-lti pole placement (order 8, 5 inputs) + G = -[C(A-BK)^-1 B]^-1",
-        if quick { 5 } else { 200 },
+        calls,
         || {
             let k = control::place(black_box(&ac), &bc, &poles);
             if let Ok(k) = k {
@@ -421,6 +508,15 @@ fn emg_figures(quick: bool) -> Result<Vec<Figure>, Error> {
             }
         },
     ));
+    let mut f = time(
+        "emg-lti controller design: d2c + pole placement + G (order 8, 5 inputs)",
+        calls,
+        || {
+            let _ = black_box(control::Controller::design(black_box(&model), &poles));
+        },
+    );
+    f.problem = Some(serde_json::json!({"order": 8, "inputs": 5, "outputs": 5}));
+    out.push(f);
     let shipped: synhand_emg_lti::EmgLtiModel =
         serde_json::from_str(EMG_LTI_MODEL).map_err(|m| e(m.to_string()))?;
     let mut src = synhand_emg_lti::EmgLtiSource::new(shipped).map_err(e)?;
@@ -653,40 +749,7 @@ fn constrained_encode_figure(
 /// Runs every benchmark.
 pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
     let calls = if quick { 200 } else { 100_000 };
-    let mut figures = Vec::new();
-    let santello = Config::parse(
-        SANTELLO_ALLEGRO,
-        "apps/synhand/configs/santello-allegro.toml",
-    )?;
-    figures.push(pipeline_figure(
-        "pipeline step: paradigmatic hand, linear synergy decode (k=2) + joint-to-joint -> Allegro",
-        &santello,
-        registry,
-        calls,
-    )?);
-    let demo = Config::parse(crate::demo::DEMO_CONFIG, crate::demo::DEMO_CONFIG_PATH)?;
-    figures.push(pipeline_figure(
-        "pipeline step: Xu hand, PCA decode (k=2) + joint-to-joint -> Allegro",
-        &demo,
-        registry,
-        calls,
-    )?);
-    figures.push(constrained_encode_figure(&demo, registry, calls)?);
-    for (name, text, file) in [
-        (
-            "virtual-sphere step (FK, Jacobians, spheres, pseudo-inverses, q_r update): paradigmatic (Santello k=15) -> DLR/HIT II",
-            VS_DLR,
-            "apps/synhand/configs/mapping/dlr-hit2-virtual-sphere.toml",
-        ),
-        (
-            "virtual-sphere step (FK, Jacobians, spheres, pseudo-inverses, q_r update): paradigmatic (Santello k=15) -> Allegro",
-            VS_ALLEGRO,
-            "apps/synhand/configs/mapping/allegro-virtual-sphere.toml",
-        ),
-    ] {
-        let c = Config::parse(text, file)?;
-        figures.push(pipeline_figure(name, &c, registry, calls / 10)?);
-    }
+    let mut figures = mapping_figures(registry, calls)?;
     figures.extend(gplvm_figures(quick)?);
     figures.extend(emg_figures(quick)?);
     figures.extend(grasp_net_figures(registry, quick)?);
@@ -706,4 +769,59 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
         calls,
     )?);
     Ok(report(figures))
+}
+
+/// The EMG-LTI figures alone (`synhand bench --emg-only`).
+pub fn run_emg(quick: bool) -> Result<BenchReport, Error> {
+    Ok(report(emg_figures(quick)?))
+}
+
+/// The mapping figures alone (`synhand bench --mapping-only`): the linear pipeline steps, the
+/// Eq. 19 encode and the virtual-sphere step on every shipped hand.
+pub fn run_mapping(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
+    let calls = if quick { 200 } else { 100_000 };
+    Ok(report(mapping_figures(registry, calls)?))
+}
+
+fn mapping_figures(registry: &Registry, calls: usize) -> Result<Vec<Figure>, Error> {
+    let mut figures = Vec::new();
+    let santello = Config::parse(
+        SANTELLO_ALLEGRO,
+        "apps/synhand/configs/santello-allegro.toml",
+    )?;
+    figures.push(pipeline_figure(
+        "pipeline step: paradigmatic hand, linear synergy decode (k=2) + joint-to-joint -> Allegro",
+        &santello,
+        registry,
+        calls,
+    )?);
+    let demo = Config::parse(crate::demo::DEMO_CONFIG, crate::demo::DEMO_CONFIG_PATH)?;
+    figures.push(pipeline_figure(
+        "pipeline step: Xu hand, PCA decode (k=2) + joint-to-joint -> Allegro",
+        &demo,
+        registry,
+        calls,
+    )?);
+    figures.push(constrained_encode_figure(&demo, registry, calls)?);
+    for (hand, file, text) in VS_EVERY_HAND {
+        let c = Config::parse(text, &format!("apps/synhand/configs/mapping/{file}"))?;
+        let p = Pipeline::from_config(&c, registry)?;
+        let problem = serde_json::json!({
+            "synergies": p.source().input_dim(),
+            "source_actuators": p.source_hand().n_actuators(),
+            "source_points": p.source_hand().reference_points().len(),
+            "target_actuators": p.target_hand().n_actuators(),
+            "target_points": p.target_hand().reference_points().len(),
+        });
+        let name = format!(
+            "virtual-sphere step (FK, Jacobians, spheres, pseudo-inverses, q_r update): paradigmatic (Santello k={}) -> {hand} ({} actuators, {} points)",
+            p.source().input_dim(),
+            p.target_hand().n_actuators(),
+            p.target_hand().reference_points().len()
+        );
+        let mut f = pipeline_figure(&name, &c, registry, calls / 10)?;
+        f.problem = Some(problem);
+        figures.push(f);
+    }
+    Ok(figures)
 }

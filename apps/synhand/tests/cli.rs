@@ -223,7 +223,27 @@ fn bench_quick_prints_its_figures() {
     let out = ok(&["bench", "--quick", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let figs = v["figures"].as_array().unwrap();
-    assert_eq!(figs.len(), 26);
+    assert_eq!(figs.len(), 33);
+    // Issue 23's controller-design row, with its problem's sizes.
+    assert!(figs.iter().any(|f| f["name"]
+        .as_str()
+        .unwrap()
+        .starts_with("emg-lti controller design: d2c + pole placement + G")
+        && f["problem"]["order"] == 8));
+    // The virtual-sphere step on every shipped hand, each with its problem's sizes.
+    let vs: Vec<&serde_json::Value> = figs
+        .iter()
+        .filter(|f| {
+            f["name"]
+                .as_str()
+                .unwrap()
+                .starts_with("virtual-sphere step")
+        })
+        .collect();
+    assert_eq!(vs.len(), 7);
+    assert!(vs
+        .iter()
+        .all(|f| f["problem"]["target_points"].as_u64().unwrap() >= 3));
     assert!(figs.iter().all(|f| f["median_ns"].as_f64().unwrap() > 0.0));
     assert!(figs
         .iter()

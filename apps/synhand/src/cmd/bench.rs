@@ -14,6 +14,14 @@ pub struct BenchArgs {
     /// Only the hand-keypoints figures.
     #[arg(long)]
     pub keypoints_only: bool,
+    /// Only the mapping figures: the linear pipeline steps, the Eq. 19 encode and the
+    /// virtual-sphere step on every shipped hand.
+    #[arg(long)]
+    pub mapping_only: bool,
+    /// Only the EMG-LTI figures: identification (with its scaling in the samples), order
+    /// selection, the controller's design, the streaming step.
+    #[arg(long)]
+    pub emg_only: bool,
     /// Also write the landmark frames the keypoints figures are timed on (CSV: `t`, then the
     /// `keypoints` source's 63 inputs), so another tool can be timed on the same frames.
     #[arg(long)]
@@ -30,6 +38,8 @@ impl BenchArgs {
             quick,
             grasp_only,
             keypoints_only,
+            mapping_only,
+            emg_only,
             frames_out,
             json,
         } = self;
@@ -40,6 +50,10 @@ impl BenchArgs {
             crate::bench::run_grasp(&reg, quick)?
         } else if keypoints_only {
             crate::bench::run_keypoints(&reg, quick)?
+        } else if mapping_only {
+            crate::bench::run_mapping(&reg, quick)?
+        } else if emg_only {
+            crate::bench::run_emg(quick)?
         } else {
             crate::bench::run(&reg, quick)?
         };

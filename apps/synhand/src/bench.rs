@@ -310,31 +310,133 @@ fn gplvm_figures(quick: bool) -> Result<Vec<Figure>, Error> {
         },
     )];
     if !quick {
-        let iters = 3;
-        let opts = synhand_gplvm::FitOptions {
-            iterations: iters,
-            interpolants: 7,
-            ..Default::default()
-        };
-        let t = Instant::now();
-        let m = synhand_gplvm::fit(&set, &hand, opts, None)?;
-        let per = t.elapsed().as_secs_f64() * 1e9 / m.iterations_run.max(1) as f64;
-        out.push(Figure {
-            name: format!(
-                "GPLVM fit, time per L-BFGS iteration at {} rows (incl. setup)",
-                m.postures.len()
-            ),
-            median_ns: per,
-            min_ns: per,
-            calls_per_batch: m.iterations_run as usize,
-            problem: Some(serde_json::json!({
-                "rows": m.postures.len(),
-                "iterations": m.iterations_run,
-                "latent_dim": 2,
-            })),
-        });
+        // Issue 23: whole fits at 117, 330, 477 and 1,089 rows (the three sets with 3
+        // interpolants per pair, all 18 postures with 7), each beside a faer GEMM and a Cholesky
+        // factor + inverse of the same size timed in the same run.
+        for (sets, interpolants) in [
+            (vec![1], 3),
+            (vec![1, 2], 3),
+            (vec![1, 2, 3], 3),
+            (vec![1, 2, 3], 7),
+        ] {
+            out.push(gplvm_fit_figure(&set, &hand, &sets, interpolants)?);
+        }
     }
     Ok(out)
+}
+
+/// CPU seconds this process has used (user + system, every thread).
+fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage writes the struct it is given.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(u.ru_utime) + t(u.ru_stime)
+}
+
+/// Gflop/s of `f`, which performs `flops` floating-point operations, at its fastest of `runs`.
+fn gflops(flops: f64, runs: usize, mut f: impl FnMut()) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..runs {
+        let t = Instant::now();
+        f();
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    flops / best * 1e-9
+}
+
+/// One BC-GPLVM fit of 500 iterations on `sets` of the Xu table with `interpolants` per pair:
+/// wall and CPU time, time per iteration against N³, ξ over the original postures, and the
+/// fit's flop rate beside a faer GEMM (N × N × N) and a Cholesky factor + inverse of the same N.
+fn gplvm_fit_figure(
+    table: &synhand_core::PostureSet,
+    hand: &synhand_core::KinematicTree,
+    sets: &[i64],
+    interpolants: usize,
+) -> Result<Figure, Error> {
+    use faer::linalg::cholesky::llt;
+    let set = table.select_sets(sets)?;
+    let opts = synhand_gplvm::FitOptions {
+        iterations: 500,
+        interpolants,
+        ..Default::default()
+    };
+    let (cpu0, t) = (cpu_seconds(), Instant::now());
+    let m = synhand_gplvm::fit(&set, hand, opts, None)?;
+    let (wall, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - cpu0);
+    let (n, d, q) = (m.postures.len(), m.mean.len(), m.options.latent_dim);
+    let (iterations, evaluations) = (m.iterations_run, m.evaluations);
+    let mut src = synhand_gplvm::GplvmSource::new(m, hand)?;
+    let xi = synhand_core::reconstruct(&mut src, &set, None)?.xi_deg;
+    let nf = n as f64;
+    // One evaluation: Cholesky N³/3, the triangular inverse N³/3, L⁻ᵀL⁻¹ (lower) N³/3, the solve
+    // for α 2N²D, α αᵀ (lower) N²D, X = K_bc A and ∂/∂A = K_bc ∂/∂X 4N²q.
+    let dense = nf.powi(3);
+    let per_eval = dense + 3.0 * nf * nf * d as f64 + 4.0 * nf * nf * q as f64;
+    let fit_gflops = per_eval * evaluations as f64 / wall * 1e-9;
+    let a = faer::Mat::<f64>::from_fn(n, n, |i, j| ((i * 7 + j * 13) % 17) as f64 / 17.0 - 0.5);
+    let mut c = faer::Mat::<f64>::zeros(n, n);
+    let gemm = gflops(2.0 * dense, 5, || {
+        faer::linalg::matmul::matmul(
+            c.as_mut(),
+            faer::Accum::Replace,
+            a.as_ref(),
+            a.as_ref(),
+            1.0,
+            faer::Par::Seq,
+        )
+    });
+    let spd = faer::Mat::<f64>::from_fn(n, n, |i, j| {
+        let t = i as f64 - j as f64;
+        (-t * t / 200.0).exp() + if i == j { 1.0 } else { 0.0 }
+    });
+    let req = faer::dyn_stack::StackReq::any_of(&[
+        llt::factor::cholesky_in_place_scratch::<f64>(n, faer::Par::Seq, Default::default()),
+        llt::inverse::inverse_scratch::<f64>(n, faer::Par::Seq),
+    ]);
+    let mut buf = faer::dyn_stack::MemBuffer::new(req);
+    let (mut l, mut inv) = (spd.clone(), faer::Mat::<f64>::zeros(n, n));
+    let chol_inv = gflops(dense, 5, || {
+        l.copy_from(&spd);
+        let stack = faer::dyn_stack::MemStack::new(&mut buf);
+        let _ = llt::factor::cholesky_in_place(
+            l.as_mut(),
+            Default::default(),
+            faer::Par::Seq,
+            stack,
+            Default::default(),
+        );
+        llt::inverse::inverse(inv.as_mut(), l.as_ref(), faer::Par::Seq, stack);
+    });
+    let per_it = wall * 1e9 / iterations.max(1) as f64;
+    Ok(Figure {
+        name: format!(
+            "GPLVM fit, {n} rows ({} postures, {interpolants} interpolants per pair), {iterations} iterations",
+            set.len()
+        ),
+        median_ns: wall * 1e9,
+        min_ns: wall * 1e9,
+        calls_per_batch: 1,
+        problem: Some(serde_json::json!({
+            "rows": n,
+            "postures": set.len(),
+            "interpolants": interpolants,
+            "dims": d,
+            "latent_dim": q,
+            "iterations": iterations,
+            "evaluations": evaluations,
+            "wall_s": wall,
+            "cpu_s": cpu,
+            "per_iteration_ms": per_it * 1e-6,
+            "per_iteration_over_n3_ns": per_it / dense,
+            "xi_deg": xi,
+            "fit_gflops": fit_gflops,
+            "gemm_gflops": gemm,
+            "cholesky_inverse_gflops": chol_inv,
+            "fit_fraction_of_gemm": fit_gflops / gemm,
+            "cholesky_inverse_fraction_of_gemm": chol_inv / gemm,
+        })),
+    })
 }
 
 /// The runtime in one process (no wake-ups, no second process): publishing one input, and one
@@ -769,6 +871,11 @@ pub fn run(registry: &Registry, quick: bool) -> Result<BenchReport, Error> {
         calls,
     )?);
     Ok(report(figures))
+}
+
+/// The GPLVM figures alone (`synhand bench --gplvm-only`).
+pub fn run_gplvm(quick: bool) -> Result<BenchReport, Error> {
+    Ok(report(gplvm_figures(quick)?))
 }
 
 /// The EMG-LTI figures alone (`synhand bench --emg-only`).

@@ -36,12 +36,14 @@
 use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 use serde::{Deserialize, Serialize};
-use std::cell::RefCell;
 use std::path::Path;
 use synhand_core::error::{Error, SynergyError};
 use synhand_core::registry::{Plugin, Registry, SynergyContext};
 use synhand_core::synergy::check_dim;
 use synhand_core::{AngleUnit, HandKinematics, InputKind, PostureSet, SynergySource};
+
+mod objective;
+use objective::Objective;
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
 
@@ -163,6 +165,10 @@ pub struct GplvmModel {
     /// Final negative log marginal likelihood, and iterations run.
     pub nll: f64,
     pub iterations_run: u64,
+    /// Objective evaluations the fit computed (line-search trials included); 0 in models saved
+    /// before it was recorded.
+    #[serde(default)]
+    pub evaluations: u64,
     /// What was poor about the data it was fitted on ([`PostureSet::warnings`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
@@ -178,120 +184,6 @@ fn rbf(a: &[f64], b: &[f64], gamma: f64) -> f64 {
         0.0
     } else {
         e.exp()
-    }
-}
-
-/// The objective: negative log marginal likelihood (Eq. 9) and its gradient, over
-/// `p = [A (row-major), ln θ_r, ln γ_r, ln θ_bias, ln θ_white]`.
-struct Objective {
-    y: Mat<f64>,   // N × D centred, degrees
-    kbc: Mat<f64>, // N × N
-    q: usize,
-    cache: RefCell<Option<(Vec<f64>, f64, Vec<f64>)>>,
-}
-
-impl Objective {
-    fn n(&self) -> usize {
-        self.y.nrows()
-    }
-
-    fn latent(&self, p: &[f64]) -> Mat<f64> {
-        let (n, q) = (self.n(), self.q);
-        Mat::from_fn(n, q, |i, c| {
-            (0..n).map(|t| self.kbc[(i, t)] * p[t * q + c]).sum()
-        })
-    }
-
-    fn eval(&self, p: &[f64]) -> (f64, Vec<f64>) {
-        if let Some((pp, f, g)) = self.cache.borrow().as_ref() {
-            if pp == p {
-                return (*f, g.clone());
-            }
-        }
-        let (n, q, d) = (self.n(), self.q, self.y.ncols());
-        let off = n * q;
-        let (tr, gr, tb, tw) = (
-            p[off].exp(),
-            p[off + 1].exp(),
-            p[off + 2].exp(),
-            p[off + 3].exp(),
-        );
-        let x = self.latent(p);
-        let mut r = Mat::zeros(n, n);
-        let mut d2 = Mat::zeros(n, n);
-        for i in 0..n {
-            for j in 0..=i {
-                let s: f64 = (0..q).map(|c| (x[(i, c)] - x[(j, c)]).powi(2)).sum();
-                let v = (-0.5 * gr * s).exp();
-                r[(i, j)] = v;
-                r[(j, i)] = v;
-                d2[(i, j)] = s;
-                d2[(j, i)] = s;
-            }
-        }
-        let k = Mat::from_fn(n, n, |i, j| {
-            tr * r[(i, j)] + tb + if i == j { tw } else { 0.0 }
-        });
-        let llt = match k.llt(faer::Side::Lower) {
-            Ok(l) => l,
-            Err(_) => {
-                let g = vec![0.0; p.len()];
-                return (f64::INFINITY, g);
-            }
-        };
-        let l = llt.L();
-        let logdet: f64 = 2.0 * (0..n).map(|i| l[(i, i)].ln()).sum::<f64>();
-        let kinv = llt.inverse();
-        let alpha = &kinv * &self.y; // N × D
-        let fit: f64 = (0..n)
-            .map(|i| (0..d).map(|c| self.y[(i, c)] * alpha[(i, c)]).sum::<f64>())
-            .sum();
-        let nll = 0.5 * d as f64 * logdet
-            + 0.5 * fit
-            + 0.5 * (n * d) as f64 * (2.0 * std::f64::consts::PI).ln();
-        // W = ∂NLL/∂K = ½ (D K⁻¹ − α αᵀ)
-        let aat = &alpha * alpha.transpose();
-        let w = Mat::from_fn(n, n, |i, j| 0.5 * (d as f64 * kinv[(i, j)] - aat[(i, j)]));
-        let (mut g_tr, mut g_gr, mut g_tb, mut g_tw) = (0.0, 0.0, 0.0, 0.0);
-        let mut gx = Mat::<f64>::zeros(n, q);
-        for i in 0..n {
-            g_tw += w[(i, i)];
-            for j in 0..n {
-                let wij = w[(i, j)];
-                g_tr += wij * r[(i, j)];
-                g_tb += wij;
-                g_gr += wij * tr * r[(i, j)] * (-0.5 * d2[(i, j)]);
-                if i != j {
-                    let f = 2.0 * wij * tr * r[(i, j)] * (-gr);
-                    for c in 0..q {
-                        gx[(i, c)] += f * (x[(i, c)] - x[(j, c)]);
-                    }
-                }
-            }
-        }
-        let mut g = vec![0.0; p.len()];
-        // ∂/∂A = K_bcᵀ ∂/∂X (K_bc symmetric)
-        for t in 0..n {
-            for c in 0..q {
-                g[t * q + c] = (0..n).map(|i| self.kbc[(i, t)] * gx[(i, c)]).sum();
-            }
-        }
-        g[off] = g_tr * tr;
-        g[off + 1] = g_gr * gr;
-        g[off + 2] = g_tb * tb;
-        g[off + 3] = g_tw * tw;
-        *self.cache.borrow_mut() = Some((p.to_vec(), nll, g.clone()));
-        (nll, g)
-    }
-}
-
-impl Objective {
-    /// The optimiser sees the negative log-likelihood per datum, `NLL / (N·D)`: the same
-    /// optimum, with gradients of order one, so the first quasi-Newton step stays moderate.
-    fn scaled(&self, p: &[f64]) -> (f64, Vec<f64>) {
-        let s = 1.0 / (self.y.nrows() * self.y.ncols()) as f64;
-        let (f, g) = self.eval(p);
-        (f * s, g.into_iter().map(|v| v * s).collect())
     }
 }
 
@@ -456,16 +348,7 @@ fn prepare(
     };
     let y = Mat::from_fn(n, d, |i, c| rows[i][c] - mean[c]);
     let kbc = Mat::from_fn(n, n, |i, j| rbf(&rows[i], &rows[j], opts.gamma_bc));
-    Ok((
-        rows,
-        mean,
-        Objective {
-            y,
-            kbc,
-            q: opts.latent_dim,
-            cache: RefCell::new(None),
-        },
-    ))
+    Ok((rows, mean, Objective::new(y, kbc, opts.latent_dim)))
 }
 
 /// The starting point: `A` with `K_bc A` ≈ the standardised PCA scores, and the paper's kernel values.
@@ -552,6 +435,7 @@ pub fn fit(
         labels: set.labels.clone(),
         nll,
         iterations_run: iters,
+        evaluations: obj.evaluations(),
         warnings: set.warnings(),
     })
 }
@@ -746,6 +630,7 @@ impl SynergySource for GplvmSource {
             "gamma_bc": self.model.options.gamma_bc,
             "nll": self.model.nll,
             "iterations_run": self.model.iterations_run,
+            "evaluations": self.model.evaluations,
         }))
     }
 }
@@ -814,12 +699,11 @@ mod tests {
         let mean: Vec<f64> = (0..3)
             .map(|c| rows.iter().map(|r| r[c]).sum::<f64>() / n as f64)
             .collect();
-        Objective {
-            y: Mat::from_fn(n, 3, |i, c| rows[i][c] - mean[c]),
-            kbc: Mat::from_fn(n, n, |i, j| rbf(&rows[i], &rows[j], 0.001)),
-            q: 2,
-            cache: RefCell::new(None),
-        }
+        Objective::new(
+            Mat::from_fn(n, 3, |i, c| rows[i][c] - mean[c]),
+            Mat::from_fn(n, n, |i, j| rbf(&rows[i], &rows[j], 0.001)),
+            2,
+        )
     }
 
     #[test]

@@ -18,6 +18,10 @@ pub struct BenchArgs {
     /// virtual-sphere step on every shipped hand.
     #[arg(long)]
     pub mapping_only: bool,
+    /// Only the GPLVM figures: decode, and (without --quick) whole fits at 117, 330, 477 and
+    /// 1,089 rows beside a GEMM of the same size.
+    #[arg(long)]
+    pub gplvm_only: bool,
     /// Only the EMG-LTI figures: identification (with its scaling in the samples), order
     /// selection, the controller's design, the streaming step.
     #[arg(long)]
@@ -40,6 +44,7 @@ impl BenchArgs {
             keypoints_only,
             mapping_only,
             emg_only,
+            gplvm_only,
             frames_out,
             json,
         } = self;
@@ -52,6 +57,8 @@ impl BenchArgs {
             crate::bench::run_keypoints(&reg, quick)?
         } else if mapping_only {
             crate::bench::run_mapping(&reg, quick)?
+        } else if gplvm_only {
+            crate::bench::run_gplvm(quick)?
         } else if emg_only {
             crate::bench::run_emg(quick)?
         } else {

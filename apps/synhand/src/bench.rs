@@ -588,7 +588,7 @@ fn emg_figures(quick: bool) -> Result<Vec<Figure>, Error> {
     let poles = control::default_poles(8);
     let calls = if quick { 5 } else { 2_000 };
     let mut f = time(
-        "emg-lti continuous-time conversion (d2c: log of the 13 x 13 [A B; 0 I])",
+        "emg-lti continuous-time conversion (d2c: log of [A B; 0 I] on its 8 state rows)",
         calls,
         || {
             let _ = black_box(control::to_continuous(

@@ -16,6 +16,7 @@
 //! - **Input gain**: `G = −[C (A − B K)⁻¹ B]⁻¹` (Eq. 8), so `σ → σ_d` with zero steady-state
 //!   error on the model.
 
+use crate::small_lu;
 use nalgebra::{DMatrix, DVector};
 
 /// Why a controller cannot be built.
@@ -111,11 +112,7 @@ pub fn logm(m: &DMatrix<f64>) -> Result<DMatrix<f64>, ControlError> {
         s += 1;
         nu = norm1(&(&y - &eye));
     }
-    let exact = (-nu).ln_1p();
-    let nodes = pade_nodes()
-        .iter()
-        .find(|g| (pade_log(g, -nu) - exact).abs() <= 4.0 * f64::EPSILON * exact.abs())
-        .unwrap_or(&pade_nodes()[MAX_PADE - 1]);
+    let nodes = pade_rule(nu);
     // The solves in faer (blocked triangular solves; nalgebra's column-by-column ones took
     // three quarters of the time at 13 × 13).
     let x = faer::Mat::<f64>::from_fn(n, n, |r, c| y[(r, c)] - eye[(r, c)]);
@@ -138,6 +135,17 @@ pub fn logm(m: &DMatrix<f64>) -> Result<DMatrix<f64>, ControlError> {
     Ok(DMatrix::from_fn(n, n, |r, c| sum[(r, c)] * k))
 }
 
+/// The fewest Gauss–Legendre points whose `[q/q]` Padé approximant of `log(1 + x)` is within
+/// `4 ε` (relative) at `x = −ν`, which bounds its error on any `X` with `‖X‖₁ ≤ ν` (Kenney and
+/// Laub); see [`logm`].
+fn pade_rule(nu: f64) -> &'static [(f64, f64)] {
+    let exact = (-nu).ln_1p();
+    pade_nodes()
+        .iter()
+        .find(|g| (pade_log(g, -nu) - exact).abs() <= 4.0 * f64::EPSILON * exact.abs())
+        .unwrap_or(&pade_nodes()[MAX_PADE - 1])
+}
+
 /// The most Gauss–Legendre points [`logm`] uses.
 const MAX_PADE: usize = 16;
 
@@ -147,20 +155,79 @@ fn pade_nodes() -> &'static [Vec<(f64, f64)>] {
     NODES.get_or_init(|| (1..=MAX_PADE).map(gauss_legendre).collect())
 }
 
-/// `(A_c, B_c)` of the discrete `(A, B)` at period `dt`: the exact inverse of the zero-order hold.
+/// `(A_c, B_c)` of the discrete `(A, B)` at period `dt`: the exact inverse of the zero-order hold,
+/// `[A_c B_c; 0 0] = log([A B; 0 I]) / T`.
+///
+/// When `ν = ‖M − I‖₁ ≤ 1/2` for `M = [A B; 0 I]` (a model sampled fast enough for its
+/// dynamics: no square root is needed), the Padé sum of [`logm`] is formed on the `n` state rows
+/// only. With `X = M − I = [A − I, B; 0, 0]` each term's `(I + x_j X)⁻¹ X` is
+/// `[D_j⁻¹ (A − I), D_j⁻¹ B; 0, 0]` with `D_j = I + x_j (A − I)`: one `n × n` factorisation and
+/// `n + m` right-hand sides per Gauss–Legendre point, where the `(n + m)`-square form solved
+/// `n + m` right-hand sides against an `(n + m)`-square factor. Otherwise [`logm`] of the whole
+/// `M`.
 pub fn to_continuous(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     dt: f64,
 ) -> Result<(DMatrix<f64>, DMatrix<f64>), ControlError> {
     let (n, m) = (a.nrows(), b.ncols());
-    let mut aug = DMatrix::<f64>::identity(n + m, n + m);
-    aug.view_mut((0, 0), (n, n)).copy_from(a);
-    aug.view_mut((0, n), (n, m)).copy_from(b);
-    let l = logm(&aug)? / dt;
+    let col_sum = |j: usize| -> f64 {
+        if j < n {
+            (0..n)
+                .map(|i| (a[(i, j)] - f64::from(u8::from(i == j))).abs())
+                .sum()
+        } else {
+            b.column(j - n).iter().map(|v| v.abs()).sum()
+        }
+    };
+    let nu = (0..n + m).map(col_sum).fold(0.0, f64::max);
+    if !nu.is_finite() {
+        return Err(ControlError::Log(
+            "the model holds a NaN or an infinity".into(),
+        ));
+    }
+    if nu > 0.5 {
+        let mut aug = DMatrix::<f64>::identity(n + m, n + m);
+        aug.view_mut((0, 0), (n, n)).copy_from(a);
+        aug.view_mut((0, n), (n, m)).copy_from(b);
+        let l = logm(&aug)? / dt;
+        return Ok((
+            l.view((0, 0), (n, n)).into_owned(),
+            l.view((0, n), (n, m)).into_owned(),
+        ));
+    }
+    let w = n + m;
+    // The state rows of X = M − I, column-major n × (n + m): [A − I, B].
+    let mut x = vec![0.0; n * w];
+    x[..n * n].copy_from_slice(a.as_slice());
+    for i in 0..n {
+        x[i * n + i] -= 1.0;
+    }
+    x[n * n..].copy_from_slice(b.as_slice());
+    let (mut d, mut z, mut piv) = (vec![0.0; n * n], vec![0.0; n * w], vec![0usize; n]);
+    let mut sum = vec![0.0; n * w];
+    for &(xj, wj) in pade_rule(nu) {
+        for (dv, xv) in d.iter_mut().zip(&x[..n * n]) {
+            *dv = xj * xv;
+        }
+        for i in 0..n {
+            d[i * n + i] += 1.0;
+        }
+        if !small_lu::factor(&mut d, n, &mut piv) {
+            return Err(ControlError::Log("a singular Padé denominator".into()));
+        }
+        z.copy_from_slice(&x);
+        small_lu::solve(&d, n, &piv, &mut z, w);
+        for (sv, zv) in sum.iter_mut().zip(&z) {
+            *sv += wj * zv;
+        }
+    }
+    if !sum.iter().all(|v| v.is_finite()) {
+        return Err(ControlError::Log("a singular Padé denominator".into()));
+    }
     Ok((
-        l.view((0, 0), (n, n)).into_owned(),
-        l.view((0, n), (n, m)).into_owned(),
+        DMatrix::from_fn(n, n, |r, c| sum[c * n + r] / dt),
+        DMatrix::from_fn(n, m, |r, c| sum[(n + c) * n + r] / dt),
     ))
 }
 
@@ -249,8 +316,10 @@ pub fn place(
     };
     // Per block, W = (block system)⁻¹ (I ⊗ B), factored once: the block's columns of X for a
     // parameter matrix H are then W times H's columns (n × m products per trial instead of
-    // solves).
-    let mut blocks = Vec::new();
+    // solves). Each W is `size·n × size·m`, column-major, in one buffer.
+    let mut blocks: Vec<(usize, usize, Vec<f64>)> = Vec::new();
+    let mut sys = vec![0.0; 4 * n * n];
+    let mut piv = vec![0usize; 2 * n];
     let mut i = 0;
     while i < n {
         let re = lam[(i, i)];
@@ -259,58 +328,78 @@ pub fn place(
         } else {
             1
         };
-        let mut sys = DMatrix::<f64>::zeros(size * n, size * n);
-        let mut bb = DMatrix::<f64>::zeros(size * n, size * m);
+        let (rows, cols) = (size * n, size * m);
+        let sys = &mut sys[..rows * rows];
+        sys.fill(0.0);
+        let mut w = vec![0.0; rows * cols];
         for bk in 0..size {
-            let mut d = sys.view_mut((bk * n, bk * n), (n, n));
-            d.copy_from(a);
-            for r in 0..n {
-                d[(r, r)] -= re;
+            for c in 0..n {
+                let col = &mut sys[(bk * n + c) * rows + bk * n..][..n];
+                col.copy_from_slice(a.column(c).as_slice());
+                col[c] -= re;
             }
-            bb.view_mut((bk * n, bk * m), (n, m)).copy_from(b);
+            for c in 0..m {
+                w[(bk * m + c) * rows + bk * n..][..n].copy_from_slice(b.column(c).as_slice());
+            }
         }
         if size == 2 {
             let im = lam[(i, i + 1)];
             for r in 0..n {
-                sys[(r, n + r)] = im;
-                sys[(n + r, r)] = -im;
+                sys[(n + r) * rows + r] = im;
+                sys[r * rows + n + r] = -im;
             }
         }
-        let w = sys.lu().solve(&bb).ok_or_else(singular)?;
+        if !small_lu::factor(sys, rows, &mut piv) {
+            return Err(singular());
+        }
+        small_lu::solve(sys, rows, &piv, &mut w, cols);
         if !w.iter().all(|v| v.is_finite()) {
             return Err(singular());
         }
         blocks.push((i, size, w));
         i += size;
     }
-    // The best-conditioned trial so far: (cond(X), H, X, X⁻¹).
-    type Trial = (f64, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
-    let mut best: Option<Trial> = None;
-    let mut x = DMatrix::<f64>::zeros(n, n);
-    let mut hv = DVector::<f64>::zeros(2 * m);
+    // The best-conditioned trial so far: (cond(X), H, X, X⁻¹), X and X⁻¹ column-major n × n.
+    let mut best: Option<(f64, DMatrix<f64>, Vec<f64>, Vec<f64>)> = None;
+    let (mut x, mut lu, mut xi) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+    let mut hv = vec![0.0; 2 * m];
+    let norm1 = |v: &[f64]| {
+        v.chunks_exact(n)
+            .map(|c| c.iter().map(|e| e.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    };
     for seed in 1..=12u64 {
         let mut r = lcg(seed);
         let h = DMatrix::from_fn(m, n, |_, _| r());
         for (start, size, w) in &blocks {
+            let rows = size * n;
             for bk in 0..*size {
-                hv.rows_mut(bk * m, m).copy_from(&h.column(start + bk));
+                hv[bk * m..(bk + 1) * m].copy_from_slice(h.column(start + bk).as_slice());
             }
-            let hb = hv.rows(0, size * m);
+            // X's columns start..start + size = W h (gemv, W column-major rows × size·m).
             for bk in 0..*size {
-                let mut col = x.column_mut(start + bk);
-                col.gemv(1.0, &w.rows(bk * n, n), &hb, 0.0);
+                let col = &mut x[(start + bk) * n..][..n];
+                col.fill(0.0);
+                for (j, &hj) in hv[..size * m].iter().enumerate() {
+                    let wc = &w[j * rows + bk * n..][..n];
+                    for (xv, &wv) in col.iter_mut().zip(wc) {
+                        *xv += wv * hj;
+                    }
+                }
             }
         }
-        let Some(xi) = x.clone().try_inverse() else {
+        lu.copy_from_slice(&x);
+        if !small_lu::factor(&mut lu, n, &mut piv) {
             continue;
-        };
+        }
+        small_lu::inverse(&lu, n, &piv, &mut xi);
         // The 1-norm condition number, from the inverse that K needs anyway.
         let cond = norm1(&x) * norm1(&xi);
         if !cond.is_finite() {
             continue;
         }
         if best.as_ref().is_none_or(|(c, ..)| cond < *c) {
-            best = Some((cond, h, x.clone(), xi));
+            best = Some((cond, h, x.clone(), xi.clone()));
         }
     }
     let (_, h, x, xi) = best.ok_or_else(|| {
@@ -318,6 +407,10 @@ pub fn place(
             "no parameter matrix gave an invertible X: is (A, B) controllable?".into(),
         )
     })?;
+    let (x, xi) = (
+        DMatrix::from_column_slice(n, n, &x),
+        DMatrix::from_column_slice(n, n, &xi),
+    );
     let k = &h * &xi;
     // Check the placement: X⁻¹ (A − B K) X = Λ + F with F = X⁻¹ (A X − X Λ − B H), the
     // Sylvester equation's residual. Λ is normal (real poles and 2 × 2 blocks `[a b; −b a]`),
@@ -446,6 +539,34 @@ mod tests {
         let (ac2, bc2) = to_continuous(&ad, &bd, 0.01).unwrap();
         assert!((ac2 - ac).abs().max() < 1e-9);
         assert!((bc2 - bc).abs().max() < 1e-9);
+    }
+
+    #[test]
+    fn the_state_rows_pade_sum_is_the_logarithm_of_the_whole_augmented_matrix() {
+        // ν ≤ 1/2: to_continuous forms the Padé sum on the n state rows only; it must agree with
+        // logm of the (n + m)-square [A B; 0 I], and its bottom rows are zero by construction.
+        let (n, m) = (8, 5);
+        let (ac, bc) = (
+            random(n, n, 11) - DMatrix::identity(n, n) * 3.0,
+            random(n, m, 12),
+        );
+        let (ad, bd) = to_discrete(&ac, &bc, 0.02);
+        let mut aug = DMatrix::<f64>::identity(n + m, n + m);
+        aug.view_mut((0, 0), (n, n)).copy_from(&ad);
+        aug.view_mut((0, n), (n, m)).copy_from(&bd);
+        let l = logm(&aug).unwrap() / 0.02;
+        let (a2, b2) = to_continuous(&ad, &bd, 0.02).unwrap();
+        assert!((&a2 - l.view((0, 0), (n, n))).abs().max() < 1e-12);
+        assert!((&b2 - l.view((0, n), (n, m))).abs().max() < 1e-12);
+        assert!(l.view((n, 0), (m, n + m)).abs().max() < 1e-12);
+        // A slow sampling (ν > 1/2) takes logm's square roots and still inverts the hold.
+        let (ad, bd) = to_discrete(&ac, &bc, 0.5);
+        let (a3, b3) = to_continuous(&ad, &bd, 0.5).unwrap();
+        assert!((a3 - &ac).abs().max() < 1e-8 && (b3 - &bc).abs().max() < 1e-8);
+        // A NaN in the model is an error, not a NaN controller.
+        let mut bad = ad.clone();
+        bad[(2, 3)] = f64::NAN;
+        assert!(to_continuous(&bad, &bd, 0.5).is_err());
     }
 
     #[test]

@@ -80,15 +80,52 @@ pub fn active_set_qp(
     b: &[f64],
     z0: &[f64],
 ) -> Option<Vec<f64>> {
-    match active_set_qp_range_space(h, g, a, b, z0) {
-        Qp::Solved(z) => Some(z),
-        Qp::Failed => None,
-        Qp::Degenerate => active_set_qp_kkt(h, g, a, b, z0),
+    let mut z = z0.to_vec();
+    active_set_qp_in(&mut QpWorkspace::default(), h, g, a, b, &mut z).then_some(z)
+}
+
+/// The buffers of [`active_set_qp_in`], kept between calls: a solve no larger than the largest
+/// one before allocates nothing (on the range-space path; the KKT fallback allocates).
+#[derive(Debug, Default, Clone)]
+pub struct QpWorkspace {
+    /// `H`'s Cholesky factor, `k × k`.
+    l: Vec<f64>,
+    /// The working set (constraint rows held at equality).
+    work: Vec<usize>,
+    /// `H⁻¹ A_Wᵀ`, `A_W H⁻¹ A_Wᵀ`, and three `k`-vectors.
+    buf: Vec<f64>,
+    /// The feasible start, for the fallback.
+    z0: Vec<f64>,
+}
+
+/// [`active_set_qp`] with its buffers in `ws`: `z` holds the feasible start on entry and the
+/// solution on return (`true`); on `false` (an infeasible start, no convergence) its contents
+/// are unspecified.
+pub fn active_set_qp_in(
+    ws: &mut QpWorkspace,
+    h: MatRef<'_, f64>,
+    g: &[f64],
+    a: MatRef<'_, f64>,
+    b: &[f64],
+    z: &mut [f64],
+) -> bool {
+    ws.z0.clear();
+    ws.z0.extend_from_slice(z);
+    match active_set_qp_range_space(ws, h, g, a, b, z) {
+        Qp::Solved => true,
+        Qp::Failed => false,
+        Qp::Degenerate => match active_set_qp_kkt(h, g, a, b, &ws.z0) {
+            Some(sol) => {
+                z.copy_from_slice(&sol);
+                true
+            }
+            None => false,
+        },
     }
 }
 
 enum Qp {
-    Solved(Vec<f64>),
+    Solved,
     Failed,
     Degenerate,
 }
@@ -169,32 +206,40 @@ fn step_to_first_block(
 }
 
 fn active_set_qp_range_space(
+    ws: &mut QpWorkspace,
     h: MatRef<'_, f64>,
     g: &[f64],
     a: MatRef<'_, f64>,
     b: &[f64],
-    z0: &[f64],
+    z: &mut [f64],
 ) -> Qp {
     let k = h.nrows();
     let m = a.nrows();
     let feas_tol = 1e-10;
     let dot_row = |i: usize, z: &[f64]| (0..k).map(|c| a[(i, c)] * z[c]).sum::<f64>();
-    let mut z = z0.to_vec();
-    if (0..m).any(|i| dot_row(i, &z) > b[i] + feas_tol * (1.0 + b[i].abs())) {
+    if (0..m).any(|i| dot_row(i, z) > b[i] + feas_tol * (1.0 + b[i].abs())) {
         return Qp::Failed;
     }
-    let mut l = vec![0.0; k * k];
+    let l = &mut ws.l;
+    l.clear();
+    l.resize(k * k, 0.0);
     for r in 0..k {
         for c in 0..k {
             l[r * k + c] = h[(r, c)];
         }
     }
-    if !cholesky_in_place(&mut l, k) {
+    if !cholesky_in_place(l, k) {
         return Qp::Degenerate;
     }
+    let l = &ws.l[..];
     // the working set, and column j of `t` = H⁻¹ a_{work[j]} (k values each); one buffer
-    let mut work: Vec<usize> = Vec::with_capacity(k);
-    let mut buf = vec![0.0; 2 * k * k + 3 * k];
+    let work = &mut ws.work;
+    work.clear();
+    // at most k rows are held (a full working set is degenerate)
+    work.reserve(k);
+    let buf = &mut ws.buf;
+    buf.clear();
+    buf.resize(2 * k * k + 3 * k, 0.0);
     let (t, rest) = buf.split_at_mut(k * k);
     let (mm, rest) = rest.split_at_mut(k * k);
     let (y, rest) = rest.split_at_mut(k);
@@ -205,7 +250,7 @@ fn active_set_qp_range_space(
         for r in 0..k {
             y[r] = g[r] - (0..k).map(|c| h[(r, c)] * z[c]).sum::<f64>();
         }
-        cholesky_solve(&l, k, y);
+        cholesky_solve(l, k, y);
         p.copy_from_slice(y);
         if nw > 0 {
             // M = A_W H⁻¹ A_Wᵀ, λ = M⁻¹ A_W y
@@ -237,14 +282,14 @@ fn active_set_qp_range_space(
                 }
             }
             match worst {
-                None => return Qp::Solved(z),
+                None => return Qp::Solved,
                 Some(wi) => {
                     work.remove(wi);
                     t.copy_within((wi + 1) * k..nw * k, wi * k);
                 }
             }
         } else {
-            let block = step_to_first_block(a, b, &work, &mut z, p);
+            let block = step_to_first_block(a, b, work, z, p);
             if let Some(i) = block {
                 if nw == k {
                     return Qp::Degenerate;
@@ -254,7 +299,7 @@ fn active_set_qp_range_space(
                 for (c, v) in col.iter_mut().enumerate() {
                     *v = a[(i, c)];
                 }
-                cholesky_solve(&l, k, col);
+                cholesky_solve(l, k, col);
             }
         }
     }

@@ -1,9 +1,9 @@
 //! Linear synergies: `q = q̄ + E z`, the model behind PCA and fixed synergy bases (Santello et al.).
 
 use crate::error::SynergyError;
-use crate::linalg::{active_set_qp, pseudo_inverse};
+use crate::linalg::{active_set_qp_in, pseudo_inverse, QpWorkspace};
 use crate::synergy::{check_dim, InputKind, SynergySource};
-use faer::{Mat, MatMut};
+use faer::{Mat, MatMut, MatRef};
 
 /// A linear synergy model: mean posture `q̄` (length `D`) and basis `E` (`D × k`).
 ///
@@ -165,42 +165,59 @@ impl LinearSynergies {
             }
         }
         let e = &self.basis;
-        let h = &self.gram;
-        let g: Vec<f64> = (0..k)
-            .map(|c| {
+        EQ19.with_borrow_mut(|buf| {
+            let Eq19Buffers { g, a, b, zq, qp } = buf;
+            g.clear();
+            g.extend((0..k).map(|c| {
+                let col = e.col_as_slice(c);
                 (0..d)
-                    .map(|r| e[(r, c)] * (posture[r] - self.mean[r]))
-                    .sum()
-            })
-            .collect();
-        // one row per finite bound: `±E_i z ≤ ±(bound − q̄_i)`
-        let n_rows: usize = limits
-            .iter()
-            .map(|l| l[0].is_finite() as usize + l[1].is_finite() as usize)
-            .sum();
-        let mut a = Mat::<f64>::zeros(n_rows, k);
-        let mut b = Vec::with_capacity(n_rows);
-        for (i, l) in limits.iter().enumerate() {
-            for (sign, bound) in [(1.0, l[1]), (-1.0, l[0])] {
-                if bound.is_finite() {
-                    let r = b.len();
-                    for c in 0..k {
-                        a[(r, c)] = sign * e[(i, c)];
+                    .map(|r| col[r] * (posture[r] - self.mean[r]))
+                    .sum::<f64>()
+            }));
+            // one row per finite bound, `±E_i z ≤ ±(bound − q̄_i)`, row-major (k per row)
+            a.clear();
+            b.clear();
+            for (i, l) in limits.iter().enumerate() {
+                for (sign, bound) in [(1.0, l[1]), (-1.0, l[0])] {
+                    if bound.is_finite() {
+                        a.extend((0..k).map(|c| sign * e[(i, c)]));
+                        b.push(sign * (bound - self.mean[i]));
                     }
-                    b.push(sign * (bound - self.mean[i]));
                 }
             }
-        }
-        let sol =
-            active_set_qp(h.as_ref(), &g, a.as_ref(), &b, &vec![0.0; k]).ok_or_else(|| {
-                SynergyError::Fit {
+            let a = MatRef::from_row_major_slice(a, b.len(), k);
+            // the feasible start z = 0 (the mean posture, inside the limits)
+            zq.clear();
+            zq.resize(k, 0.0);
+            if active_set_qp_in(qp, self.gram.as_ref(), g, a, b, zq) {
+                z.copy_from_slice(zq);
+                Ok(())
+            } else {
+                Err(SynergyError::Fit {
                     source_name: self.method.clone(),
                     message: "the constrained decode did not converge".into(),
-                }
-            })?;
-        z.copy_from_slice(&sol);
-        Ok(())
+                })
+            }
+        })
     }
+}
+
+/// The buffers of [`LinearSynergies::encode_within_limits`], one set per thread: after the first
+/// call on a thread (or a larger problem), an encode allocates nothing.
+#[derive(Default)]
+struct Eq19Buffers {
+    /// `g = Eᵀ (q − q̄)`.
+    g: Vec<f64>,
+    /// The limit rows, row-major.
+    a: Vec<f64>,
+    b: Vec<f64>,
+    /// The QP's iterate (`z` is written only on success).
+    zq: Vec<f64>,
+    qp: QpWorkspace,
+}
+
+thread_local! {
+    static EQ19: std::cell::RefCell<Eq19Buffers> = std::cell::RefCell::new(Eq19Buffers::default());
 }
 
 impl SynergySource for LinearSynergies {

@@ -138,6 +138,34 @@ fn unmapped_target_actuators_start_inside_their_limits() {
 }
 
 #[test]
+fn the_limit_constrained_encode_allocates_nothing_after_its_first_call() {
+    // Xu Eq. 19 on the demo's PCA (k = 2, 13 actuators): postures at or beyond the upper limits
+    // (constraints active at the answer) and one inside them.
+    let p = demo();
+    let limits: Vec<[f64; 2]> = p
+        .source_hand()
+        .actuators()
+        .iter()
+        .map(|a| a.limits)
+        .collect();
+    let mut z = vec![0.0; p.source().synergy_dim()];
+    let upper: Vec<f64> = limits.iter().map(|l| l[1]).collect();
+    let beyond: Vec<f64> = limits.iter().map(|l| l[1] + 0.3).collect();
+    let inside: Vec<f64> = limits.iter().map(|l| 0.5 * (l[0] + l[1])).collect();
+    p.source()
+        .encode_within_limits(&upper, &limits, &mut z)
+        .unwrap();
+    let before = allocations();
+    for _ in 0..100 {
+        for q in [&upper, &beyond, &inside] {
+            p.source().encode_within_limits(q, &limits, &mut z).unwrap();
+        }
+    }
+    assert_eq!(allocations() - before, 0);
+    assert!(z.iter().all(|v| v.is_finite()));
+}
+
+#[test]
 fn gplvm_decode_and_synergy_matrix_allocate_nothing() {
     let cfg = "[source]\nhand = \"xu-prosthetic\"\n[synergy]\nmethod = \"gplvm\"\ndataset = \"xu2015\"\nsets = [1]\niterations = 50\n";
     let mut p = pipeline(cfg, "gplvm.toml");

@@ -70,12 +70,17 @@ fn cost(
     u: &DMatrix<f64>,
     y: &DMatrix<f64>,
 ) -> f64 {
-    let mut x = x0.clone();
+    let (mut x, mut xn) = (x0.clone(), x0.clone());
+    let mut yk = DVector::<f64>::zeros(c.nrows());
     let mut s = 0.0;
     for k in 0..u.nrows() {
-        let e = y.row(k).transpose() - c * &x;
-        s += e.norm_squared();
-        x = a * &x + b * u.row(k).transpose();
+        yk.gemv(1.0, c, &x, 0.0);
+        s += (0..yk.len())
+            .map(|o| (y[(k, o)] - yk[o]).powi(2))
+            .sum::<f64>();
+        xn.gemv(1.0, a, &x, 0.0);
+        xn.gemv(1.0, b, &u.row(k).transpose(), 1.0);
+        std::mem::swap(&mut x, &mut xn);
         if !s.is_finite() {
             return f64::INFINITY;
         }
@@ -104,48 +109,52 @@ fn normal_equations(
     let mut x = x0.clone();
     let mut jtj = Mat::<f64>::zeros(np, np);
     let mut jte = Mat::<f64>::zeros(np, 1);
-    let mut jc = Mat::<f64>::zeros(CHUNK * p, np);
+    // The chunk's Jacobian rows, transposed: column r of `jt` is row r of J (np values,
+    // contiguous), so that a sample's rows are written down columns; J itself (rows × np) is
+    // `jt`'s transpose, a row-major view for the products.
+    let mut jt = Mat::<f64>::zeros(np, CHUNK * p);
     let mut ec = Mat::<f64>::zeros(CHUNK * p, 1);
     let mut row = 0;
-    let (mut yk, mut cs, mut next) = (
-        DVector::<f64>::zeros(p),
-        DMatrix::<f64>::zeros(p, ns),
-        DMatrix::<f64>::zeros(n, ns),
-    );
+    let mut next = DMatrix::<f64>::zeros(n, ns);
     let mut xn = DVector::<f64>::zeros(n);
     // JᵀJ's lower triangle only (most of an iteration's time), mirrored once at the end.
     let flush =
-        |jc: &Mat<f64>, ec: &Mat<f64>, rows: usize, jtj: &mut Mat<f64>, jte: &mut Mat<f64>| {
+        |jt: &Mat<f64>, ec: &Mat<f64>, rows: usize, jtj: &mut Mat<f64>, jte: &mut Mat<f64>| {
             crate::normal::accumulate(
                 jtj.as_mut(),
                 jte.as_mut(),
-                jc.as_ref().subrows(0, rows),
+                jt.as_ref().subcols(0, rows).transpose(),
                 ec.as_ref().subrows(0, rows),
             );
         };
+    // Cᵀ (n × p): its column o is C's row o, contiguous.
+    let ct = c.transpose();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
     for k in 0..u.nrows() {
-        yk.gemv(1.0, c, &x, 0.0);
-        cs.gemm(1.0, c, &sens, 0.0);
+        // J's rows for sample k: ∂ŷ_o = C_o ∂x (A, B, x₀ columns) and x (C columns).
+        let (sv, xv) = (sens.as_slice(), x.as_slice());
         for o in 0..p {
             let r = row + o;
-            ec[(r, 0)] = y[(k, o)] - yk[o];
-            for q in 0..na + nb {
-                jc[(r, q)] = cs[(o, q)];
+            let co = &ct.as_slice()[o * n..(o + 1) * n];
+            ec[(r, 0)] = y[(k, o)] - dot(co, xv);
+            let col = jt.col_as_slice_mut(r);
+            let (ab, rest) = col.split_at_mut(na + nb);
+            let (cc, xs) = rest.split_at_mut(nc);
+            for (v, sq) in ab.iter_mut().zip(sv.chunks_exact(n)) {
+                *v = dot(co, sq);
             }
-            for q in 0..n {
-                jc[(r, na + nb + nc + q)] = cs[(o, na + nb + q)];
+            for (v, sq) in xs.iter_mut().zip(sv[(na + nb) * n..].chunks_exact(n)) {
+                *v = dot(co, sq);
             }
             // ∂ŷ_o / ∂C_{o', s} = δ(o, o') x_s; C is column-major: index s·p + o'.
-            for q in na + nb..na + nb + nc {
-                jc[(r, q)] = 0.0;
-            }
-            for s in 0..n {
-                jc[(r, na + nb + s * p + o)] = x[s];
+            cc.fill(0.0);
+            for (s, &xs) in xv.iter().enumerate() {
+                cc[s * p + o] = xs;
             }
         }
         row += p;
         if row == CHUNK * p {
-            flush(&jc, &ec, row, &mut jtj, &mut jte);
+            flush(&jt, &ec, row, &mut jtj, &mut jte);
             row = 0;
         }
         // Sensitivities, then the state.
@@ -167,7 +176,7 @@ fn normal_equations(
         std::mem::swap(&mut x, &mut xn);
     }
     if row > 0 {
-        flush(&jc, &ec, row, &mut jtj, &mut jte);
+        flush(&jt, &ec, row, &mut jtj, &mut jte);
     }
     crate::normal::mirror_lower(&mut jtj);
     (jtj, jte)

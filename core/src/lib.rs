@@ -34,6 +34,7 @@ pub mod runtime;
 pub mod schema;
 pub mod synergy;
 pub mod table;
+pub mod threads;
 pub mod tree;
 #[cfg(feature = "ipc")]
 pub mod wire;

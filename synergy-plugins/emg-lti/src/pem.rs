@@ -88,7 +88,26 @@ fn cost(
     0.5 * s / (u.nrows() * y.ncols()) as f64
 }
 
+/// One chunk of Jacobian rows, transposed (column r of the first matrix is row r of J: np values,
+/// contiguous, so that a sample's rows are written down columns), and its residuals.
+type Chunk = (Mat<f64>, Mat<f64>);
+
+/// Adds the first `rows` rows of `chunk` to `JᵀJ`'s lower triangle and to `Jᵀe`. J itself
+/// (rows × np) is the chunk's transpose, a row-major view for the products.
+fn accumulate(jtj: &mut Mat<f64>, jte: &mut Mat<f64>, chunk: &Chunk, rows: usize) {
+    crate::normal::accumulate(
+        jtj.as_mut(),
+        jte.as_mut(),
+        chunk.0.as_ref().subcols(0, rows).transpose(),
+        chunk.1.as_ref().subrows(0, rows),
+    );
+}
+
 /// `JᵀJ` and `Jᵀe` at θ (residual `e = y − ŷ`).
+///
+/// With two or more threads in [`synhand_core::threads::budget`] (`SYNHAND_THREADS=1` for one),
+/// this thread steps the sensitivities and fills one chunk while a second accumulates the chunk
+/// before; the chunks are added in the same order either way, so the sums are the same bits.
 fn normal_equations(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -97,9 +116,75 @@ fn normal_equations(
     u: &DMatrix<f64>,
     y: &DMatrix<f64>,
 ) -> (Mat<f64>, Mat<f64>) {
+    normal_equations_on(synhand_core::threads::budget(), a, b, c, x0, u, y)
+}
+
+/// [`normal_equations`] on at most `threads` threads.
+fn normal_equations_on(
+    threads: usize,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    x0: &DVector<f64>,
+    u: &DMatrix<f64>,
+    y: &DMatrix<f64>,
+) -> (Mat<f64>, Mat<f64>) {
+    let (n, m, p) = (a.nrows(), b.ncols(), c.nrows());
+    let np = n * n + n * m + p * n + n;
+    let new_chunk = || -> Chunk { (Mat::zeros(np, CHUNK * p), Mat::zeros(CHUNK * p, 1)) };
+    let (mut jtj, mut jte) = (Mat::<f64>::zeros(np, np), Mat::<f64>::zeros(np, 1));
+    if threads >= 2 && u.nrows() > 2 * CHUNK {
+        use std::sync::mpsc::sync_channel;
+        let (to_acc, filled) = sync_channel::<(Chunk, usize)>(1);
+        let (to_fill, emptied) = sync_channel::<Chunk>(2);
+        to_fill
+            .send(new_chunk())
+            .expect("a new channel takes two chunks");
+        std::thread::scope(|scope| {
+            let acc = scope.spawn(move || {
+                let (mut jtj, mut jte) = (Mat::<f64>::zeros(np, np), Mat::<f64>::zeros(np, 1));
+                for (chunk, rows) in filled {
+                    accumulate(&mut jtj, &mut jte, &chunk, rows);
+                    // the filling side may have finished: then the chunk is dropped
+                    let _ = to_fill.send(chunk);
+                }
+                (jtj, jte)
+            });
+            let mut sink = |chunk: Chunk, rows: usize| -> Chunk {
+                to_acc
+                    .send((chunk, rows))
+                    .expect("the accumulating thread ended early");
+                emptied.recv().unwrap_or_else(|_| new_chunk())
+            };
+            fill_chunks(a, b, c, x0, u, y, new_chunk(), &mut sink);
+            drop(to_acc);
+            (jtj, jte) = acc.join().expect("the accumulating thread panicked");
+        });
+    } else {
+        fill_chunks(a, b, c, x0, u, y, new_chunk(), &mut |chunk, rows| {
+            accumulate(&mut jtj, &mut jte, &chunk, rows);
+            chunk
+        });
+    }
+    crate::normal::mirror_lower(&mut jtj);
+    (jtj, jte)
+}
+
+/// Steps the state and its sensitivities through the record and writes J's rows into chunks,
+/// handing each full chunk (and the last, partial one) to `sink`, which returns the next to fill.
+#[allow(clippy::too_many_arguments)]
+fn fill_chunks(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    x0: &DVector<f64>,
+    u: &DMatrix<f64>,
+    y: &DMatrix<f64>,
+    mut chunk: Chunk,
+    sink: &mut dyn FnMut(Chunk, usize) -> Chunk,
+) {
     let (n, m, p) = (a.nrows(), b.ncols(), c.nrows());
     let (na, nb, nc) = (n * n, n * m, p * n);
-    let np = na + nb + nc + n;
     // State sensitivities to A, B and x₀ (C acts on outputs only): n × (na + nb + n).
     let ns = na + nb + n;
     let mut sens = DMatrix::<f64>::zeros(n, ns);
@@ -107,26 +192,9 @@ fn normal_equations(
         sens[(j, na + nb + j)] = 1.0;
     }
     let mut x = x0.clone();
-    let mut jtj = Mat::<f64>::zeros(np, np);
-    let mut jte = Mat::<f64>::zeros(np, 1);
-    // The chunk's Jacobian rows, transposed: column r of `jt` is row r of J (np values,
-    // contiguous), so that a sample's rows are written down columns; J itself (rows × np) is
-    // `jt`'s transpose, a row-major view for the products.
-    let mut jt = Mat::<f64>::zeros(np, CHUNK * p);
-    let mut ec = Mat::<f64>::zeros(CHUNK * p, 1);
     let mut row = 0;
     let mut next = DMatrix::<f64>::zeros(n, ns);
     let mut xn = DVector::<f64>::zeros(n);
-    // JᵀJ's lower triangle only (most of an iteration's time), mirrored once at the end.
-    let flush =
-        |jt: &Mat<f64>, ec: &Mat<f64>, rows: usize, jtj: &mut Mat<f64>, jte: &mut Mat<f64>| {
-            crate::normal::accumulate(
-                jtj.as_mut(),
-                jte.as_mut(),
-                jt.as_ref().subcols(0, rows).transpose(),
-                ec.as_ref().subrows(0, rows),
-            );
-        };
     // Cᵀ (n × p): its column o is C's row o, contiguous.
     let ct = c.transpose();
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
@@ -136,8 +204,8 @@ fn normal_equations(
         for o in 0..p {
             let r = row + o;
             let co = &ct.as_slice()[o * n..(o + 1) * n];
-            ec[(r, 0)] = y[(k, o)] - dot(co, xv);
-            let col = jt.col_as_slice_mut(r);
+            chunk.1[(r, 0)] = y[(k, o)] - dot(co, xv);
+            let col = chunk.0.col_as_slice_mut(r);
             let (ab, rest) = col.split_at_mut(na + nb);
             let (cc, xs) = rest.split_at_mut(nc);
             for (v, sq) in ab.iter_mut().zip(sv.chunks_exact(n)) {
@@ -154,7 +222,7 @@ fn normal_equations(
         }
         row += p;
         if row == CHUNK * p {
-            flush(&jt, &ec, row, &mut jtj, &mut jte);
+            chunk = sink(chunk, row);
             row = 0;
         }
         // Sensitivities, then the state.
@@ -176,10 +244,8 @@ fn normal_equations(
         std::mem::swap(&mut x, &mut xn);
     }
     if row > 0 {
-        flush(&jt, &ec, row, &mut jtj, &mut jte);
+        sink(chunk, row);
     }
-    crate::normal::mirror_lower(&mut jtj);
-    (jtj, jte)
 }
 
 /// Refines `model` (with initial state `x0`) on the record `u`, `y` by at most `max_iter`
@@ -262,4 +328,32 @@ pub fn refine(
             cost_after: v,
         },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_threads_give_the_same_normal_equations_as_one() {
+        let (n, m, p, samples) = (4, 2, 3, 3 * CHUNK + 17);
+        let mut s = 5u64;
+        let mut r = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let a = DMatrix::from_fn(n, n, |i, j| if i == j { 0.9 } else { 0.05 * r() });
+        let b = DMatrix::from_fn(n, m, |_, _| r());
+        let c = DMatrix::from_fn(p, n, |_, _| r());
+        let x0 = DVector::from_fn(n, |_, _| r());
+        let u = DMatrix::from_fn(samples, m, |_, _| r());
+        let y = DMatrix::from_fn(samples, p, |_, _| r());
+        let one = normal_equations_on(1, &a, &b, &c, &x0, &u, &y);
+        let two = normal_equations_on(2, &a, &b, &c, &x0, &u, &y);
+        assert_eq!(one.0, two.0);
+        assert_eq!(one.1, two.1);
+        assert!(one.0[(0, 0)] > 0.0);
+    }
 }

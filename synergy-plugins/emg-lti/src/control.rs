@@ -360,7 +360,8 @@ pub fn place(
         i += size;
     }
     // The best-conditioned trial so far: (cond(X), H, X, X⁻¹), X and X⁻¹ column-major n × n.
-    let mut best: Option<(f64, DMatrix<f64>, Vec<f64>, Vec<f64>)> = None;
+    type Trial = (f64, DMatrix<f64>, Vec<f64>, Vec<f64>);
+    let mut best: Option<Trial> = None;
     let (mut x, mut lu, mut xi) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
     let mut hv = vec![0.0; 2 * m];
     let norm1 = |v: &[f64]| {

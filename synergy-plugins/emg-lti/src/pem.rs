@@ -61,6 +61,20 @@ fn pack(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, x0: &DVector<f64>)
     )
 }
 
+/// `x ← A x + B u_k` (Eq. 5), through the kept vector `xn`.
+fn step_state(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    u: &DMatrix<f64>,
+    k: usize,
+    x: &mut DVector<f64>,
+    xn: &mut DVector<f64>,
+) {
+    xn.gemv(1.0, a, x, 0.0);
+    xn.gemv(1.0, b, &u.row(k).transpose(), 1.0);
+    std::mem::swap(x, xn);
+}
+
 /// `V(θ)` per sample and output, `∞` for an unstable or non-finite model.
 fn cost(
     a: &DMatrix<f64>,
@@ -78,9 +92,7 @@ fn cost(
         s += (0..yk.len())
             .map(|o| (y[(k, o)] - yk[o]).powi(2))
             .sum::<f64>();
-        xn.gemv(1.0, a, &x, 0.0);
-        xn.gemv(1.0, b, &u.row(k).transpose(), 1.0);
-        std::mem::swap(&mut x, &mut xn);
+        step_state(a, b, u, k, &mut x, &mut xn);
         if !s.is_finite() {
             return f64::INFINITY;
         }
@@ -239,9 +251,7 @@ fn fill_chunks(
             }
         }
         std::mem::swap(&mut sens, &mut next);
-        xn.gemv(1.0, a, &x, 0.0);
-        xn.gemv(1.0, b, &u.row(k).transpose(), 1.0);
-        std::mem::swap(&mut x, &mut xn);
+        step_state(a, b, u, k, &mut x, &mut xn);
     }
     if row > 0 {
         sink(chunk, row);
@@ -337,13 +347,8 @@ mod tests {
     #[test]
     fn two_threads_give_the_same_normal_equations_as_one() {
         let (n, m, p, samples) = (4, 2, 3, 3 * CHUNK + 17);
-        let mut s = 5u64;
-        let mut r = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rng = synhand_core::rng::Rng::new(5);
+        let mut r = move || rng.range(-1.0, 1.0);
         let a = DMatrix::from_fn(n, n, |i, j| if i == j { 0.9 } else { 0.05 * r() });
         let b = DMatrix::from_fn(n, m, |_, _| r());
         let c = DMatrix::from_fn(p, n, |_, _| r());

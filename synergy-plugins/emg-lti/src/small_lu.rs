@@ -153,13 +153,8 @@ mod tests {
 
     #[test]
     fn solves_and_inverts_as_nalgebra_does() {
-        let mut s = 7u64;
-        let mut r = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rng = synhand_core::rng::Rng::new(7);
+        let mut r = move || rng.range(-1.0, 1.0);
         for n in [1usize, 2, 5, 8, 13, 70] {
             let a = DMatrix::from_fn(n, n, |_, _| r());
             let b = DMatrix::from_fn(n, 3, |_, _| r());

@@ -65,10 +65,19 @@ pub(crate) fn solve(lu: &[f64], n: usize, piv: &[usize], b: &mut [f64], nrhs: us
             }
         }
     }
-    // L y = P b (unit diagonal).
+    sweeps(lu, n, b, None);
+}
+
+/// The two triangular sweeps on the permuted right-hand sides `b` (`n × nrhs`): `L y = P b`
+/// (unit diagonal), then `U x = y`. Column `c` of `P b` is zero above row `first[c]` where
+/// `first` is given, and its forward sweep starts there.
+fn sweeps(lu: &[f64], n: usize, b: &mut [f64], first: Option<&[usize]>) {
     for k in 0..n {
         let l = &lu[k * n + k + 1..(k + 1) * n];
-        for col in b.chunks_exact_mut(n) {
+        for (c, col) in b.chunks_exact_mut(n).enumerate() {
+            if first.is_some_and(|f| k < f[c]) {
+                continue;
+            }
             let (head, tail) = col.split_at_mut(k + 1);
             let xk = head[k];
             for (xi, &lik) in tail.iter_mut().zip(l) {
@@ -76,7 +85,6 @@ pub(crate) fn solve(lu: &[f64], n: usize, piv: &[usize], b: &mut [f64], nrhs: us
             }
         }
     }
-    // U x = y.
     for k in (0..n).rev() {
         let inv = 1.0 / lu[k * n + k];
         let u = &lu[k * n..k * n + k];
@@ -117,33 +125,7 @@ pub(crate) fn inverse(lu: &[f64], n: usize, piv: &[usize], inv: &mut [f64]) {
         inv[c * n + i] = 1.0;
         first[c] = i;
     }
-    // L y = P e_c, from the one at row first[c].
-    for k in 0..n {
-        let l = &lu[k * n + k + 1..(k + 1) * n];
-        for (col, &f) in inv.chunks_exact_mut(n).zip(&first[..n]) {
-            if k < f {
-                continue;
-            }
-            let (head, tail) = col.split_at_mut(k + 1);
-            let xk = head[k];
-            for (xi, &lik) in tail.iter_mut().zip(l) {
-                *xi -= lik * xk;
-            }
-        }
-    }
-    // U x = y.
-    for k in (0..n).rev() {
-        let d = 1.0 / lu[k * n + k];
-        let u = &lu[k * n..k * n + k];
-        for col in inv.chunks_exact_mut(n) {
-            let (head, tail) = col.split_at_mut(k);
-            let xk = tail[0] * d;
-            tail[0] = xk;
-            for (xi, &uik) in head.iter_mut().zip(u) {
-                *xi -= uik * xk;
-            }
-        }
-    }
+    sweeps(lu, n, inv, Some(&first[..n]));
 }
 
 #[cfg(test)]

@@ -31,8 +31,13 @@ pub enum ControlError {
 }
 
 fn norm1(m: &DMatrix<f64>) -> f64 {
-    (0..m.ncols())
-        .map(|j| m.column(j).iter().map(|v| v.abs()).sum::<f64>())
+    norm1_cols(m.as_slice(), m.nrows())
+}
+
+/// The 1-norm (largest column sum of magnitudes) of a column-major matrix with `rows` rows.
+fn norm1_cols(v: &[f64], rows: usize) -> f64 {
+    v.chunks_exact(rows)
+        .map(|c| c.iter().map(|e| e.abs()).sum::<f64>())
         .fold(0.0, f64::max)
 }
 
@@ -171,6 +176,12 @@ pub fn to_continuous(
     dt: f64,
 ) -> Result<(DMatrix<f64>, DMatrix<f64>), ControlError> {
     let (n, m) = (a.nrows(), b.ncols());
+    // (ν below would not see a NaN: f64::max drops it.)
+    if !a.iter().chain(b.iter()).all(|v| v.is_finite()) {
+        return Err(ControlError::Log(
+            "the model holds a NaN or an infinity".into(),
+        ));
+    }
     let col_sum = |j: usize| -> f64 {
         if j < n {
             (0..n)
@@ -181,11 +192,6 @@ pub fn to_continuous(
         }
     };
     let nu = (0..n + m).map(col_sum).fold(0.0, f64::max);
-    if !nu.is_finite() {
-        return Err(ControlError::Log(
-            "the model holds a NaN or an infinity".into(),
-        ));
-    }
     if nu > 0.5 {
         let mut aug = DMatrix::<f64>::identity(n + m, n + m);
         aug.view_mut((0, 0), (n, n)).copy_from(a);
@@ -364,11 +370,6 @@ pub fn place(
     let mut best: Option<Trial> = None;
     let (mut x, mut lu, mut xi) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
     let mut hv = vec![0.0; 2 * m];
-    let norm1 = |v: &[f64]| {
-        v.chunks_exact(n)
-            .map(|c| c.iter().map(|e| e.abs()).sum::<f64>())
-            .fold(0.0, f64::max)
-    };
     for seed in 1..=12u64 {
         let mut r = lcg(seed);
         let h = DMatrix::from_fn(m, n, |_, _| r());
@@ -395,7 +396,7 @@ pub fn place(
         }
         small_lu::inverse(&lu, n, &piv, &mut xi);
         // The 1-norm condition number, from the inverse that K needs anyway.
-        let cond = norm1(&x) * norm1(&xi);
+        let cond = norm1_cols(&x, n) * norm1_cols(&xi, n);
         if !cond.is_finite() {
             continue;
         }
@@ -568,6 +569,11 @@ mod tests {
         let mut bad = ad.clone();
         bad[(2, 3)] = f64::NAN;
         assert!(to_continuous(&bad, &bd, 0.5).is_err());
+        let (ad, mut bd) = to_discrete(&ac, &bc, 0.02);
+        bd[(1, 1)] = f64::NAN;
+        assert!(
+            matches!(to_continuous(&ad, &bd, 0.02), Err(ControlError::Log(m)) if m.contains("NaN"))
+        );
     }
 
     #[test]

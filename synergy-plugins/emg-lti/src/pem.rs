@@ -144,8 +144,8 @@ fn normal_equations_on(
     let (n, m, p) = (a.nrows(), b.ncols(), c.nrows());
     let np = n * n + n * m + p * n + n;
     let new_chunk = || -> Chunk { (Mat::zeros(np, CHUNK * p), Mat::zeros(CHUNK * p, 1)) };
-    let (mut jtj, mut jte) = (Mat::<f64>::zeros(np, np), Mat::<f64>::zeros(np, 1));
-    if threads >= 2 && u.nrows() > 2 * CHUNK {
+    let zeros = || (Mat::<f64>::zeros(np, np), Mat::<f64>::zeros(np, 1));
+    let (mut jtj, jte) = if threads >= 2 && u.nrows() > 2 * CHUNK {
         use std::sync::mpsc::sync_channel;
         let (to_acc, filled) = sync_channel::<(Chunk, usize)>(1);
         let (to_fill, emptied) = sync_channel::<Chunk>(2);
@@ -154,7 +154,7 @@ fn normal_equations_on(
             .expect("a new channel takes two chunks");
         std::thread::scope(|scope| {
             let acc = scope.spawn(move || {
-                let (mut jtj, mut jte) = (Mat::<f64>::zeros(np, np), Mat::<f64>::zeros(np, 1));
+                let (mut jtj, mut jte) = zeros();
                 for (chunk, rows) in filled {
                     accumulate(&mut jtj, &mut jte, &chunk, rows);
                     // the filling side may have finished: then the chunk is dropped
@@ -170,14 +170,16 @@ fn normal_equations_on(
             };
             fill_chunks(a, b, c, x0, u, y, new_chunk(), &mut sink);
             drop(to_acc);
-            (jtj, jte) = acc.join().expect("the accumulating thread panicked");
-        });
+            acc.join().expect("the accumulating thread panicked")
+        })
     } else {
+        let (mut jtj, mut jte) = zeros();
         fill_chunks(a, b, c, x0, u, y, new_chunk(), &mut |chunk, rows| {
             accumulate(&mut jtj, &mut jte, &chunk, rows);
             chunk
         });
-    }
+        (jtj, jte)
+    };
     crate::normal::mirror_lower(&mut jtj);
     (jtj, jte)
 }

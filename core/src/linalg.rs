@@ -487,6 +487,10 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     (s0 + s1) + (s2 + s3)
 }
 
+/// `|v|² / max |v_i|²` below which [`PseudoInverseSolver`]'s fast path sets a row or column
+/// aside as zero but for rounding (then checks it lies within the rank tolerance of the others).
+const SMALL_VECTOR2: f64 = 1e-24;
+
 /// How small a singular value may be before a pseudo-inverse treats it as zero.
 #[derive(
     Debug,
@@ -529,7 +533,10 @@ impl RankTolerance {
 ///   It is taken only when the Gram matrix's condition number, bounded above by
 ///   `trace(G) / λ_min` (`λ_min` by inverse iteration), is at most 10⁶ (so `κ(A) ≤ 10³` and the squaring costs at most ~10⁻¹⁰ relative
 ///   accuracy) and every singular value is clearly above the rank tolerance, so nothing would be
-///   truncated;
+///   truncated. Rows (wide) or columns (tall) shorter than 10⁻¹² of the longest are set aside
+///   first, and dropped (their entries of `x` zero) when they lie within the rank tolerance of
+///   the span of the others, as the truncated SVD drops them: a hand Jacobian's zero columns
+///   and rounding-zero rows are rank deficiency this path handles;
 /// - **exact** otherwise: faer's SVD, with the rank tolerance applied to each singular value.
 ///
 /// [`solve_svd`](Self::solve_svd) forces the SVD path.
@@ -547,6 +554,10 @@ pub struct PseudoInverseSolver {
     col_end: Vec<usize>,
     abuf: Vec<f64>,
     span: Vec<(usize, usize)>,
+    /// Squared norm of each of the smaller side's vectors.
+    norm2: Vec<f64>,
+    /// The vectors left out of the fast path as zero (norm at or below the rank tolerance).
+    excluded: Vec<bool>,
     env: Vec<usize>,
     w: Vec<f64>,
     y: Vec<f64>,
@@ -581,6 +592,8 @@ impl PseudoInverseSolver {
             col_end: vec![0; k],
             abuf: vec![0.0; rows * cols],
             span: vec![(0, 0); k],
+            norm2: vec![0.0; k],
+            excluded: vec![false; k],
             env: vec![0; k],
             w: vec![0.0; k],
             y: vec![0.0; k],
@@ -613,12 +626,12 @@ impl PseudoInverseSolver {
         // copy column by column (contiguous in faer's column-major storage)
         for c in 0..n {
             match a.col(c).try_as_col_major() {
-                Some(col) => {
+                Some(col) if wide => {
                     for (r, v) in col.as_slice().iter().enumerate() {
-                        let at = if wide { r * len + c } else { c * len + r };
-                        self.abuf[at] = *v;
+                        self.abuf[r * len + c] = *v;
                     }
                 }
+                Some(col) => self.abuf[c * len..(c + 1) * len].copy_from_slice(col.as_slice()),
                 None => {
                     for r in 0..m {
                         let at = if wide { r * len + c } else { c * len + r };
@@ -627,6 +640,7 @@ impl PseudoInverseSolver {
                 }
             }
         }
+        let mut vmax2 = 0.0f64;
         for i in 0..k {
             let v = &self.abuf[i * len..(i + 1) * len];
             let first = v.iter().position(|x| *x != 0.0).unwrap_or(len);
@@ -636,18 +650,47 @@ impl PseudoInverseSolver {
                 .map(|t| t + 1)
                 .unwrap_or(first);
             self.span[i] = (first, last);
+            self.norm2[i] = dot(&v[first..last], &v[first..last]);
+            vmax2 = vmax2.max(self.norm2[i]);
+        }
+        // Vectors that are zero but for rounding are left out of G and checked afterwards: those
+        // within the rank tolerance of the span of the others are below the tolerance the SVD
+        // path applies (each row or column norm is at most σ_max, so `cut` is at most that
+        // path's threshold), and are dropped as the truncated SVD drops them; their entries of
+        // x are zero. This keeps rank-deficient hand Jacobians on this path: a planar finger's
+        // out-of-plane row is zero up to rounding and parallel to an in-plane row (ModHa), a
+        // joint that does not move its fingertip gives a zero column (Barrett).
+        let vmax = vmax2.sqrt();
+        let cut = tol
+            .threshold(m, n, vmax)
+            .min(RankTolerance::Default.threshold(m, n, vmax));
+        let mut kept = 0;
+        let mut small = 0;
+        for i in 0..k {
+            // Dropping a vector this short moves x by at most about |v|/σ_min relative to |x|
+            // (below 1e-9 for κ(A) up to 10³, which the conditioning test below requires).
+            self.excluded[i] = !(self.norm2[i] > SMALL_VECTOR2 * vmax2);
+            if self.excluded[i] {
+                small += (self.norm2[i].sqrt() > cut) as usize;
+            } else {
+                kept += 1;
+            }
+        }
+        if kept == 0 {
+            return None;
         }
         // G = A Aᵀ (wide) or Aᵀ A (tall), plus λ² I, over overlapping spans only. Only the lower
         // triangle is kept (nothing below reads the upper one), and the envelope of each row (its
-        // first nonzero) is noted on the way.
+        // first nonzero) is noted on the way. A left-out vector's row of G is e_i (its
+        // components stay zero in every solve below).
         let mut trace = 0.0;
         for i in 0..k {
             let (fi, li) = self.span[i];
             self.env[i] = i;
-            for j in 0..=i {
+            for j in 0..i {
                 let (fj, lj) = self.span[j];
                 let (lo, hi) = (fi.max(fj), li.min(lj));
-                let mut v = if lo < hi {
+                let v = if lo < hi && !self.excluded[i] && !self.excluded[j] {
                     dot(
                         &self.abuf[i * len + lo..i * len + hi],
                         &self.abuf[j * len + lo..j * len + hi],
@@ -655,15 +698,17 @@ impl PseudoInverseSolver {
                 } else {
                     0.0
                 };
-                if i == j {
-                    v += l2;
-                    trace += v;
-                }
-                if v != 0.0 && self.env[i] == i && j < i {
+                if v != 0.0 && self.env[i] == i {
                     self.env[i] = j;
                 }
                 self.gram[i * k + j] = v;
             }
+            self.gram[i * k + i] = if self.excluded[i] {
+                1.0
+            } else {
+                trace += self.norm2[i] + l2;
+                self.norm2[i] + l2
+            };
         }
         // trace(G) ≥ λ_max: an upper bound keeps the conditioning test on the safe side.
         let lmax = trace;
@@ -687,7 +732,7 @@ impl PseudoInverseSolver {
             for p in ej..j {
                 d -= self.gram[j * k + p] * self.gram[j * k + p];
             }
-            if !(d > 1e-6 * lmax) {
+            if !(d > 1e-6 * lmax) && !self.excluded[j] {
                 return None;
             }
             let d = d.sqrt();
@@ -706,25 +751,58 @@ impl PseudoInverseSolver {
                 self.gram[i * k + j] = v / d;
             }
         }
+        // A short vector is dropped only when it lies within `cut` of the span of the kept
+        // ones: its distance² there is |v_j|² − |L⁻¹ g_j|², g_j its products with the kept
+        // vectors (exact enough: every term is as small as v_j).
+        if small > 0 {
+            for j in 0..k {
+                if !self.excluded[j] || !(self.norm2[j].sqrt() > cut) {
+                    continue;
+                }
+                let (fj, lj) = self.span[j];
+                for i in 0..k {
+                    let (fi, li) = self.span[i];
+                    let (lo, hi) = (fi.max(fj), li.min(lj));
+                    self.w[i] = if lo < hi && !self.excluded[i] {
+                        dot(
+                            &self.abuf[i * len + lo..i * len + hi],
+                            &self.abuf[j * len + lo..j * len + hi],
+                        )
+                    } else {
+                        0.0
+                    };
+                }
+                self.forward_sweep_w_into_y();
+                // With damping, L is the factor of G + λ²I and d2 overestimates the distance²:
+                // on the safe side (a damped solve with such a vector may go to the SVD).
+                let d2 = self.norm2[j] - dot(&self.y, &self.y);
+                if d2 > cut * cut {
+                    return None;
+                }
+            }
+        }
         // λ_min by inverse iteration, from the last call's eigenvector estimate (consecutive
         // control steps see nearly the same matrix, so two iterations from there are closer to
         // λ_min than four from a fixed vector; the first call starts from a fixed generic one).
-        self.y[..k].copy_from_slice(&self.eig[..k]);
+        // Left-out components are zero, so the iteration sees the kept block of G only.
+        for i in 0..k {
+            self.y[i] = if self.excluded[i] { 0.0 } else { self.eig[i] };
+        }
         let mut lmin = f64::INFINITY;
         for _ in 0..if self.eig_warm { 2 } else { 4 } {
-            let norm = self.y.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let norm = dot(&self.y, &self.y).sqrt();
             for i in 0..k {
                 self.w[i] = self.y[i] / norm;
             }
             self.chol_solve_w_into_y();
-            let g = self.y.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let g = dot(&self.y, &self.y).sqrt();
             lmin = 1.0 / g;
         }
         if lmin.is_finite() {
             // Keep 1 % of the generic start in: on a block-diagonal Gram matrix the other blocks'
             // components would otherwise decay step after step into subnormal numbers, whose
             // arithmetic is ~100x slower (seen: the DLR/HIT II step went from 5 to 9 µs).
-            let norm = self.y.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let norm = dot(&self.y, &self.y).sqrt();
             for i in 0..k {
                 self.eig[i] = self.y[i] / norm + 0.01 * Self::generic_start(i);
             }
@@ -739,19 +817,35 @@ impl PseudoInverseSolver {
             return None;
         }
         if wide {
-            self.w[..k].copy_from_slice(&b[..k]);
+            // y = G⁻¹ b, then x = Aᵀ y over each row's span
+            for i in 0..k {
+                self.w[i] = if self.excluded[i] { 0.0 } else { b[i] };
+            }
             self.chol_solve_w_into_y();
-            for (c, xc) in x.iter_mut().enumerate() {
-                *xc = (0..m).map(|r| a[(r, c)] * self.y[r]).sum();
+            x.fill(0.0);
+            for i in (0..k).filter(|i| !self.excluded[*i]) {
+                let (f, l) = self.span[i];
+                let yi = self.y[i];
+                for (xc, av) in x[f..l].iter_mut().zip(&self.abuf[i * len + f..i * len + l]) {
+                    *xc += av * yi;
+                }
             }
         } else {
-            for c in 0..n {
-                self.w[c] = (0..m).map(|r| a[(r, c)] * b[r]).sum();
+            // w = Aᵀ b over each column's span, then x = G⁻¹ w
+            for i in 0..k {
+                let (f, l) = if self.excluded[i] {
+                    (0, 0)
+                } else {
+                    self.span[i]
+                };
+                self.w[i] = dot(&self.abuf[i * len + f..i * len + l], &b[f..l]);
             }
             self.chol_solve_w_into_y();
-            x[..k].copy_from_slice(&self.y[..k]);
+            for i in 0..k {
+                x[i] = if self.excluded[i] { 0.0 } else { self.y[i] };
+            }
         }
-        Some(k)
+        Some(kept)
     }
 
     /// The start of inverse iteration when nothing better is known: all components positive and
@@ -760,8 +854,8 @@ impl PseudoInverseSolver {
         (1.7 * (i + 7) as f64 + 0.3).sin() + 1.1
     }
 
-    /// `y = (L Lᵀ)⁻¹ w` with the factor in `gram`'s lower triangle.
-    fn chol_solve_w_into_y(&mut self) {
+    /// `y = L⁻¹ w` with the factor in `gram`'s lower triangle.
+    fn forward_sweep_w_into_y(&mut self) {
         let k = self.w.len();
         for i in 0..k {
             let mut v = self.w[i];
@@ -770,6 +864,12 @@ impl PseudoInverseSolver {
             }
             self.y[i] = v / self.gram[i * k + i];
         }
+    }
+
+    /// `y = (L Lᵀ)⁻¹ w` with the factor in `gram`'s lower triangle.
+    fn chol_solve_w_into_y(&mut self) {
+        let k = self.w.len();
+        self.forward_sweep_w_into_y();
         for i in (0..k).rev() {
             let mut v = self.y[i];
             for p in i + 1..self.col_end[i] {
@@ -927,6 +1027,75 @@ mod solver_tests {
         for (p, q) in x1.iter().zip(&x2) {
             assert!((p - q).abs() < 1e-10 * (1.0 + q.abs()), "{p} vs {q}");
         }
+    }
+
+    /// ModHa's and Barrett's Jacobians: rows zero but for rounding and parallel to another row
+    /// (a planar finger seen from a frame tilted by 1e-12 rad), and columns of zeros (joints that
+    /// do not move their fingertip). Both take the fast path and agree with the truncated SVD;
+    /// a short row that is *not* in the span of the others goes to the SVD, which keeps it.
+    #[test]
+    fn rounding_zero_rows_and_zero_columns_take_the_fast_path_and_agree() {
+        let finger = |f: usize, r: usize, c: usize| -> f64 {
+            let row = [
+                [-0.0868, -0.0599, -0.0219],
+                [0.0, 0.0, 0.0],
+                [-0.0049, 0.0219, 0.0219],
+            ];
+            let v = if r == 1 {
+                1.4e-12 * row[2][c]
+            } else {
+                row[r][c]
+            };
+            v * (1.0 + 0.1 * f as f64)
+        };
+        let wide = Mat::from_fn(9, 9, |r, c| {
+            if r / 3 == c / 3 {
+                finger(r / 3, r % 3, c % 3)
+            } else {
+                0.0
+            }
+        });
+        // tall: three fingertips of three rows, a zero column in each finger's block
+        let tall = Mat::from_fn(9, 8, |r, c| {
+            let f = r / 3;
+            if c == 3 * f || c == 3 * f + 1 {
+                (0.7 * (r * 8 + c) as f64).sin() + if c == 3 * f + r % 2 { 1.5 } else { 0.0 }
+            } else {
+                0.0
+            }
+        });
+        for (a, rank) in [(&wide, 6), (&tall, 6)] {
+            let (m, n) = (a.nrows(), a.ncols());
+            let b: Vec<f64> = (0..m).map(|i| 0.3 * i as f64 - 1.0).collect();
+            for damping in [0.0, 0.01] {
+                let mut s = PseudoInverseSolver::new(m, n);
+                let (mut x1, mut x2) = (vec![0.0; n], vec![0.0; n]);
+                let r1 = s.solve(a.as_ref(), &b, &mut x1, RankTolerance::Default, damping);
+                // (the distance test runs on G + λ²I, so with damping the wide case's parallel
+                // row goes to the SVD; the zero columns need no test)
+                let fast = damping == 0.0 || n < m;
+                assert_eq!(
+                    s.svd_solves, !fast as usize,
+                    "{m}x{n} λ={damping}: which path"
+                );
+                let r2 = s.solve_svd(a.as_ref(), &b, &mut x2, RankTolerance::Default, damping);
+                assert_eq!((r1, r2), (Some(rank), Some(rank)));
+                for (p, q) in x1.iter().zip(&x2) {
+                    assert!(
+                        (p - q).abs() < 1e-10 * (1.0 + q.abs()),
+                        "{m}x{n} λ={damping}: {p} vs {q}"
+                    );
+                }
+            }
+        }
+        // a short row off the span of the others is a real (tiny) singular value: kept, by the SVD
+        let mut off = wide.clone();
+        off[(1, 0)] = 3e-14;
+        let b: Vec<f64> = (0..9).map(|i| 0.3 * i as f64 - 1.0).collect();
+        let mut s = PseudoInverseSolver::new(9, 9);
+        let mut x = vec![0.0; 9];
+        let r = s.solve(off.as_ref(), &b, &mut x, RankTolerance::Default, 0.0);
+        assert_eq!((r, s.svd_solves), (Some(7), 1));
     }
 
     #[test]

@@ -207,6 +207,9 @@ fn s_r_on_the_modular_hand_equals_an_independent_evaluation_of_eq_13() {
     }
     assert!(worst < 1e-9, "max |S_r - independent| = {worst}");
     assert!(expected.norm() > 1e-3, "a non-trivial S_r");
+    // J_r has rank 6 of 9 (each finger is planar: its out-of-plane row is zero but for rounding
+    // and parallel to an in-plane row), which the solver's fast path now recognises
+    assert_eq!(map.svd_solves(), (0, 0), "no pseudo-inverse needed the SVD");
 }
 
 fn report(config: &str) -> synhand_virtual_sphere::fidelity::FidelityReport {

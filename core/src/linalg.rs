@@ -710,6 +710,63 @@ impl PseudoInverseSolver {
                 self.norm2[i] + l2
             };
         }
+        self.factor_and_solve(b, x, tol, l2, trace, (kept, small, cut), None)
+    }
+
+    /// `x = (AᵀA + λ²I)⁻¹ w` for a tall `a` (`rows ≥ cols`) whose Gram matrix `G = AᵀA`
+    /// (`gram`, `cols × cols`, row-major; the lower triangle is read) and `w = Aᵀ b` (`atb`) the
+    /// caller formed in closed form, with [`solve`](Self::solve)'s checks; where they fail, the
+    /// SVD of `a` as there. For structured `A` whose Gram matrix costs far less than `m n²`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve_tall_with_gram(
+        &mut self,
+        a: faer::MatRef<'_, f64>,
+        b: &[f64],
+        gram: &[f64],
+        atb: &[f64],
+        x: &mut [f64],
+        tol: RankTolerance,
+        damping: f64,
+    ) -> Option<usize> {
+        let k = self.cols;
+        debug_assert!(self.rows >= k && gram.len() == k * k && atb.len() == k);
+        let l2 = damping * damping;
+        let mut trace = 0.0;
+        for i in 0..k {
+            self.excluded[i] = false;
+            self.env[i] = (0..i).find(|&j| gram[i * k + j] != 0.0).unwrap_or(i);
+            self.gram[i * k..i * k + i].copy_from_slice(&gram[i * k..i * k + i]);
+            self.norm2[i] = gram[i * k + i];
+            self.gram[i * k + i] = gram[i * k + i] + l2;
+            trace += gram[i * k + i] + l2;
+        }
+        if k > 0 {
+            if let Some(r) = self.factor_and_solve(b, x, tol, l2, trace, (k, 0, 0.0), Some(atb)) {
+                return Some(r);
+            }
+        }
+        self.solve_svd(a, b, x, tol, damping)
+    }
+
+    /// The fast path after `G + λ²I` (lower triangle), its envelope, the set-aside vectors and
+    /// `trace` are in place: conditioning, Cholesky, the set-aside vectors' check, the solve.
+    /// `vectors` is (kept, set aside but longer than `cut`, `cut`); `atb`, where given, is the
+    /// tall case's `Aᵀ b` (else formed from the copy of `A`).
+    #[allow(clippy::too_many_arguments)]
+    fn factor_and_solve(
+        &mut self,
+        b: &[f64],
+        x: &mut [f64],
+        tol: RankTolerance,
+        l2: f64,
+        trace: f64,
+        (kept, small, cut): (usize, usize, f64),
+        atb: Option<&[f64]>,
+    ) -> Option<usize> {
+        let (m, n) = (self.rows, self.cols);
+        let wide = m <= n;
+        let k = m.min(n);
+        let len = if wide { n } else { m };
         // trace(G) ≥ λ_max: an upper bound keeps the conditioning test on the safe side.
         let lmax = trace;
         if !(lmax > 0.0 && lmax.is_finite()) {
@@ -832,13 +889,18 @@ impl PseudoInverseSolver {
             }
         } else {
             // w = Aᵀ b over each column's span, then x = G⁻¹ w
-            for i in 0..k {
-                let (f, l) = if self.excluded[i] {
-                    (0, 0)
-                } else {
-                    self.span[i]
-                };
-                self.w[i] = dot(&self.abuf[i * len + f..i * len + l], &b[f..l]);
+            match atb {
+                Some(w) => self.w.copy_from_slice(w),
+                None => {
+                    for i in 0..k {
+                        let (f, l) = if self.excluded[i] {
+                            (0, 0)
+                        } else {
+                            self.span[i]
+                        };
+                        self.w[i] = dot(&self.abuf[i * len + f..i * len + l], &b[f..l]);
+                    }
+                }
             }
             self.chol_solve_w_into_y();
             for i in 0..k {

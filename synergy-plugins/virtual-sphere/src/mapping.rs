@@ -98,6 +98,56 @@ pub fn fill_a(points: &[Point3<f64>], center: &Point3<f64>, mut a: faer::MatMut<
     }
 }
 
+/// The normal equations of Eq. 6 in closed form: `G = AᵀA` (row-major 7 × 7, both triangles)
+/// and `Aᵀv` for `A` of Eq. 5 about `center`: about 40 flops a point, where forming them from
+/// `A` takes 28 dot products of length `3n`. With `d_i = p_i − o` and `A_i = [I  −S(d_i)  d_i]`:
+/// `G = Σ A_iᵀA_i = [[n I, −S(D), D], [S(D), Σ(|d_i|² I − d_i d_iᵀ), 0], [Dᵀ, 0, Σ|d_i|²]]`
+/// (`D = Σ d_i`; the `ω`–`ṙ` block vanishes since `S(d) d = 0`) and
+/// `Aᵀv = [Σ v_i; Σ d_i × v_i; Σ d_i · v_i]`.
+pub fn sphere_normal_equations(
+    points: &[Point3<f64>],
+    center: &Point3<f64>,
+    v: &[f64],
+    gram: &mut [f64; 49],
+    atv: &mut [f64; 7],
+) {
+    use nalgebra::{Matrix3, Vector3};
+    let (mut sum_d, mut sum_v, mut sum_dxv) =
+        (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+    let (mut inertia, mut sum_dd, mut sum_dv) = (Matrix3::zeros(), 0.0, 0.0);
+    for (p, vi) in points.iter().zip(v.chunks_exact(3)) {
+        let d = p - center;
+        let vi = Vector3::new(vi[0], vi[1], vi[2]);
+        let dd = d.norm_squared();
+        sum_d += d;
+        sum_v += vi;
+        sum_dxv += d.cross(&vi);
+        inertia += Matrix3::from_diagonal_element(dd) - d * d.transpose();
+        sum_dd += dd;
+        sum_dv += d.dot(&vi);
+    }
+    let n = points.len() as f64;
+    gram.fill(0.0);
+    // S(D) = [[0, −D_z, D_y], [D_z, 0, −D_x], [−D_y, D_x, 0]]
+    let s = Matrix3::new(
+        0.0, -sum_d.z, sum_d.y, sum_d.z, 0.0, -sum_d.x, -sum_d.y, sum_d.x, 0.0,
+    );
+    for r in 0..3 {
+        gram[r * 7 + r] = n;
+        gram[r * 7 + 6] = sum_d[r];
+        gram[6 * 7 + r] = sum_d[r];
+        for c in 0..3 {
+            gram[r * 7 + 3 + c] = -s[(r, c)];
+            gram[(3 + r) * 7 + c] = s[(r, c)];
+            gram[(3 + r) * 7 + 3 + c] = inertia[(r, c)];
+        }
+    }
+    gram[48] = sum_dd;
+    atv[..3].copy_from_slice(sum_v.as_slice());
+    atv[3..6].copy_from_slice(sum_dxv.as_slice());
+    atv[6] = sum_dv;
+}
+
 /// `y = M x` over the contiguous columns of `M`.
 #[inline]
 fn mat_vec(m: &Mat<f64>, x: &[f64], y: &mut [f64]) {
@@ -216,16 +266,27 @@ impl SphereMap {
         fill_a(&self.p_r, &sr.center, self.a_r.as_mut());
         // v_h = J_h q̇_h
         mat_vec(&self.j_h, qdot_h, &mut self.v_h);
+        // [ȯ_h; ω_h; ṙ_h] = A_h^# v_h (Eq. 6); with three points or more A_h is tall, and its
+        // normal equations are formed in closed form
         let mut xh = [0.0; 7];
-        self.pinv_ah
-            .solve(
+        let tol = self.params.rank_tolerance;
+        let solved = if self.p_h.len() >= 3 {
+            let (mut gram, mut atv) = ([0.0; 49], [0.0; 7]);
+            sphere_normal_equations(&self.p_h, &sh.center, &self.v_h, &mut gram, &mut atv);
+            self.pinv_ah.solve_tall_with_gram(
                 self.a_h.as_ref(),
                 &self.v_h,
+                &gram,
+                &atv,
                 &mut xh,
-                self.params.rank_tolerance,
+                tol,
                 0.0,
             )
-            .ok_or_else(|| merr("the SVD of A_h failed"))?;
+        } else {
+            self.pinv_ah
+                .solve(self.a_h.as_ref(), &self.v_h, &mut xh, tol, 0.0)
+        };
+        solved.ok_or_else(|| merr("the SVD of A_h failed"))?;
         let mut xr = xh;
         for v in xr.iter_mut().take(3) {
             *v *= k_sc;
@@ -534,4 +595,62 @@ pub fn pair_points(
         source.name(),
         target.name()
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use synhand_core::linalg::PseudoInverseSolver;
+
+    /// The closed-form normal equations equal `AᵀA` and `Aᵀv` of [`fill_a`]'s `A`, and the
+    /// sphere motion solved from them equals the generic solve's and the SVD's.
+    #[test]
+    fn closed_form_normal_equations_of_eq_6_match_the_matrix() {
+        let points: Vec<Point3<f64>> = (0..5)
+            .map(|i| {
+                let t = i as f64;
+                Point3::new(
+                    0.03 * t.cos() + 0.01,
+                    0.09 + 0.01 * t,
+                    0.02 * (1.3 * t).sin(),
+                )
+            })
+            .collect();
+        let center = Point3::new(0.012, 0.1, -0.004);
+        let v: Vec<f64> = (0..15).map(|i| (0.7 * i as f64).sin()).collect();
+        let mut a = Mat::zeros(15, 7);
+        fill_a(&points, &center, a.as_mut());
+        let (mut gram, mut atv) = ([0.0; 49], [0.0; 7]);
+        sphere_normal_equations(&points, &center, &v, &mut gram, &mut atv);
+        for r in 0..7 {
+            for c in 0..7 {
+                let want: f64 = (0..15).map(|i| a[(i, r)] * a[(i, c)]).sum();
+                assert!((gram[r * 7 + c] - want).abs() < 1e-15, "G[{r},{c}]");
+            }
+            let want: f64 = (0..15).map(|i| a[(i, r)] * v[i]).sum();
+            assert!((atv[r] - want).abs() < 1e-15, "Aᵀv[{r}]");
+        }
+        let tol = RankTolerance::Default;
+        let mut s = PseudoInverseSolver::new(15, 7);
+        let (mut x1, mut x2, mut x3) = ([0.0; 7], [0.0; 7], [0.0; 7]);
+        s.solve_tall_with_gram(a.as_ref(), &v, &gram, &atv, &mut x1, tol, 0.0)
+            .unwrap();
+        s.solve(a.as_ref(), &v, &mut x2, tol, 0.0).unwrap();
+        assert_eq!(s.svd_solves, 0);
+        s.solve_svd(a.as_ref(), &v, &mut x3, tol, 0.0).unwrap();
+        for i in 0..7 {
+            assert!((x1[i] - x2[i]).abs() < 1e-12 * (1.0 + x2[i].abs()));
+            assert!((x1[i] - x3[i]).abs() < 1e-10 * (1.0 + x3[i].abs()));
+        }
+        // collinear points: A has rank 6 (no rotation about the line), the SVD path answers
+        let line: Vec<Point3<f64>> = (0..4)
+            .map(|i| Point3::new(0.0, 0.02 * i as f64, 0.0))
+            .collect();
+        let mut a = Mat::zeros(12, 7);
+        fill_a(&line, &center, a.as_mut());
+        sphere_normal_equations(&line, &center, &v[..12], &mut gram, &mut atv);
+        let mut s = PseudoInverseSolver::new(12, 7);
+        let r = s.solve_tall_with_gram(a.as_ref(), &v[..12], &gram, &atv, &mut x1, tol, 0.0);
+        assert_eq!((r, s.svd_solves), (Some(6), 1));
+    }
 }

@@ -563,6 +563,8 @@ pub struct PseudoInverseSolver {
     y: Vec<f64>,
     /// The eigenvector estimate of the Gram matrix's smallest eigenvalue, kept between calls.
     eig: Vec<f64>,
+    /// [`generic_start`](Self::generic_start) of each index (a `sin` each: formed once).
+    start: Vec<f64>,
     eig_warm: bool,
     /// How many solves took the SVD path (for tests and diagnostics).
     pub svd_solves: usize,
@@ -598,6 +600,7 @@ impl PseudoInverseSolver {
             w: vec![0.0; k],
             y: vec![0.0; k],
             eig: (0..k).map(Self::generic_start).collect(),
+            start: (0..k).map(Self::generic_start).collect(),
             eig_warm: false,
             svd_solves: 0,
         }
@@ -861,7 +864,7 @@ impl PseudoInverseSolver {
             // arithmetic is ~100x slower (seen: the DLR/HIT II step went from 5 to 9 µs).
             let norm = dot(&self.y, &self.y).sqrt();
             for i in 0..k {
-                self.eig[i] = self.y[i] / norm + 0.01 * Self::generic_start(i);
+                self.eig[i] = self.y[i] / norm + 0.01 * self.start[i];
             }
             self.eig_warm = true;
         }

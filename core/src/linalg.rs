@@ -556,7 +556,8 @@ pub struct PseudoInverseSolver {
     span: Vec<(usize, usize)>,
     /// Squared norm of each of the smaller side's vectors.
     norm2: Vec<f64>,
-    /// The vectors left out of the fast path as zero (norm at or below the rank tolerance).
+    /// The vectors the fast path set aside as zero but for rounding (shorter than 10⁻¹² of the
+    /// longest).
     excluded: Vec<bool>,
     env: Vec<usize>,
     w: Vec<f64>,
@@ -753,8 +754,8 @@ impl PseudoInverseSolver {
 
     /// The fast path after `G + λ²I` (lower triangle), its envelope, the set-aside vectors and
     /// `trace` are in place: conditioning, Cholesky, the set-aside vectors' check, the solve.
-    /// `vectors` is (kept, set aside but longer than `cut`, `cut`); `atb`, where given, is the
-    /// tall case's `Aᵀ b` (else formed from the copy of `A`).
+    /// The tuple is (vectors kept, vectors set aside but longer than `cut`, `cut`); `atb`, where
+    /// given, is the tall case's `Aᵀ b` (else formed from the copy of `A`).
     #[allow(clippy::too_many_arguments)]
     fn factor_and_solve(
         &mut self,

@@ -99,7 +99,7 @@ pub fn fill_a(points: &[Point3<f64>], center: &Point3<f64>, mut a: faer::MatMut<
 }
 
 /// The normal equations of Eq. 6 in closed form: `G = AᵀA` (row-major 7 × 7, both triangles)
-/// and `Aᵀv` for `A` of Eq. 5 about `center`: about 40 flops a point, where forming them from
+/// and `Aᵀv` for `A` of Eq. 5 about `center`: about 50 flops a point, where forming them from
 /// `A` takes 28 dot products of length `3n`. With `d_i = p_i − o` and `A_i = [I  −S(d_i)  d_i]`:
 /// `G = Σ A_iᵀA_i = [[n I, −S(D), D], [S(D), Σ(|d_i|² I − d_i d_iᵀ), 0], [Dᵀ, 0, Σ|d_i|²]]`
 /// (`D = Σ d_i`; the `ω`–`ṙ` block vanishes since `S(d) d = 0`) and

@@ -740,7 +740,6 @@ impl PseudoInverseSolver {
             self.excluded[i] = false;
             self.env[i] = (0..i).find(|&j| gram[i * k + j] != 0.0).unwrap_or(i);
             self.gram[i * k..i * k + i].copy_from_slice(&gram[i * k..i * k + i]);
-            self.norm2[i] = gram[i * k + i];
             self.gram[i * k + i] = gram[i * k + i] + l2;
             trace += gram[i * k + i] + l2;
         }

@@ -10,7 +10,7 @@ use crate::hand::{
     actuator_limits, check_jacobian_args, check_len, check_positions_args, ActuatorInfo, Coupling,
     HandKinematics, JointInfo, JointKind, ReferencePoint,
 };
-use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::{BTreeMap, BTreeSet};
 
 /// The kind of a tree joint, fixed joints included.
@@ -90,10 +90,182 @@ struct Motion {
     coupling: Coupling,
 }
 
+/// A joint axis for the control-loop kinematics: most URDF axes are a coordinate axis, about
+/// which a rotation only mixes two columns of the frame's rotation matrix.
+#[derive(Debug, Clone, Copy)]
+enum Axis {
+    /// `±e_i`: (`i`, the sign).
+    Coordinate(usize, f64),
+    General([f64; 3]),
+}
+
+impl Axis {
+    fn of(axis: &Unit<Vector3<f64>>) -> Self {
+        for i in 0..3 {
+            let others = (1..3).all(|d| axis[(i + d) % 3] == 0.0);
+            if others && axis[i].abs() == 1.0 {
+                return Axis::Coordinate(i, axis[i]);
+            }
+        }
+        Axis::General([axis[0], axis[1], axis[2]])
+    }
+}
+
+/// A rigid transform as a rotation matrix (column-major) and a translation, written out in
+/// scalars for the control-loop kinematics: a rotation about a coordinate axis is 12
+/// multiplications where a unit quaternion's product is 16, and a fixed origin without rotation
+/// (most URDF joints) costs its translation only.
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    r: [f64; 9],
+    t: [f64; 3],
+    /// What `r` is, so that composing with this frame does only the work it needs.
+    kind: Rotation,
+}
+
+/// A fixed rotation's shape: most URDF joint origins have none, DH models turn about `x`.
+#[derive(Debug, Clone, Copy)]
+enum Rotation {
+    Identity,
+    /// About coordinate axis `i` by an angle with this (sine, cosine).
+    About(usize, (f64, f64)),
+    General,
+}
+
+impl Frame {
+    fn of(iso: &Isometry3<f64>) -> Self {
+        let m = iso.rotation.to_rotation_matrix().into_inner();
+        let mut r = [0.0; 9];
+        r.copy_from_slice(m.as_slice());
+        let t = iso.translation.vector;
+        let kind = if m == Matrix3::identity() {
+            Rotation::Identity
+        } else {
+            // About e_i: column and row i are e_i; column j = (i + 1) mod 3 is c e_j + s e_k.
+            (0..3)
+                .find(|&i| (0..3).all(|o| (m[(o, i)] == 0.0 && m[(i, o)] == 0.0) || o == i))
+                .filter(|&i| m[(i, i)] == 1.0)
+                .map_or(Rotation::General, |i| {
+                    let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+                    Rotation::About(i, (m[(k, j)], m[(j, j)]))
+                })
+        };
+        Self {
+            kind,
+            r,
+            t: [t[0], t[1], t[2]],
+        }
+    }
+
+    /// `R v`.
+    #[inline(always)]
+    fn rotate(&self, v: &[f64; 3]) -> [f64; 3] {
+        let r = &self.r;
+        [
+            r[0] * v[0] + r[3] * v[1] + r[6] * v[2],
+            r[1] * v[0] + r[4] * v[1] + r[7] * v[2],
+            r[2] * v[0] + r[5] * v[1] + r[8] * v[2],
+        ]
+    }
+
+    /// `self ← self · f`.
+    #[inline(always)]
+    fn then(&mut self, f: &Frame) {
+        let d = self.rotate(&f.t);
+        for i in 0..3 {
+            self.t[i] += d[i];
+        }
+        match f.kind {
+            Rotation::Identity => {}
+            Rotation::About(i, sc) => self.turn(Axis::Coordinate(i, 1.0), sc),
+            Rotation::General => {
+                let mut out = [0.0; 9];
+                for c in 0..3 {
+                    let col = self.rotate(&[f.r[3 * c], f.r[3 * c + 1], f.r[3 * c + 2]]);
+                    out[3 * c..3 * c + 3].copy_from_slice(&col);
+                }
+                self.r = out;
+            }
+        }
+    }
+
+    /// The joint axis in the world, for this frame's rotation.
+    #[inline(always)]
+    fn axis(&self, axis: Axis) -> [f64; 3] {
+        match axis {
+            // (constant indices in each arm keep the frame in registers)
+            Axis::Coordinate(0, sign) => [self.r[0] * sign, self.r[1] * sign, self.r[2] * sign],
+            Axis::Coordinate(1, sign) => [self.r[3] * sign, self.r[4] * sign, self.r[5] * sign],
+            Axis::Coordinate(_, sign) => [self.r[6] * sign, self.r[7] * sign, self.r[8] * sign],
+            Axis::General(a) => self.rotate(&a),
+        }
+    }
+
+    /// `self ← self · Rot(axis, q)` from `(sin q, cos q)`.
+    #[inline(always)]
+    fn turn(&mut self, axis: Axis, (sq, cq): (f64, f64)) {
+        match axis {
+            Axis::Coordinate(i, sign) => {
+                // Rot(e_i, q) turns the other two axes (j, k) = (i + 1, i + 2) mod 3:
+                // column j ← c·r_j + s·r_k, column k ← c·r_k − s·r_j.
+                // (constant indices in each arm keep the frame in registers)
+                let sq = sq * sign;
+                match i {
+                    0 => turn_columns::<1, 2>(&mut self.r, sq, cq),
+                    1 => turn_columns::<2, 0>(&mut self.r, sq, cq),
+                    _ => turn_columns::<0, 1>(&mut self.r, sq, cq),
+                }
+            }
+            Axis::General(a) => {
+                // Rodrigues: c I + s [a]× + (1 − c) a aᵀ, column by column.
+                let v = 1.0 - cq;
+                let rot = [
+                    [
+                        cq + v * a[0] * a[0],
+                        v * a[0] * a[1] + sq * a[2],
+                        v * a[0] * a[2] - sq * a[1],
+                    ],
+                    [
+                        v * a[0] * a[1] - sq * a[2],
+                        cq + v * a[1] * a[1],
+                        v * a[1] * a[2] + sq * a[0],
+                    ],
+                    [
+                        v * a[0] * a[2] + sq * a[1],
+                        v * a[1] * a[2] - sq * a[0],
+                        cq + v * a[2] * a[2],
+                    ],
+                ];
+                let mut out = [0.0; 9];
+                for (c, col) in rot.iter().enumerate() {
+                    out[3 * c..3 * c + 3].copy_from_slice(&self.rotate(col));
+                }
+                self.r = out;
+            }
+        }
+    }
+}
+
+/// Columns `J` and `K` of the column-major `r` turned by an angle with sine `sq` and cosine
+/// `cq`: `r_J ← c r_J + s r_K`, `r_K ← c r_K − s r_J`.
+#[inline(always)]
+fn turn_columns<const J: usize, const K: usize>(r: &mut [f64; 9], sq: f64, cq: f64) {
+    for row in 0..3 {
+        let (a, b) = (r[3 * J + row], r[3 * K + row]);
+        r[3 * J + row] = a * cq + b * sq;
+        r[3 * K + row] = b * cq - a * sq;
+    }
+}
+
 #[derive(Debug, Clone)]
 struct Segment {
     /// Fixed transform before the joint motion (joint origin, with any fixed joints folded in).
     pre: Isometry3<f64>,
+    /// `pre` as a [`Frame`], and the joint's axis, for the control-loop kinematics.
+    pre_frame: Frame,
+    axis: Axis,
+    /// The joint's index into [`KinematicTree::joints`].
+    joint: usize,
     motion: Motion,
     /// The links this joint moves up to the next movable joint on the path (its child and the
     /// children of the fixed joints after it): indices into `KinematicTree::links`.
@@ -106,6 +278,11 @@ struct Path {
     /// The fixed part after the last movable joint, applied to the offset point.
     tail: Isometry3<f64>,
     offset: Point3<f64>,
+    /// `tail · offset`: the point in the last movable joint's frame.
+    point: [f64; 3],
+    /// How many leading segments this path shares with the one before it (the same joints
+    /// from the root: a wrist), whose frames its walk takes from that one's.
+    prefix: usize,
 }
 
 /// A link of the tree, for drawing and inspection.
@@ -572,11 +749,15 @@ impl KinematicTree {
                 let child = self.link_index(&j.child).unwrap();
                 if let Some(mi) = self.movable_index[tj] {
                     let info = &self.joints[mi];
+                    let axis = Unit::new_normalize(j.axis);
                     segments.push(Segment {
                         pre: acc,
+                        pre_frame: Frame::of(&acc),
+                        axis: Axis::of(&axis),
+                        joint: mi,
                         motion: Motion {
                             kind: info.kind,
-                            axis: Unit::new_normalize(j.axis),
+                            axis,
                             coupling: info.coupling,
                         },
                         links: vec![child],
@@ -586,10 +767,31 @@ impl KinematicTree {
                     last.links.push(child);
                 }
             }
+            let offset = Point3::new(s.offset[0], s.offset[1], s.offset[2]);
+            // (Only a prefix at least as long as the previous path's own: the walk saves the
+            // frame after it on the previous path's walk, which starts after its prefix.)
+            let prefix = paths.last().map_or(0, |prev: &Path| {
+                let shared = prev
+                    .segments
+                    .iter()
+                    .zip(&segments)
+                    .take_while(|(a, b)| a.joint == b.joint && a.pre == b.pre)
+                    .count();
+                if shared >= prev.prefix {
+                    shared
+                } else {
+                    0
+                }
+            });
             paths.push(Path {
+                prefix,
                 segments,
                 tail: acc,
-                offset: Point3::new(s.offset[0], s.offset[1], s.offset[2]),
+                offset,
+                point: {
+                    let p = acc * offset;
+                    [p.x, p.y, p.z]
+                },
             });
             points.push(ReferencePoint {
                 name,
@@ -699,45 +901,17 @@ impl HandKinematics for KinematicTree {
         &self.meshes
     }
 
-    /// One walk per point: the joint axes and origins on the way are kept on the stack, then the
-    /// columns `k_j · z_j × (p − o_j)` are formed from them.
+    /// One walk per point ([`KinematicTree::walk`]): the joint axes and origins on the way are
+    /// kept, then the columns `k_j · z_j × (p − o_j)` are formed from them.
     fn reference_kinematics(
         &self,
         q_a: &[f64],
         points: &mut [Point3<f64>],
-        mut jac: faer::MatMut<'_, f64>,
+        jac: faer::MatMut<'_, f64>,
     ) -> Result<(), HandError> {
-        if self.paths.iter().any(|p| p.segments.len() > MAX_CHAIN) {
-            self.reference_positions(q_a, points)?;
-            return self.reference_jacobian(q_a, jac);
-        }
         check_positions_args(self, q_a, points.len())?;
         check_jacobian_args(self, q_a, jac.nrows(), jac.ncols())?;
-        jac.fill(0.0);
-        let mut axes = [Vector3::zeros(); MAX_CHAIN];
-        let mut origins = [Vector3::zeros(); MAX_CHAIN];
-        for (i, (path, out)) in self.paths.iter().zip(points.iter_mut()).enumerate() {
-            let mut t = self.base;
-            for (k, s) in path.segments.iter().enumerate() {
-                let c = s.motion.coupling;
-                let before = t * s.pre;
-                axes[k] = before.rotation * s.motion.axis.into_inner();
-                origins[k] = before.translation.vector;
-                t = before * joint_motion(s.motion.kind, &s.motion.axis, c.apply(q_a[c.actuator]));
-            }
-            let p = t * (path.tail * path.offset);
-            *out = p;
-            for (k, s) in path.segments.iter().enumerate() {
-                let c = s.motion.coupling;
-                let col = match s.motion.kind {
-                    JointKind::Prismatic => axes[k],
-                    _ => axes[k].cross(&(p.coords - origins[k])),
-                } * c.multiplier;
-                for r in 0..3 {
-                    jac[(3 * i + r, c.actuator)] += col[r];
-                }
-            }
-        }
+        self.walk(q_a, Some(points), Some(jac));
         Ok(())
     }
 
@@ -888,56 +1062,133 @@ impl HandKinematics for KinematicTree {
 
     fn reference_positions(&self, q_a: &[f64], out: &mut [Point3<f64>]) -> Result<(), HandError> {
         check_positions_args(self, q_a, out.len())?;
-        for (path, o) in self.paths.iter().zip(out.iter_mut()) {
-            let mut t = self.base;
-            for s in &path.segments {
-                let q = s.motion.coupling.apply(q_a[s.motion.coupling.actuator]);
-                t = t * s.pre * joint_motion(s.motion.kind, &s.motion.axis, q);
-            }
-            *o = t * (path.tail * path.offset);
-        }
+        self.walk(q_a, Some(out), None);
         Ok(())
     }
 
     /// Column `a` of point `i` is `Σ_j k_j · (z_j × (p_i − o_j))` over the revolute joints `j` on
     /// the point's path driven by actuator `a` with multiplier `k_j` (`k_j · z_j` for prismatic ones).
-    fn reference_jacobian(
-        &self,
-        q_a: &[f64],
-        mut out: faer::MatMut<'_, f64>,
-    ) -> Result<(), HandError> {
+    fn reference_jacobian(&self, q_a: &[f64], out: faer::MatMut<'_, f64>) -> Result<(), HandError> {
         check_jacobian_args(self, q_a, out.nrows(), out.ncols())?;
-        out.fill(0.0);
-        for (i, path) in self.paths.iter().enumerate() {
-            // point position
-            let mut t = self.base;
-            for s in &path.segments {
-                let q = s.motion.coupling.apply(q_a[s.motion.coupling.actuator]);
-                t = t * s.pre * joint_motion(s.motion.kind, &s.motion.axis, q);
-            }
-            let p = t * (path.tail * path.offset);
-            let mut t = self.base;
-            for s in &path.segments {
-                let c = s.motion.coupling;
-                let before = t * s.pre;
-                let axis_w = before.rotation * s.motion.axis.into_inner();
-                let col = match s.motion.kind {
-                    JointKind::Prismatic => axis_w,
-                    _ => axis_w.cross(&(p.coords - before.translation.vector)),
-                } * c.multiplier;
-                for r in 0..3 {
-                    out[(3 * i + r, c.actuator)] += col[r];
-                }
-                t = before * joint_motion(s.motion.kind, &s.motion.axis, c.apply(q_a[c.actuator]));
-            }
-        }
+        self.walk(q_a, None, Some(out));
         Ok(())
     }
 }
 
-/// Longest root-to-point chain of movable joints that [`KinematicTree::reference_kinematics`]
-/// handles in one pass on the stack (longer chains take two passes).
+impl KinematicTree {
+    /// The reference points and their Jacobian, each where asked for (the arguments checked by
+    /// the caller): one walk from the root per point, in [`Frame`]s, each joint's sine and
+    /// cosine formed once, and the frame after a prefix of joints that a point shares with the
+    /// one before (a wrist) taken from that one's walk. The one code path of
+    /// [`reference_positions`](HandKinematics::reference_positions),
+    /// [`reference_jacobian`](HandKinematics::reference_jacobian) and
+    /// [`reference_kinematics`](HandKinematics::reference_kinematics), so that they agree to the
+    /// bit. Allocates nothing unless a chain has more than [`MAX_CHAIN`] movable joints.
+    fn walk(
+        &self,
+        q_a: &[f64],
+        mut points: Option<&mut [Point3<f64>]>,
+        mut jac: Option<faer::MatMut<'_, f64>>,
+    ) {
+        if let Some(j) = jac.as_mut() {
+            j.fill(0.0);
+        }
+        let longest = self
+            .paths
+            .iter()
+            .map(|p| p.segments.len())
+            .max()
+            .unwrap_or(0);
+        let (mut axes_s, mut origins_s) = ([[0.0; 3]; MAX_CHAIN], [[0.0; 3]; MAX_CHAIN]);
+        let (mut axes_h, mut origins_h) = (Vec::new(), Vec::new());
+        let (axes, origins) = if longest <= MAX_CHAIN {
+            (&mut axes_s[..], &mut origins_s[..])
+        } else {
+            axes_h.resize(longest, [0.0; 3]);
+            origins_h.resize(longest, [0.0; 3]);
+            (&mut axes_h[..], &mut origins_h[..])
+        };
+        // Each joint's value, sine and cosine once, though several paths share it (a wrist).
+        let mut motions = [(0.0, 0.0, 0.0); MAX_JOINTS];
+        let cached = self.joints.len() <= MAX_JOINTS;
+        if cached {
+            for (m, j) in motions.iter_mut().zip(&self.joints) {
+                let q = j.coupling.apply(q_a[j.coupling.actuator]);
+                let (sq, cq) = if j.kind == JointKind::Prismatic {
+                    (0.0, 1.0)
+                } else {
+                    q.sin_cos()
+                };
+                *m = (q, sq, cq);
+            }
+        }
+        let base = Frame::of(&self.base);
+        // The frame after the next path's shared prefix, saved on this path's walk.
+        let mut saved = base;
+        for (i, path) in self.paths.iter().enumerate() {
+            let next_prefix = self.paths.get(i + 1).map_or(0, |p| p.prefix);
+            let mut t = if path.prefix > 0 { saved } else { base };
+            for (k, s) in path.segments.iter().enumerate().skip(path.prefix) {
+                t.then(&s.pre_frame);
+                axes[k] = t.axis(s.axis);
+                origins[k] = t.t;
+                let (q, sq, cq) = if cached {
+                    motions[s.joint]
+                } else {
+                    let c = s.motion.coupling;
+                    let q = c.apply(q_a[c.actuator]);
+                    let (sq, cq) = q.sin_cos();
+                    (q, sq, cq)
+                };
+                match s.motion.kind {
+                    JointKind::Prismatic => {
+                        for r in 0..3 {
+                            t.t[r] += axes[k][r] * q;
+                        }
+                    }
+                    _ => t.turn(s.axis, (sq, cq)),
+                }
+                if k + 1 == next_prefix {
+                    saved = t;
+                }
+            }
+            let d = t.rotate(&path.point);
+            let p = [t.t[0] + d[0], t.t[1] + d[1], t.t[2] + d[2]];
+            if let Some(out) = points.as_mut() {
+                out[i] = Point3::new(p[0], p[1], p[2]);
+            }
+            let Some(jac) = jac.as_mut() else {
+                continue;
+            };
+            for (k, s) in path.segments.iter().enumerate() {
+                let c = s.motion.coupling;
+                let z = axes[k];
+                let col = match s.motion.kind {
+                    JointKind::Prismatic => z,
+                    _ => {
+                        let o = origins[k];
+                        let v = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+                        [
+                            z[1] * v[2] - z[2] * v[1],
+                            z[2] * v[0] - z[0] * v[2],
+                            z[0] * v[1] - z[1] * v[0],
+                        ]
+                    }
+                };
+                for r in 0..3 {
+                    jac[(3 * i + r, c.actuator)] += col[r] * c.multiplier;
+                }
+            }
+        }
+    }
+}
+
+/// Longest root-to-point chain of movable joints whose axes and origins
+/// [`KinematicTree::walk`] keeps on the stack (longer chains keep them in a vector).
 const MAX_CHAIN: usize = 32;
+/// The most movable joints whose motions [`KinematicTree::walk`] forms once
+/// on the stack (beyond it, per path).
+const MAX_JOINTS: usize = 32;
 
 /// A pose from URDF-style `xyz` and `rpy` (fixed-axis roll, pitch, yaw: `R = Rz(y)·Ry(p)·Rx(r)`).
 pub fn pose_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
@@ -1041,6 +1292,151 @@ mod tests {
         assert!(e.contains("link `l1`: collision radius -0.01"), "{e}");
         let bare = planar_two_link().finger_chains(&[0.0, 0.0]).unwrap();
         assert_eq!(bare[0].capsule_radii(0.5), vec![0.5, 0.5]);
+    }
+
+    /// The control-loop walk (rotation matrices, coordinate axes, a shared wrist prefix) against
+    /// the link poses (unit quaternions, one link at a time), on a tree with every kind of
+    /// axis, origin rotation and joint: `+x`, `−y`, `z`, a general axis, a prismatic joint on a
+    /// general axis, a coupled joint, origins turned about `x` and about a general axis, and
+    /// three points of which two share the wrist's two joints and a third branches off it
+    /// after the first.
+    #[test]
+    fn walk_agrees_with_the_link_poses_on_every_kind_of_axis() {
+        let mut b = KinematicTreeBuilder::new("wristed");
+        b.base = pose_xyz_rpy([0.01, -0.02, 0.03], [0.1, -0.2, 0.3]);
+        let j = |name: &str, parent: &str, child: &str, xyz, rpy, axis| {
+            let mut t = rev(name, parent, child, xyz, axis);
+            t.origin = pose_xyz_rpy(xyz, rpy);
+            t
+        };
+        b.joints.push(j(
+            "w1",
+            "base",
+            "w1l",
+            [0.0, 0.0, 0.1],
+            [0.0; 3],
+            [1.0, 0.0, 0.0],
+        ));
+        b.joints.push(j(
+            "w2",
+            "w1l",
+            "palm",
+            [0.0, 0.01, 0.0],
+            [0.4, 0.0, 0.0],
+            [0.0, -1.0, 0.0],
+        ));
+        b.joints.push(j(
+            "a1",
+            "palm",
+            "a1l",
+            [0.02, 0.0, 0.05],
+            [0.0; 3],
+            [0.0, 0.0, 1.0],
+        ));
+        b.joints.push(j(
+            "a2",
+            "a1l",
+            "a2l",
+            [0.0, 0.0, 0.04],
+            [0.3, -0.5, 0.7],
+            [1.0, 2.0, 3.0],
+        ));
+        b.joints.push(j(
+            "b1",
+            "palm",
+            "b1l",
+            [-0.02, 0.0, 0.05],
+            [-0.6, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ));
+        b.joints.push(j(
+            "b2",
+            "b1l",
+            "b2l",
+            [0.0, 0.0, 0.03],
+            [0.0; 3],
+            [0.0, 0.0, -1.0],
+        ));
+        let mut slide = rev("s", "b2l", "b3l", [0.0, 0.0, 0.02], [0.2, 0.1, 0.0]);
+        slide.kind = TreeJointKind::Prismatic;
+        slide.limits = [0.0, 0.02];
+        b.joints.push(slide);
+        let mut coupled = rev("b4", "b3l", "b4l", [0.0, 0.0, 0.02], [1.0, 0.0, 0.0]);
+        coupled.mimic = Some(Mimic {
+            joint: "b2".into(),
+            multiplier: 0.7,
+            offset: 0.05,
+        });
+        b.joints.push(coupled);
+        b.joints.push(j(
+            "c1",
+            "w1l",
+            "c1l",
+            [0.0, -0.03, 0.02],
+            [0.0, 0.0, 0.9],
+            [0.0, 0.0, 1.0],
+        ));
+        let point = |link: &str, offset| ReferencePointSpec {
+            name: None,
+            link: link.into(),
+            offset,
+        };
+        b.reference_points = Some(vec![
+            point("a2l", [0.0, 0.0, 0.02]),
+            point("b4l", [0.01, 0.0, 0.015]),
+            point("c1l", [0.0; 3]),
+        ]);
+        let t = b.build().unwrap();
+        let prefixes: Vec<usize> = t.paths.iter().map(|p| p.prefix).collect();
+        // (the third shares one joint with the second, whose own prefix is longer: it walks
+        // from the root)
+        assert_eq!(prefixes, [0, 2, 0]);
+        let axes: Vec<String> = t.paths[1]
+            .segments
+            .iter()
+            .map(|s| format!("{:?}", s.axis))
+            .collect();
+        assert!(
+            axes[0].starts_with("Coordinate(0, 1.0)") && axes[1].starts_with("Coordinate(1, -1.0)")
+        );
+        let n = t.actuators().len();
+        for seed in 0..5 {
+            let q: Vec<f64> = (0..n)
+                .map(|i| {
+                    let [lo, hi] = t.actuators()[i].limits;
+                    lo + (hi - lo) * (0.5 + 0.45 * ((seed * 7 + i * 3) as f64).sin())
+                })
+                .collect();
+            let mut p = vec![Point3::origin(); 3];
+            let mut jac = faer::Mat::zeros(9, n);
+            t.reference_kinematics(&q, &mut p, jac.as_mut()).unwrap();
+            let poses = t.link_poses(&q).unwrap();
+            for (i, spec) in t.reference_points().iter().enumerate() {
+                let li = t.link_index(&spec.link).unwrap();
+                let want = poses[li] * Point3::from(spec.offset);
+                assert!(
+                    (p[i] - want).norm() < 1e-14,
+                    "point {i}: {} vs {want}",
+                    p[i]
+                );
+            }
+            // The Jacobian against central differences of the walk's own points.
+            for c in 0..n {
+                let h = 1e-6;
+                let (mut qp, mut qm) = (q.clone(), q.clone());
+                qp[c] += h;
+                qm[c] -= h;
+                let (mut pp, mut pm) = (vec![Point3::origin(); 3], vec![Point3::origin(); 3]);
+                t.reference_positions(&qp, &mut pp).unwrap();
+                t.reference_positions(&qm, &mut pm).unwrap();
+                for i in 0..3 {
+                    let fd = (pp[i] - pm[i]) / (2.0 * h);
+                    for r in 0..3 {
+                        assert!((jac[(3 * i + r, c)] - fd[r]).abs() < 1e-8, "J[{i},{c}]");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

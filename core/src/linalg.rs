@@ -487,6 +487,72 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     (s0 + s1) + (s2 + s3)
 }
 
+/// Cholesky in place of the lower triangle of the row-major `n × n` `a` (`a = L Lᵀ`);
+/// `false` when a pivot is not positive and finite.
+fn small_cholesky(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for p in 0..j {
+            d -= a[j * n + p] * a[j * n + p];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut v = a[i * n + j];
+            for p in 0..j {
+                v -= a[i * n + p] * a[j * n + p];
+            }
+            a[i * n + j] = v / d;
+        }
+    }
+    true
+}
+
+/// Overwrites the row-major `n × nrhs` `x` with `(L Lᵀ)⁻¹ x`, `L` from [`small_cholesky`].
+fn small_cholesky_solve(l: &[f64], n: usize, x: &mut [f64], nrhs: usize) {
+    for c in 0..nrhs {
+        for i in 0..n {
+            let mut v = x[i * nrhs + c];
+            for p in 0..i {
+                v -= l[i * n + p] * x[p * nrhs + c];
+            }
+            x[i * nrhs + c] = v / l[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut v = x[i * nrhs + c];
+            for p in i + 1..n {
+                v -= l[p * n + i] * x[p * nrhs + c];
+            }
+            x[i * nrhs + c] = v / l[i * n + i];
+        }
+    }
+}
+
+/// `trace((L Lᵀ)⁻¹) = ‖L⁻¹‖²_F` for `L` from [`small_cholesky`] (`n ≤ 8`; larger `n` is
+/// treated as an unbounded trace, so the caller's bound fails).
+fn inverse_trace_of_factor(l: &[f64], n: usize) -> f64 {
+    if n > 8 {
+        return f64::INFINITY;
+    }
+    // Column c of L⁻¹ by forward substitution on e_c.
+    let mut sum = 0.0;
+    for c in 0..n {
+        let mut col = [0.0; 8];
+        for i in c..n {
+            let mut v = if i == c { 1.0 } else { 0.0 };
+            for p in c..i {
+                v -= l[i * n + p] * col[p];
+            }
+            col[i] = v / l[i * n + i];
+            sum += col[i] * col[i];
+        }
+    }
+    sum
+}
+
 /// `|v|² / max |v_i|²` below which [`PseudoInverseSolver`]'s fast path sets a row or column
 /// aside as zero but for rounding (then checks it lies within the rank tolerance of the others).
 const SMALL_VECTOR2: f64 = 1e-24;
@@ -567,9 +633,29 @@ pub struct PseudoInverseSolver {
     /// [`generic_start`](Self::generic_start) of each index (a `sin` each: formed once).
     start: Vec<f64>,
     eig_warm: bool,
+    /// The size of the groups the smaller side's vectors come in (0: none); see
+    /// [`with_groups`](Self::with_groups).
+    group: usize,
+    /// Per column of a wide `A`: the group of the rows it touches ([`NO_GROUP`], or
+    /// [`SHARED`] when it touches several).
+    owner: Vec<usize>,
+    /// The shared columns of the last grouped solve (sorted).
+    shared: [usize; MAX_SHARED],
+    /// Each group's `D_b + λ²I` (`group × group`, row-major), then its Cholesky factor.
+    blk: Vec<f64>,
+    /// `W` (the `s` shared columns, `rows × s`, row-major), then `Z = D⁻¹ W` beside it.
+    wz: Vec<f64>,
     /// How many solves took the SVD path (for tests and diagnostics).
     pub svd_solves: usize,
+    /// How many solves took the grouped (block-diagonal plus shared columns) path.
+    pub grouped_solves: usize,
 }
+
+/// The most shared columns the grouped path of [`PseudoInverseSolver`] takes (a wrist's two,
+/// with room for a few more); with more, the dense Gram path runs.
+const MAX_SHARED: usize = 6;
+const NO_GROUP: usize = usize::MAX;
+const SHARED: usize = usize::MAX - 1;
 
 impl PseudoInverseSolver {
     /// A solver for `rows × cols` matrices.
@@ -603,8 +689,38 @@ impl PseudoInverseSolver {
             eig: (0..k).map(Self::generic_start).collect(),
             start: (0..k).map(Self::generic_start).collect(),
             eig_warm: false,
+            group: 0,
+            owner: vec![NO_GROUP; cols],
+            shared: [0; MAX_SHARED],
+            blk: Vec::new(),
+            wz: Vec::new(),
             svd_solves: 0,
+            grouped_solves: 0,
         }
+    }
+
+    /// Declares that a wide `A`'s rows come in groups of `size` consecutive rows (a reference
+    /// point's `x, y, z`: `size = 3`), so that the grouped path may apply: when every column
+    /// but a few (at most six: a wrist's) touches the rows of one group only, `G = A Aᵀ` is
+    /// `D + W Wᵀ`, `D` block diagonal (one `size × size` block per group, from the columns
+    /// that touch that group only) and `W` the shared columns. Then
+    /// `G⁻¹ b = D⁻¹ b − Z (I + Wᵀ Z)⁻¹ Wᵀ D⁻¹ b` with `Z = D⁻¹ W` (Sherman–Morrison–Woodbury;
+    /// Golub and Van Loan, *Matrix Computations*, 4th ed., §2.1.4) costs the blocks'
+    /// factorisations and a `s × s` one, where the dense path factors the full `rows × rows`
+    /// `G`, and `λ_min(G) ≥ λ_min(D) ≥ min_b 1 / trace(D_b⁻¹)` (`W Wᵀ` is positive
+    /// semidefinite) certifies the conditioning without inverse iteration. Where the bound does
+    /// not pass the conditioning test (a group whose own columns leave it rank deficient, which
+    /// the shared columns fill in), the dense path runs as without groups: the answer is the
+    /// same either way, to rounding. Tall matrices, and wide ones whose rows are not a multiple
+    /// of `size`, ignore it.
+    pub fn with_groups(mut self, size: usize) -> Self {
+        let k = self.rows.min(self.cols);
+        if size > 0 && self.rows <= self.cols && self.rows % size == 0 {
+            self.group = size;
+            self.blk = vec![0.0; k * size];
+            self.wz = vec![0.0; 2 * k * MAX_SHARED];
+        }
+        self
     }
 
     /// The fast path; `None` when it does not apply (then nothing useful was written).
@@ -882,14 +998,7 @@ impl PseudoInverseSolver {
                 self.w[i] = if self.excluded[i] { 0.0 } else { b[i] };
             }
             self.chol_solve_w_into_y();
-            x.fill(0.0);
-            for i in (0..k).filter(|i| !self.excluded[*i]) {
-                let (f, l) = self.span[i];
-                let yi = self.y[i];
-                for (xc, av) in x[f..l].iter_mut().zip(&self.abuf[i * len + f..i * len + l]) {
-                    *xc += av * yi;
-                }
-            }
+            self.wide_x_from_y(x);
         } else {
             // w = Aᵀ b over each column's span, then x = G⁻¹ w
             match atb {
@@ -911,6 +1020,143 @@ impl PseudoInverseSolver {
             }
         }
         Some(kept)
+    }
+
+    /// `x = Aᵀ y` for a wide `A` (its rows in `abuf`), over each kept row's span.
+    fn wide_x_from_y(&self, x: &mut [f64]) {
+        let len = self.cols;
+        x.fill(0.0);
+        for i in (0..self.rows).filter(|i| !self.excluded[*i]) {
+            let (f, l) = self.span[i];
+            let yi = self.y[i];
+            for (xc, av) in x[f..l].iter_mut().zip(&self.abuf[i * len + f..i * len + l]) {
+                *xc += av * yi;
+            }
+        }
+    }
+
+    /// The grouped path of [`with_groups`](Self::with_groups), on `A`'s columns as they are
+    /// (column-major: each local column adds its group's outer product to `D`); `None` when
+    /// the structure is not there or the bound does not certify the conditioning (then the
+    /// dense path runs, and decides as without groups).
+    fn solve_grouped(
+        &mut self,
+        a: faer::MatRef<'_, f64>,
+        b: &[f64],
+        x: &mut [f64],
+        tol: RankTolerance,
+        l2: f64,
+    ) -> Option<usize> {
+        let (m, n) = (self.rows, self.cols);
+        let g = self.group;
+        let blk = &mut self.blk[..m * g];
+        blk.fill(0.0);
+        // Each column's group (its first and last nonzero rows in one group) or shared; the
+        // local ones' outer products summed into their group's block.
+        let mut s = 0;
+        let mut trace = m as f64 * l2;
+        for c in 0..n {
+            let col = a.col(c).try_as_col_major()?.as_slice();
+            let Some(first) = col.iter().position(|v| *v != 0.0) else {
+                self.owner[c] = NO_GROUP;
+                continue;
+            };
+            let last = col.iter().rposition(|v| *v != 0.0).unwrap_or(first);
+            trace += dot(&col[first..=last], &col[first..=last]);
+            let gi = first / g;
+            if gi == last / g {
+                self.owner[c] = gi;
+                let v = &col[gi * g..(gi + 1) * g];
+                let d = &mut blk[gi * g * g..(gi + 1) * g * g];
+                for p in 0..g {
+                    for q in 0..=p {
+                        d[p * g + q] += v[p] * v[q];
+                    }
+                }
+            } else {
+                if s == MAX_SHARED {
+                    return None;
+                }
+                self.owner[c] = SHARED;
+                self.shared[s] = c;
+                s += 1;
+            }
+        }
+        // D_b + λ²I factored by Cholesky; λ_min(D_b) ≥ 1 / trace(D_b⁻¹) = 1 / ‖L_b⁻¹‖²_F.
+        let mut lmin = f64::INFINITY;
+        for d in blk.chunks_exact_mut(g * g) {
+            for p in 0..g {
+                d[p * g + p] += l2;
+            }
+            if !small_cholesky(d, g) {
+                return None;
+            }
+            lmin = lmin.min(1.0 / inverse_trace_of_factor(d, g));
+        }
+        // The dense path's conditioning test, on the bound (trace(G) ≥ λ_max).
+        if !(trace > 0.0 && trace.is_finite()) || !(lmin >= 1e-6 * trace) {
+            return None;
+        }
+        let smax = (trace - l2).max(0.0).sqrt();
+        let smin = (lmin - l2).max(0.0).sqrt();
+        if !(smin > 2.0 * tol.threshold(m, n, smax)) {
+            return None;
+        }
+        // y = D⁻¹ b
+        let y = &mut self.y[..m];
+        y.copy_from_slice(&b[..m]);
+        for (d, yb) in blk.chunks_exact(g * g).zip(y.chunks_exact_mut(g)) {
+            small_cholesky_solve(d, g, yb, 1);
+        }
+        if s > 0 {
+            // W (the shared columns) and Z = D⁻¹ W, row-major m × s each; S = I + Wᵀ Z; then
+            // y ← y − Z S⁻¹ Wᵀ y.
+            let (w, z) = self.wz.split_at_mut(m * MAX_SHARED);
+            let (w, z) = (&mut w[..m * s], &mut z[..m * s]);
+            for (t, &c) in self.shared[..s].iter().enumerate() {
+                for (i, v) in a.col(c).try_as_col_major()?.as_slice().iter().enumerate() {
+                    w[i * s + t] = *v;
+                }
+            }
+            z.copy_from_slice(w);
+            for (d, zb) in blk.chunks_exact(g * g).zip(z.chunks_exact_mut(g * s)) {
+                small_cholesky_solve(d, g, zb, s);
+            }
+            let mut sm = [0.0; MAX_SHARED * MAX_SHARED];
+            let mut t = [0.0; MAX_SHARED];
+            for i in 0..m {
+                for p in 0..s {
+                    t[p] += w[i * s + p] * y[i];
+                    for q in 0..=p {
+                        sm[p * s + q] += w[i * s + p] * z[i * s + q];
+                    }
+                }
+            }
+            for p in 0..s {
+                sm[p * s + p] += 1.0;
+            }
+            if !small_cholesky(&mut sm[..s * s], s) {
+                return None;
+            }
+            small_cholesky_solve(&sm[..s * s], s, &mut t[..s], 1);
+            for (yi, zi) in y.iter_mut().zip(z.chunks_exact(s)) {
+                *yi -= dot(zi, &t[..s]);
+            }
+        }
+        if !y.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        // x = Aᵀ y, each local column against its group's rows only.
+        for (c, xc) in x[..n].iter_mut().enumerate() {
+            let col = a.col(c).try_as_col_major()?.as_slice();
+            *xc = match self.owner[c] {
+                NO_GROUP => 0.0,
+                SHARED => dot(col, y),
+                gi => dot(&col[gi * g..(gi + 1) * g], &y[gi * g..(gi + 1) * g]),
+            };
+        }
+        self.grouped_solves += 1;
+        Some(m)
     }
 
     /// The start of inverse iteration when nothing better is known: all components positive and
@@ -978,6 +1224,11 @@ impl PseudoInverseSolver {
         tol: RankTolerance,
         damping: f64,
     ) -> Option<usize> {
+        if self.group > 0 {
+            if let Some(r) = self.solve_grouped(a, b, x, tol, damping * damping) {
+                return Some(r);
+            }
+        }
         if let Some(r) = self.solve_normal(a, b, x, tol, damping) {
             return Some(r);
         }
@@ -1091,6 +1342,61 @@ mod solver_tests {
             .unwrap();
         for (p, q) in x1.iter().zip(&x2) {
             assert!((p - q).abs() < 1e-10 * (1.0 + q.abs()), "{p} vs {q}");
+        }
+    }
+
+    /// A wristed hand's Jacobian (Shadow's shape: five fingertips, 15 × 24, two wrist columns
+    /// touching every row): the grouped path (blocks plus a rank-2 update) takes it and agrees
+    /// with the SVD, damped and not. A finger whose own joints leave its block singular (two
+    /// joints for three rows, which the wrist fills in), or more shared columns than the
+    /// path takes, go to the dense path, which agrees too.
+    #[test]
+    fn grouped_rows_with_shared_columns_take_the_grouped_path_and_agree() {
+        let (m, n) = (15, 24);
+        let finger_cols = |f: usize| 2 + 4 * f..if f == 4 { 24 } else { 6 + 4 * f };
+        let jac = |local_rank_deficient: bool, extra_shared: usize| {
+            Mat::from_fn(m, n, |r, c| {
+                let f = r / 3;
+                let v = (0.37 * (r * n + c) as f64).sin() + 0.2;
+                if c < 2 || (c < 2 + extra_shared && c != 2 + 4 * f) {
+                    v
+                } else if finger_cols(f).contains(&c) {
+                    if local_rank_deficient && f == 1 && c > 7 {
+                        0.0
+                    } else {
+                        v + if c - finger_cols(f).start == r % 3 {
+                            1.0
+                        } else {
+                            0.0
+                        }
+                    }
+                } else {
+                    0.0
+                }
+            })
+        };
+        let b: Vec<f64> = (0..m).map(|i| (0.7 * i as f64).cos()).collect();
+        for (deficient, extra, grouped) in [(false, 0, true), (true, 0, false), (false, 6, false)] {
+            let a = jac(deficient, extra);
+            for damping in [0.0, 0.05] {
+                let mut s = PseudoInverseSolver::new(m, n).with_groups(3);
+                let (mut x1, mut x2) = (vec![0.0; n], vec![0.0; n]);
+                s.solve(a.as_ref(), &b, &mut x1, RankTolerance::Default, damping)
+                    .unwrap();
+                assert_eq!(
+                    (s.grouped_solves, s.svd_solves),
+                    (usize::from(grouped), 0),
+                    "deficient {deficient}, {extra} more shared, λ={damping}"
+                );
+                s.solve_svd(a.as_ref(), &b, &mut x2, RankTolerance::Default, damping)
+                    .unwrap();
+                for (p, q) in x1.iter().zip(&x2) {
+                    assert!(
+                        (p - q).abs() < 1e-10 * (1.0 + q.abs()),
+                        "deficient {deficient}, λ={damping}: {p} vs {q}"
+                    );
+                }
+            }
         }
     }
 

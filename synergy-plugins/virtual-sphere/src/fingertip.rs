@@ -92,7 +92,7 @@ impl FingertipMapping {
             err: vec![0.0; 3 * np],
             dq: vec![0.0; na],
             q_r: vec![0.0; na],
-            solver: PseudoInverseSolver::new(3 * np, na),
+            solver: PseudoInverseSolver::new(3 * np, na).with_groups(3),
             p_h0: vec![Point3::origin(); nh],
             p_r0: vec![Point3::origin(); nr],
             k: 1.0,

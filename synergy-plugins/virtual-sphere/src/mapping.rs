@@ -223,7 +223,8 @@ impl SphereMap {
             a_h: Mat::zeros(3 * nh, 7),
             a_r: Mat::zeros(3 * nr, 7),
             pinv_ah: PseudoInverseSolver::new(3 * nh, 7),
-            pinv_jr: PseudoInverseSolver::new(3 * nr, na_r),
+            // a fingertip's three rows are one group: its finger's joints touch no other
+            pinv_jr: PseudoInverseSolver::new(3 * nr, na_r).with_groups(3),
             v_h: vec![0.0; 3 * nh],
             v_r: vec![0.0; 3 * nr],
             rhs: vec![0.0; 3 * nr],

@@ -489,6 +489,7 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// Cholesky in place of the lower triangle of the row-major `n × n` `a` (`a = L Lᵀ`);
 /// `false` when a pivot is not positive and finite.
+#[inline(always)]
 fn small_cholesky(a: &mut [f64], n: usize) -> bool {
     for j in 0..n {
         let mut d = a[j * n + j];
@@ -512,6 +513,7 @@ fn small_cholesky(a: &mut [f64], n: usize) -> bool {
 }
 
 /// Overwrites the row-major `n × nrhs` `x` with `(L Lᵀ)⁻¹ x`, `L` from [`small_cholesky`].
+#[inline(always)]
 fn small_cholesky_solve(l: &[f64], n: usize, x: &mut [f64], nrhs: usize) {
     for c in 0..nrhs {
         for i in 0..n {
@@ -533,6 +535,7 @@ fn small_cholesky_solve(l: &[f64], n: usize, x: &mut [f64], nrhs: usize) {
 
 /// `trace((L Lᵀ)⁻¹) = ‖L⁻¹‖²_F` for `L` from [`small_cholesky`] (`n ≤ 8`; larger `n` is
 /// treated as an unbounded trace, so the caller's bound fails).
+#[inline(always)]
 fn inverse_trace_of_factor(l: &[f64], n: usize) -> f64 {
     if n > 8 {
         return f64::INFINITY;
@@ -851,6 +854,14 @@ impl PseudoInverseSolver {
         let k = self.cols;
         debug_assert!(self.rows >= k && gram.len() == k * k && atb.len() == k);
         let l2 = damping * damping;
+        // Seven unknowns (the sphere motion of Eq. 6): a dense factorisation unrolled, the
+        // conditioning certified by λ_min ≥ 1 / trace(G⁻¹) (no inverse iteration); where that
+        // bound is too loose to pass, the general path below decides.
+        if k == 7 {
+            if let Some(r) = self.solve_dense_gram::<7>(gram, atb, x, tol, l2) {
+                return Some(r);
+            }
+        }
         let mut trace = 0.0;
         for i in 0..k {
             self.excluded[i] = false;
@@ -865,6 +876,48 @@ impl PseudoInverseSolver {
             }
         }
         self.solve_svd(a, b, x, tol, damping)
+    }
+
+    /// `x = (G + λ²I)⁻¹ w` for a tall `A` with `K` columns whose `G = AᵀA` (row-major, the lower
+    /// triangle read) and `w = Aᵀ b` are given: Cholesky, then the conditioning test of the
+    /// general path on the bound `λ_min ≥ 1 / trace((G + λ²I)⁻¹) = 1 / ‖L⁻¹‖²_F`; `None` when
+    /// the factorisation or the test fails.
+    fn solve_dense_gram<const K: usize>(
+        &mut self,
+        gram: &[f64],
+        atb: &[f64],
+        x: &mut [f64],
+        tol: RankTolerance,
+        l2: f64,
+    ) -> Option<usize> {
+        let mut l = [[0.0; K]; K];
+        let mut trace = 0.0;
+        for i in 0..K {
+            l[i][..i].copy_from_slice(&gram[i * K..i * K + i]);
+            l[i][i] = gram[i * K + i] + l2;
+            trace += l[i][i];
+        }
+        let l = l.as_flattened_mut();
+        if !(trace > 0.0 && trace.is_finite()) || !small_cholesky(l, K) {
+            return None;
+        }
+        let lmin = 1.0 / inverse_trace_of_factor(l, K);
+        if !(lmin >= 1e-6 * trace) {
+            return None;
+        }
+        let smax = (trace - l2).max(0.0).sqrt();
+        let smin = (lmin - l2).max(0.0).sqrt();
+        if !(smin > 2.0 * tol.threshold(self.rows, K, smax)) {
+            return None;
+        }
+        let mut y = [0.0; K];
+        y.copy_from_slice(&atb[..K]);
+        small_cholesky_solve(l, K, &mut y, 1);
+        if !y.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        x[..K].copy_from_slice(&y);
+        Some(K)
     }
 
     /// The fast path after `G + λ²I` (lower triangle), its envelope, the set-aside vectors and
@@ -1047,8 +1100,27 @@ impl PseudoInverseSolver {
         tol: RankTolerance,
         l2: f64,
     ) -> Option<usize> {
+        // Groups of three (a point's coordinates) get their own instance, in which the small
+        // factorisations and solves unroll.
+        match self.group {
+            3 => self.solve_grouped_by::<3>(a, b, x, tol, l2),
+            _ => self.solve_grouped_by::<0>(a, b, x, tol, l2),
+        }
+    }
+
+    /// [`solve_grouped`](Self::solve_grouped) for groups of `G` rows (`G = 0`: of
+    /// [`with_groups`](Self::with_groups)'s size, known at run time).
+    #[inline(always)]
+    fn solve_grouped_by<const G: usize>(
+        &mut self,
+        a: faer::MatRef<'_, f64>,
+        b: &[f64],
+        x: &mut [f64],
+        tol: RankTolerance,
+        l2: f64,
+    ) -> Option<usize> {
         let (m, n) = (self.rows, self.cols);
-        let g = self.group;
+        let g = if G > 0 { G } else { self.group };
         let blk = &mut self.blk[..m * g];
         blk.fill(0.0);
         // Each column's group (its first and last nonzero rows in one group) or shared; the
@@ -1152,7 +1224,11 @@ impl PseudoInverseSolver {
             *xc = match self.owner[c] {
                 NO_GROUP => 0.0,
                 SHARED => dot(col, y),
-                gi => dot(&col[gi * g..(gi + 1) * g], &y[gi * g..(gi + 1) * g]),
+                gi => col[gi * g..(gi + 1) * g]
+                    .iter()
+                    .zip(&y[gi * g..(gi + 1) * g])
+                    .map(|(c, v)| c * v)
+                    .sum(),
             };
         }
         self.grouped_solves += 1;
@@ -1395,6 +1471,41 @@ mod solver_tests {
                         (p - q).abs() < 1e-10 * (1.0 + q.abs()),
                         "deficient {deficient}, λ={damping}: {p} vs {q}"
                     );
+                }
+            }
+        }
+    }
+
+    /// The seven-unknown dense path of `solve_tall_with_gram` (Eq. 6's sphere motion) against
+    /// the SVD, damped and not, and a singular Gram matrix (a repeated column), which it hands
+    /// on to the SVD.
+    #[test]
+    fn seven_column_gram_solves_agree_with_the_svd() {
+        for repeated in [false, true] {
+            let a = Mat::from_fn(15, 7, |r, c| {
+                let c = if repeated && c == 6 { 5 } else { c };
+                (0.61 * (r * 7 + c) as f64).sin() + if r == c { 1.0 } else { 0.0 }
+            });
+            let b: Vec<f64> = (0..15).map(|i| (0.3 * i as f64).cos()).collect();
+            let mut gram = [0.0; 49];
+            let mut atb = [0.0; 7];
+            for i in 0..7 {
+                atb[i] = (0..15).map(|r| a[(r, i)] * b[r]).sum();
+                for j in 0..7 {
+                    gram[i * 7 + j] = (0..15).map(|r| a[(r, i)] * a[(r, j)]).sum();
+                }
+            }
+            for damping in [0.0, 0.05] {
+                let mut s = PseudoInverseSolver::new(15, 7);
+                let (mut x1, mut x2) = ([0.0; 7], [0.0; 7]);
+                let tol = RankTolerance::Default;
+                s.solve_tall_with_gram(a.as_ref(), &b, &gram, &atb, &mut x1, tol, damping)
+                    .unwrap();
+                let undamped_singular = repeated && damping == 0.0;
+                assert_eq!(s.svd_solves, usize::from(undamped_singular));
+                s.solve_svd(a.as_ref(), &b, &mut x2, tol, damping).unwrap();
+                for (p, q) in x1.iter().zip(&x2) {
+                    assert!((p - q).abs() < 1e-10 * (1.0 + q.abs()), "{p} vs {q}");
                 }
             }
         }

@@ -41,6 +41,24 @@ fn norm1_cols(v: &[f64], rows: usize) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// `a b` by plain column sweeps: at the controller's sizes (8 × 8 and smaller) a product through
+/// nalgebra's general kernel spends more in packing and dispatch than in arithmetic.
+fn mul(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let (r, k, c) = (a.nrows(), a.ncols(), b.ncols());
+    debug_assert_eq!(k, b.nrows());
+    let mut out = DMatrix::zeros(r, c);
+    let (av, bv) = (a.as_slice(), b.as_slice());
+    for (j, oc) in out.as_mut_slice().chunks_exact_mut(r.max(1)).enumerate() {
+        for p in 0..k {
+            let bpj = bv[j * k + p];
+            for (o, &x) in oc.iter_mut().zip(&av[p * r..(p + 1) * r]) {
+                *o += x * bpj;
+            }
+        }
+    }
+    out
+}
+
 /// The `q`-point Gauss–Legendre nodes and weights on `[0, 1]` (Newton on the Legendre
 /// polynomial's three-term recurrence).
 fn gauss_legendre(q: usize) -> Vec<(f64, f64)> {
@@ -413,11 +431,11 @@ pub fn place(
         DMatrix::from_column_slice(n, n, &x),
         DMatrix::from_column_slice(n, n, &xi),
     );
-    let k = &h * &xi;
+    let k = mul(&h, &xi);
     // Check the placement: X⁻¹ (A − B K) X = Λ + F with F = X⁻¹ (A X − X Λ − B H), the
     // Sylvester equation's residual. Λ is normal (real poles and 2 × 2 blocks `[a b; −b a]`),
     // so by Bauer–Fike every eigenvalue of A − B K lies within ‖F‖₂ ≤ ‖F‖_F of a desired pole.
-    let f = &xi * (a * &x - &x * &lam - b * &h);
+    let f = mul(&xi, &(mul(a, &x) - mul(&x, &lam) - mul(b, &h)));
     let scale = poles.iter().map(|(r, i)| r.hypot(*i)).fold(1.0, f64::max);
     let d = f.norm();
     if d.is_nan() || d > 1e-6 * scale {
@@ -435,14 +453,26 @@ pub fn output_gain(
     c: &DMatrix<f64>,
     k: &DMatrix<f64>,
 ) -> Result<DMatrix<f64>, ControlError> {
-    let acl_b = (a - b * k)
-        .lu()
-        .solve(b)
-        .ok_or_else(|| ControlError::Gain("A - B K is singular".into()))?;
-    (c * acl_b)
-        .try_inverse()
-        .map(|m| -m)
-        .ok_or_else(|| ControlError::Gain("C (A - B K)^-1 B is singular".into()))
+    // (the small in-place LU: nalgebra's dynamic one costs more in set-up than in arithmetic
+    // at these sizes)
+    let (n, p) = (a.nrows(), c.nrows());
+    let mut acl = a - mul(b, k);
+    let mut piv = vec![0usize; n.max(p)];
+    if !small_lu::factor(acl.as_mut_slice(), n, &mut piv) {
+        return Err(ControlError::Gain("A - B K is singular".into()));
+    }
+    let mut acl_b = b.clone();
+    small_lu::solve(acl.as_slice(), n, &piv, acl_b.as_mut_slice(), b.ncols());
+    let mut m = mul(c, &acl_b);
+    if m.nrows() != m.ncols() || !small_lu::factor(m.as_mut_slice(), p, &mut piv) {
+        return Err(ControlError::Gain("C (A - B K)^-1 B is singular".into()));
+    }
+    let mut g = DMatrix::zeros(p, p);
+    small_lu::inverse(m.as_slice(), p, &piv, g.as_mut_slice());
+    if !g.iter().all(|v| v.is_finite()) {
+        return Err(ControlError::Gain("C (A - B K)^-1 B is singular".into()));
+    }
+    Ok(-g)
 }
 
 /// The controller of Eq. 6–8 on a continuous model.

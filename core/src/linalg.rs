@@ -132,6 +132,7 @@ enum Qp {
 
 /// In-place Cholesky `m = L Lᵀ` of an `n × n` row-major matrix (lower triangle written);
 /// `false` unless clearly positive definite.
+#[inline(always)]
 fn cholesky_in_place(m: &mut [f64], n: usize) -> bool {
     let scale = (0..n).map(|i| m[i * n + i].abs()).fold(0.0, f64::max);
     for j in 0..n {
@@ -157,20 +158,7 @@ fn cholesky_in_place(m: &mut [f64], n: usize) -> bool {
 
 /// Solves `L Lᵀ x = x` in place with the factor of [`cholesky_in_place`].
 fn cholesky_solve(l: &[f64], n: usize, x: &mut [f64]) {
-    for i in 0..n {
-        let mut v = x[i];
-        for k in 0..i {
-            v -= l[i * n + k] * x[k];
-        }
-        x[i] = v / l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut v = x[i];
-        for k in i + 1..n {
-            v -= l[k * n + i] * x[k];
-        }
-        x[i] = v / l[i * n + i];
-    }
+    small_cholesky_solve(l, n, x, 1);
 }
 
 /// The primal step of an active-set iteration: `z += α p` with the largest `α ≤ 1` that keeps
@@ -487,32 +475,6 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     (s0 + s1) + (s2 + s3)
 }
 
-/// Cholesky in place of the lower triangle of the row-major `n × n` `a` (`a = L Lᵀ`);
-/// `false` when a pivot is not positive and finite.
-#[inline(always)]
-fn small_cholesky(a: &mut [f64], n: usize) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for p in 0..j {
-            d -= a[j * n + p] * a[j * n + p];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut v = a[i * n + j];
-            for p in 0..j {
-                v -= a[i * n + p] * a[j * n + p];
-            }
-            a[i * n + j] = v / d;
-        }
-    }
-    true
-}
-
-/// Overwrites the row-major `n × nrhs` `x` with `(L Lᵀ)⁻¹ x`, `L` from [`small_cholesky`].
 #[inline(always)]
 fn small_cholesky_solve(l: &[f64], n: usize, x: &mut [f64], nrhs: usize) {
     for c in 0..nrhs {
@@ -533,7 +495,7 @@ fn small_cholesky_solve(l: &[f64], n: usize, x: &mut [f64], nrhs: usize) {
     }
 }
 
-/// `trace((L Lᵀ)⁻¹) = ‖L⁻¹‖²_F` for `L` from [`small_cholesky`] (`n ≤ 8`; larger `n` is
+/// `trace((L Lᵀ)⁻¹) = ‖L⁻¹‖²_F` for `L` from [`cholesky_in_place`] (`n ≤ 8`; larger `n` is
 /// treated as an unbounded trace, so the caller's bound fails).
 #[inline(always)]
 fn inverse_trace_of_factor(l: &[f64], n: usize) -> f64 {
@@ -898,7 +860,7 @@ impl PseudoInverseSolver {
             trace += l[i][i];
         }
         let l = l.as_flattened_mut();
-        if !(trace > 0.0 && trace.is_finite()) || !small_cholesky(l, K) {
+        if !(trace > 0.0 && trace.is_finite()) || !cholesky_in_place(l, K) {
             return None;
         }
         let lmin = 1.0 / inverse_trace_of_factor(l, K);
@@ -1160,7 +1122,7 @@ impl PseudoInverseSolver {
             for p in 0..g {
                 d[p * g + p] += l2;
             }
-            if !small_cholesky(d, g) {
+            if !cholesky_in_place(d, g) {
                 return None;
             }
             lmin = lmin.min(1.0 / inverse_trace_of_factor(d, g));
@@ -1207,7 +1169,7 @@ impl PseudoInverseSolver {
             for p in 0..s {
                 sm[p * s + p] += 1.0;
             }
-            if !small_cholesky(&mut sm[..s * s], s) {
+            if !cholesky_in_place(&mut sm[..s * s], s) {
                 return None;
             }
             small_cholesky_solve(&sm[..s * s], s, &mut t[..s], 1);
@@ -1372,6 +1334,16 @@ impl PseudoInverseSolver {
 mod solver_tests {
     use super::*;
 
+    /// `got` and `want` agree to 1e-10 (relative, with an absolute floor of 1e-10).
+    fn assert_agree(got: &[f64], want: &[f64], what: &str) {
+        for (p, q) in got.iter().zip(want) {
+            assert!(
+                (p - q).abs() < 1e-10 * (1.0 + q.abs()),
+                "{what}: {p} vs {q}"
+            );
+        }
+    }
+
     #[test]
     fn fast_and_svd_paths_agree_on_well_conditioned_matrices() {
         for (m, n) in [(4, 6), (6, 4), (5, 5), (15, 20), (15, 7)] {
@@ -1387,12 +1359,7 @@ mod solver_tests {
                 assert_eq!(s.svd_solves, 0, "{m}x{n}: the fast path applies");
                 s.solve_svd(a.as_ref(), &b, &mut x2, RankTolerance::Default, damping)
                     .unwrap();
-                for (p, q) in x1.iter().zip(&x2) {
-                    assert!(
-                        (p - q).abs() < 1e-10 * (1.0 + q.abs()),
-                        "{m}x{n} λ={damping}: {p} vs {q}"
-                    );
-                }
+                assert_agree(&x1, &x2, &format!("{m}x{n} λ={damping}"));
             }
         }
     }
@@ -1466,12 +1433,7 @@ mod solver_tests {
                 );
                 s.solve_svd(a.as_ref(), &b, &mut x2, RankTolerance::Default, damping)
                     .unwrap();
-                for (p, q) in x1.iter().zip(&x2) {
-                    assert!(
-                        (p - q).abs() < 1e-10 * (1.0 + q.abs()),
-                        "deficient {deficient}, λ={damping}: {p} vs {q}"
-                    );
-                }
+                assert_agree(&x1, &x2, &format!("deficient {deficient}, λ={damping}"));
             }
         }
     }
@@ -1504,9 +1466,7 @@ mod solver_tests {
                 let undamped_singular = repeated && damping == 0.0;
                 assert_eq!(s.svd_solves, usize::from(undamped_singular));
                 s.solve_svd(a.as_ref(), &b, &mut x2, tol, damping).unwrap();
-                for (p, q) in x1.iter().zip(&x2) {
-                    assert!((p - q).abs() < 1e-10 * (1.0 + q.abs()), "{p} vs {q}");
-                }
+                assert_agree(&x1, &x2, "seven unknowns");
             }
         }
     }
@@ -1562,12 +1522,7 @@ mod solver_tests {
                 );
                 let r2 = s.solve_svd(a.as_ref(), &b, &mut x2, RankTolerance::Default, damping);
                 assert_eq!((r1, r2), (Some(rank), Some(rank)));
-                for (p, q) in x1.iter().zip(&x2) {
-                    assert!(
-                        (p - q).abs() < 1e-10 * (1.0 + q.abs()),
-                        "{m}x{n} λ={damping}: {p} vs {q}"
-                    );
-                }
+                assert_agree(&x1, &x2, &format!("{m}x{n} λ={damping}"));
             }
         }
         // a short row off the span of the others is a real (tiny) singular value: kept, by the SVD

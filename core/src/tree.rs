@@ -1304,59 +1304,78 @@ mod tests {
     fn walk_agrees_with_the_link_poses_on_every_kind_of_axis() {
         let mut b = KinematicTreeBuilder::new("wristed");
         b.base = pose_xyz_rpy([0.01, -0.02, 0.03], [0.1, -0.2, 0.3]);
-        let j = |name: &str, parent: &str, child: &str, xyz, rpy, axis| {
+        // (name, parent, child, origin xyz, origin rpy, axis)
+        type Row = (
+            &'static str,
+            &'static str,
+            &'static str,
+            [f64; 3],
+            [f64; 3],
+            [f64; 3],
+        );
+        let revolute: [Row; 7] = [
+            (
+                "w1",
+                "base",
+                "w1l",
+                [0.0, 0.0, 0.1],
+                [0.0; 3],
+                [1.0, 0.0, 0.0],
+            ),
+            (
+                "w2",
+                "w1l",
+                "palm",
+                [0.0, 0.01, 0.0],
+                [0.4, 0.0, 0.0],
+                [0.0, -1.0, 0.0],
+            ),
+            (
+                "a1",
+                "palm",
+                "a1l",
+                [0.02, 0.0, 0.05],
+                [0.0; 3],
+                [0.0, 0.0, 1.0],
+            ),
+            (
+                "a2",
+                "a1l",
+                "a2l",
+                [0.0, 0.0, 0.04],
+                [0.3, -0.5, 0.7],
+                [1.0, 2.0, 3.0],
+            ),
+            (
+                "b1",
+                "palm",
+                "b1l",
+                [-0.02, 0.0, 0.05],
+                [-0.6, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ),
+            (
+                "b2",
+                "b1l",
+                "b2l",
+                [0.0, 0.0, 0.03],
+                [0.0; 3],
+                [0.0, 0.0, -1.0],
+            ),
+            (
+                "c1",
+                "w1l",
+                "c1l",
+                [0.0, -0.03, 0.02],
+                [0.0, 0.0, 0.9],
+                [0.0, 0.0, 1.0],
+            ),
+        ];
+        for (name, parent, child, xyz, rpy, axis) in revolute {
             let mut t = rev(name, parent, child, xyz, axis);
             t.origin = pose_xyz_rpy(xyz, rpy);
-            t
-        };
-        b.joints.push(j(
-            "w1",
-            "base",
-            "w1l",
-            [0.0, 0.0, 0.1],
-            [0.0; 3],
-            [1.0, 0.0, 0.0],
-        ));
-        b.joints.push(j(
-            "w2",
-            "w1l",
-            "palm",
-            [0.0, 0.01, 0.0],
-            [0.4, 0.0, 0.0],
-            [0.0, -1.0, 0.0],
-        ));
-        b.joints.push(j(
-            "a1",
-            "palm",
-            "a1l",
-            [0.02, 0.0, 0.05],
-            [0.0; 3],
-            [0.0, 0.0, 1.0],
-        ));
-        b.joints.push(j(
-            "a2",
-            "a1l",
-            "a2l",
-            [0.0, 0.0, 0.04],
-            [0.3, -0.5, 0.7],
-            [1.0, 2.0, 3.0],
-        ));
-        b.joints.push(j(
-            "b1",
-            "palm",
-            "b1l",
-            [-0.02, 0.0, 0.05],
-            [-0.6, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-        ));
-        b.joints.push(j(
-            "b2",
-            "b1l",
-            "b2l",
-            [0.0, 0.0, 0.03],
-            [0.0; 3],
-            [0.0, 0.0, -1.0],
-        ));
+            b.joints.push(t);
+        }
         let mut slide = rev("s", "b2l", "b3l", [0.0, 0.0, 0.02], [0.2, 0.1, 0.0]);
         slide.kind = TreeJointKind::Prismatic;
         slide.limits = [0.0, 0.02];
@@ -1368,14 +1387,6 @@ mod tests {
             offset: 0.05,
         });
         b.joints.push(coupled);
-        b.joints.push(j(
-            "c1",
-            "w1l",
-            "c1l",
-            [0.0, -0.03, 0.02],
-            [0.0, 0.0, 0.9],
-            [0.0, 0.0, 1.0],
-        ));
         let point = |link: &str, offset| ReferencePointSpec {
             name: None,
             link: link.into(),

@@ -158,7 +158,7 @@ fn cholesky_in_place(m: &mut [f64], n: usize) -> bool {
 
 /// Solves `L Lᵀ x = x` in place with the factor of [`cholesky_in_place`].
 fn cholesky_solve(l: &[f64], n: usize, x: &mut [f64]) {
-    small_cholesky_solve(l, n, x, 1);
+    cholesky_solve_many(l, n, x, 1);
 }
 
 /// The primal step of an active-set iteration: `z += α p` with the largest `α ≤ 1` that keeps
@@ -475,8 +475,9 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     (s0 + s1) + (s2 + s3)
 }
 
+/// Overwrites the row-major `n × nrhs` `x` with `(L Lᵀ)⁻¹ x`, `L` from [`cholesky_in_place`].
 #[inline(always)]
-fn small_cholesky_solve(l: &[f64], n: usize, x: &mut [f64], nrhs: usize) {
+fn cholesky_solve_many(l: &[f64], n: usize, x: &mut [f64], nrhs: usize) {
     for c in 0..nrhs {
         for i in 0..n {
             let mut v = x[i * nrhs + c];
@@ -840,6 +841,22 @@ impl PseudoInverseSolver {
         self.solve_svd(a, b, x, tol, damping)
     }
 
+    /// The fast paths' conditioning test on `G + λ²I`, from an upper bound `lmax` on its
+    /// largest eigenvalue and an estimate or lower bound `lmin` of its smallest: `κ ≤ 10⁶`
+    /// (so `κ(A) ≤ 10³`), and the smallest singular value of `A` clearly above the rank
+    /// tolerance, so that the SVD would truncate nothing.
+    fn certified(
+        (rows, cols): (usize, usize),
+        lmax: f64,
+        lmin: f64,
+        l2: f64,
+        tol: RankTolerance,
+    ) -> bool {
+        let smax = (lmax - l2).max(0.0).sqrt();
+        let smin = (lmin - l2).max(0.0).sqrt();
+        lmin >= 1e-6 * lmax && smin > 2.0 * tol.threshold(rows, cols, smax)
+    }
+
     /// `x = (G + λ²I)⁻¹ w` for a tall `A` with `K` columns whose `G = AᵀA` (row-major, the lower
     /// triangle read) and `w = Aᵀ b` are given: Cholesky, then the conditioning test of the
     /// general path on the bound `λ_min ≥ 1 / trace((G + λ²I)⁻¹) = 1 / ‖L⁻¹‖²_F`; `None` when
@@ -864,17 +881,12 @@ impl PseudoInverseSolver {
             return None;
         }
         let lmin = 1.0 / inverse_trace_of_factor(l, K);
-        if !(lmin >= 1e-6 * trace) {
-            return None;
-        }
-        let smax = (trace - l2).max(0.0).sqrt();
-        let smin = (lmin - l2).max(0.0).sqrt();
-        if !(smin > 2.0 * tol.threshold(self.rows, K, smax)) {
+        if !Self::certified((self.rows, K), trace, lmin, l2, tol) {
             return None;
         }
         let mut y = [0.0; K];
         y.copy_from_slice(&atb[..K]);
-        small_cholesky_solve(l, K, &mut y, 1);
+        cholesky_solve_many(l, K, &mut y, 1);
         if !y.iter().all(|v| v.is_finite()) {
             return None;
         }
@@ -999,12 +1011,7 @@ impl PseudoInverseSolver {
             }
             self.eig_warm = true;
         }
-        if lmin < 1e-6 * lmax {
-            return None;
-        }
-        let smax = (lmax - l2).max(0.0).sqrt();
-        let smin = (lmin - l2).max(0.0).sqrt();
-        if !(smin > 2.0 * tol.threshold(m, n, smax)) {
+        if !Self::certified((m, n), lmax, lmin, l2, tol) {
             return None;
         }
         if wide {
@@ -1013,7 +1020,14 @@ impl PseudoInverseSolver {
                 self.w[i] = if self.excluded[i] { 0.0 } else { b[i] };
             }
             self.chol_solve_w_into_y();
-            self.wide_x_from_y(x);
+            x.fill(0.0);
+            for i in (0..k).filter(|i| !self.excluded[*i]) {
+                let (f, l) = self.span[i];
+                let yi = self.y[i];
+                for (xc, av) in x[f..l].iter_mut().zip(&self.abuf[i * len + f..i * len + l]) {
+                    *xc += av * yi;
+                }
+            }
         } else {
             // w = Aᵀ b over each column's span, then x = G⁻¹ w
             match atb {
@@ -1035,19 +1049,6 @@ impl PseudoInverseSolver {
             }
         }
         Some(kept)
-    }
-
-    /// `x = Aᵀ y` for a wide `A` (its rows in `abuf`), over each kept row's span.
-    fn wide_x_from_y(&self, x: &mut [f64]) {
-        let len = self.cols;
-        x.fill(0.0);
-        for i in (0..self.rows).filter(|i| !self.excluded[*i]) {
-            let (f, l) = self.span[i];
-            let yi = self.y[i];
-            for (xc, av) in x[f..l].iter_mut().zip(&self.abuf[i * len + f..i * len + l]) {
-                *xc += av * yi;
-            }
-        }
     }
 
     /// The grouped path of [`with_groups`](Self::with_groups), on `A`'s columns as they are
@@ -1128,19 +1129,14 @@ impl PseudoInverseSolver {
             lmin = lmin.min(1.0 / inverse_trace_of_factor(d, g));
         }
         // The dense path's conditioning test, on the bound (trace(G) ≥ λ_max).
-        if !(trace > 0.0 && trace.is_finite()) || !(lmin >= 1e-6 * trace) {
-            return None;
-        }
-        let smax = (trace - l2).max(0.0).sqrt();
-        let smin = (lmin - l2).max(0.0).sqrt();
-        if !(smin > 2.0 * tol.threshold(m, n, smax)) {
+        if !(trace > 0.0 && trace.is_finite()) || !Self::certified((m, n), trace, lmin, l2, tol) {
             return None;
         }
         // y = D⁻¹ b
         let y = &mut self.y[..m];
         y.copy_from_slice(&b[..m]);
         for (d, yb) in blk.chunks_exact(g * g).zip(y.chunks_exact_mut(g)) {
-            small_cholesky_solve(d, g, yb, 1);
+            cholesky_solve_many(d, g, yb, 1);
         }
         if s > 0 {
             // W (the shared columns) and Z = D⁻¹ W, row-major m × s each; S = I + Wᵀ Z; then
@@ -1154,7 +1150,7 @@ impl PseudoInverseSolver {
             }
             z.copy_from_slice(w);
             for (d, zb) in blk.chunks_exact(g * g).zip(z.chunks_exact_mut(g * s)) {
-                small_cholesky_solve(d, g, zb, s);
+                cholesky_solve_many(d, g, zb, s);
             }
             let mut sm = [0.0; MAX_SHARED * MAX_SHARED];
             let mut t = [0.0; MAX_SHARED];
@@ -1172,7 +1168,7 @@ impl PseudoInverseSolver {
             if !cholesky_in_place(&mut sm[..s * s], s) {
                 return None;
             }
-            small_cholesky_solve(&sm[..s * s], s, &mut t[..s], 1);
+            cholesky_solve_many(&sm[..s * s], s, &mut t[..s], 1);
             for (yi, zi) in y.iter_mut().zip(z.chunks_exact(s)) {
                 *yi -= dot(zi, &t[..s]);
             }

@@ -301,6 +301,8 @@ pub struct LinkInfo {
 pub struct KinematicTree {
     name: String,
     base: Isometry3<f64>,
+    /// `base` as a [`Frame`], for the walk.
+    base_frame: Frame,
     tree_joints: Vec<TreeJoint>,
     links: Vec<LinkInfo>,
     joints: Vec<JointInfo>,
@@ -616,6 +618,7 @@ impl KinematicTreeBuilder {
         let mut tree = KinematicTree {
             name,
             base: self.base,
+            base_frame: Frame::of(&self.base),
             tree_joints: self.joints,
             links,
             joints,
@@ -807,6 +810,7 @@ impl KinematicTree {
     /// Sets the pose of the root link in the hand's base frame.
     pub fn set_base(&mut self, base: Isometry3<f64>) {
         self.base = base;
+        self.base_frame = Frame::of(&base);
     }
 
     /// The pose of the root link in the hand's base frame.
@@ -1122,7 +1126,7 @@ impl KinematicTree {
                 *m = (q, sq, cq);
             }
         }
-        let base = Frame::of(&self.base);
+        let base = self.base_frame;
         // The frame after the next path's shared prefix, saved on this path's walk.
         let mut saved = base;
         for (i, path) in self.paths.iter().enumerate() {

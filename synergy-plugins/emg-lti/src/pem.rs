@@ -4,7 +4,12 @@
 //! is the output error `V(θ) = ½ Σ_k ‖y_k − C x_k(θ)‖²` over `θ = (A, B, C, x₀)`, every entry
 //! free. The Jacobian comes from the sensitivity equations
 //! `∂x_{k+1} = A ∂x_k + ∂A x_k + ∂B u_k`, `∂ŷ_k = C ∂x_k + ∂C x_k`, and enters only through
-//! `JᵀJ` and `Jᵀe`, accumulated over chunks of samples with faer's matrix products. Steps solve
+//! `JᵀJ` and `Jᵀe`, accumulated over chunks of samples with faer's matrix products. `C`'s
+//! columns of `J` are zero but for the state, `∂ŷ_{k,o} / ∂C_{o s} = x_{k,s}`, so their blocks
+//! of `JᵀJ` are formed from the states (`Σ x xᵀ` once, and for each output `o` the product of
+//! its rows of the other columns with the states) and only the `n² + nm + n` columns of `A`,
+//! `B` and `x₀` take the dense product: 112 of 152 at order 8 with 5 inputs and 5 outputs,
+//! about 0.6 of the full product's flops. Steps solve
 //! `(JᵀJ + λ diag(JᵀJ)) δ = Jᵀe` (Marquardt's scaling, which also handles the redundancy of the
 //! full parametrisation: any similarity transform gives the same outputs); λ falls by 3 on
 //! success and rises by 4 on failure. A step that makes the model unstable or non-finite is
@@ -31,33 +36,32 @@ pub struct PemReport {
 
 const CHUNK: usize = 512;
 
-fn unpack(
-    theta: &DVector<f64>,
-    n: usize,
-    m: usize,
-    p: usize,
-) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DVector<f64>) {
-    let mut o = 0;
-    let mut take = |r: usize, c: usize| {
-        let v = DMatrix::from_column_slice(r, c, &theta.as_slice()[o..o + r * c]);
-        o += r * c;
-        v
-    };
-    let a = take(n, n);
-    let b = take(n, m);
-    let c = take(p, n);
-    let x0 = DVector::from_column_slice(take(n, 1).as_slice());
-    (a, b, c, x0)
-}
+/// `(A, B, C, x₀)`.
+type Model = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DVector<f64>);
 
-fn pack(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, x0: &DVector<f64>) -> DVector<f64> {
+/// `θ`: `A` and `B` column-major, `x₀`, then `C` row by row (so that output `o`'s parameters
+/// `C_{o,:}` are contiguous).
+fn pack(model: &Model) -> DVector<f64> {
+    let (a, b, c, x0) = model;
     DVector::from_iterator(
-        a.len() + b.len() + c.len() + x0.len(),
+        a.len() + b.len() + x0.len() + c.len(),
         a.iter()
             .chain(b.iter())
-            .chain(c.iter())
             .chain(x0.iter())
+            .chain(c.transpose().iter())
             .copied(),
+    )
+}
+
+/// The inverse of [`pack`].
+fn unpack(theta: &DVector<f64>, n: usize, m: usize, p: usize) -> Model {
+    let t = theta.as_slice();
+    let (na, nb) = (n * n, n * m);
+    (
+        DMatrix::from_column_slice(n, n, &t[..na]),
+        DMatrix::from_column_slice(n, m, &t[na..na + nb]),
+        DMatrix::from_row_slice(p, n, &t[na + nb + n..]),
+        DVector::from_column_slice(&t[na + nb..na + nb + n]),
     )
 }
 
@@ -76,14 +80,8 @@ fn step_state(
 }
 
 /// `V(θ)` per sample and output, `∞` for an unstable or non-finite model.
-fn cost(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    x0: &DVector<f64>,
-    u: &DMatrix<f64>,
-    y: &DMatrix<f64>,
-) -> f64 {
+fn cost(model: &Model, u: &DMatrix<f64>, y: &DMatrix<f64>) -> f64 {
+    let (a, b, c, x0) = model;
     let (mut x, mut xn) = (x0.clone(), x0.clone());
     let mut yk = DVector::<f64>::zeros(c.nrows());
     let mut s = 0.0;
@@ -100,168 +98,323 @@ fn cost(
     0.5 * s / (u.nrows() * y.ncols()) as f64
 }
 
-/// One chunk of Jacobian rows, transposed (column r of the first matrix is row r of J: np values,
-/// contiguous, so that a sample's rows are written down columns), and its residuals.
-type Chunk = (Mat<f64>, Mat<f64>);
-
-/// Adds the first `rows` rows of `chunk` to `JᵀJ`'s lower triangle and to `Jᵀe`. J itself
-/// (rows × np) is the chunk's transpose, a row-major view for the products.
-fn accumulate(jtj: &mut Mat<f64>, jte: &mut Mat<f64>, chunk: &Chunk, rows: usize) {
-    crate::normal::accumulate(
-        jtj.as_mut(),
-        jte.as_mut(),
-        chunk.0.as_ref().subcols(0, rows).transpose(),
-        chunk.1.as_ref().subrows(0, rows),
-    );
+/// The model's dimensions and `ns`, the parameters with state sensitivities (`A`, `B`, `x₀`).
+#[derive(Clone, Copy)]
+struct Dims {
+    n: usize,
+    m: usize,
+    p: usize,
+    ns: usize,
 }
 
-/// `JᵀJ` and `Jᵀe` at θ (residual `e = y − ŷ`).
+impl Dims {
+    fn of(model: &Model) -> Self {
+        let (n, m, p) = (model.0.nrows(), model.1.ncols(), model.2.nrows());
+        Self {
+            n,
+            m,
+            p,
+            ns: n * n + n * m + n,
+        }
+    }
+}
+
+/// Up to [`CHUNK`] samples' rows of `J`: `js` holds the `ns` state-parameter columns,
+/// transposed and output by output (column `o · CHUNK + i` is row `(sample i, output o)`), `x`
+/// the states (column `i`), which are the `C` columns, and `e` the residuals (row
+/// `o · CHUNK + i`).
+struct Chunk {
+    js: Mat<f64>,
+    x: Mat<f64>,
+    e: Mat<f64>,
+}
+
+impl Chunk {
+    fn new(d: Dims) -> Self {
+        Self {
+            js: Mat::zeros(d.ns, d.p * CHUNK),
+            x: Mat::zeros(d.n, CHUNK),
+            e: Mat::zeros(d.p * CHUNK, 1),
+        }
+    }
+}
+
+/// Sums of chunks: the lower triangle of the state-parameter block of `JᵀJ`, its products with
+/// the `C` columns (column `o · n + s`: `Σ J_{(k,o),:} x_{k,s}`), `Σ x xᵀ` (lower triangle), and
+/// `Jᵀe` in two parts.
+struct Sums {
+    ss: Mat<f64>,
+    sc: Mat<f64>,
+    xx: Mat<f64>,
+    es: Mat<f64>,
+    ec: Mat<f64>,
+}
+
+impl Sums {
+    fn new(d: Dims) -> Self {
+        Self {
+            ss: Mat::zeros(d.ns, d.ns),
+            sc: Mat::zeros(d.ns, d.p * d.n),
+            xx: Mat::zeros(d.n, d.n),
+            es: Mat::zeros(d.ns, 1),
+            ec: Mat::zeros(d.p * d.n, 1),
+        }
+    }
+
+    /// Adds the first `rows` samples of `chunk`.
+    fn add(&mut self, d: Dims, chunk: &Chunk, rows: usize) {
+        use faer::linalg::matmul::matmul;
+        use faer::{Accum, Par};
+        let x = chunk.x.as_ref().subcols(0, rows);
+        if rows == CHUNK {
+            // a full chunk's rows are one matrix: one product over all its outputs
+            crate::normal::accumulate(
+                self.ss.as_mut(),
+                self.es.as_mut(),
+                chunk.js.as_ref().transpose(),
+                chunk.e.as_ref(),
+            );
+        }
+        for o in 0..d.p {
+            let j = chunk.js.as_ref().subcols(o * CHUNK, rows);
+            let e = chunk.e.as_ref().subrows(o * CHUNK, rows);
+            if rows < CHUNK {
+                crate::normal::accumulate(self.ss.as_mut(), self.es.as_mut(), j.transpose(), e);
+            }
+            let sc = self.sc.as_mut().subcols_mut(o * d.n, d.n);
+            matmul(sc, Accum::Add, j, x.transpose(), 1.0, Par::Seq);
+            let ec = self.ec.as_mut().subrows_mut(o * d.n, d.n);
+            matmul(ec, Accum::Add, x, e, 1.0, Par::Seq);
+        }
+        use faer::linalg::matmul::triangular::{self, BlockStructure};
+        triangular::matmul(
+            self.xx.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Add,
+            x,
+            BlockStructure::Rectangular,
+            x.transpose(),
+            BlockStructure::Rectangular,
+            1.0,
+            Par::Seq,
+        );
+    }
+
+    /// `JᵀJ` (both triangles) and `Jᵀe` over `θ`'s layout ([`pack`]).
+    fn assemble(&self, d: Dims) -> (Mat<f64>, Mat<f64>) {
+        let (ns, n) = (d.ns, d.n);
+        let np = ns + d.p * n;
+        let mut jtj = Mat::<f64>::zeros(np, np);
+        let mut jte = Mat::<f64>::zeros(np, 1);
+        jtj.as_mut().submatrix_mut(0, 0, ns, ns).copy_from(&self.ss);
+        jtj.as_mut()
+            .submatrix_mut(ns, 0, d.p * n, ns)
+            .copy_from(self.sc.transpose());
+        for o in 0..d.p {
+            jtj.as_mut()
+                .submatrix_mut(ns + o * n, ns + o * n, n, n)
+                .copy_from(&self.xx);
+        }
+        jte.as_mut().subrows_mut(0, ns).copy_from(&self.es);
+        jte.as_mut().subrows_mut(ns, d.p * n).copy_from(&self.ec);
+        // ss and xx hold lower triangles; their upper parts are zero and are overwritten here
+        crate::normal::mirror_lower(&mut jtj);
+        (jtj, jte)
+    }
+}
+
+/// `JᵀJ` and `Jᵀe` at θ (residual `e = y − ŷ`), on at most `threads` threads.
 ///
-/// With two or more threads in [`synhand_core::threads::budget`] (`SYNHAND_THREADS=1` for one),
-/// this thread steps the sensitivities and fills one chunk while a second accumulates the chunk
+/// With two or more threads, this thread steps the sensitivities and fills one chunk while a second adds the chunk
 /// before; the chunks are added in the same order either way, so the sums are the same bits.
+/// (Filling costs about two thirds of adding; giving the filling thread a share of the adding
+/// measured slower on this 2-vCPU VM.)
 fn normal_equations(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    x0: &DVector<f64>,
-    u: &DMatrix<f64>,
-    y: &DMatrix<f64>,
-) -> (Mat<f64>, Mat<f64>) {
-    normal_equations_on(synhand_core::threads::budget(), a, b, c, x0, u, y)
-}
-
-/// [`normal_equations`] on at most `threads` threads.
-fn normal_equations_on(
     threads: usize,
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    x0: &DVector<f64>,
+    model: &Model,
     u: &DMatrix<f64>,
     y: &DMatrix<f64>,
 ) -> (Mat<f64>, Mat<f64>) {
-    let (n, m, p) = (a.nrows(), b.ncols(), c.nrows());
-    let np = n * n + n * m + p * n + n;
-    let new_chunk = || -> Chunk { (Mat::zeros(np, CHUNK * p), Mat::zeros(CHUNK * p, 1)) };
-    let zeros = || (Mat::<f64>::zeros(np, np), Mat::<f64>::zeros(np, 1));
-    let (mut jtj, jte) = if threads >= 2 && u.nrows() > 2 * CHUNK {
+    let d = Dims::of(model);
+    let sums = if threads >= 2 && u.nrows() > 2 * CHUNK {
         use std::sync::mpsc::sync_channel;
-        let (to_acc, filled) = sync_channel::<(Chunk, usize)>(1);
-        let (to_fill, emptied) = sync_channel::<Chunk>(2);
-        to_fill
-            .send(new_chunk())
+        let (to_adder, filled) = sync_channel::<(Chunk, usize)>(1);
+        let (to_filler, emptied) = sync_channel::<Chunk>(2);
+        to_filler
+            .send(Chunk::new(d))
             .expect("a new channel takes two chunks");
         std::thread::scope(|scope| {
-            let acc = scope.spawn(move || {
-                let (mut jtj, mut jte) = zeros();
+            let adder = scope.spawn(move || {
+                let mut sums = Sums::new(d);
                 for (chunk, rows) in filled {
-                    accumulate(&mut jtj, &mut jte, &chunk, rows);
+                    sums.add(d, &chunk, rows);
                     // the filling side may have finished: then the chunk is dropped
-                    let _ = to_fill.send(chunk);
+                    let _ = to_filler.send(chunk);
                 }
-                (jtj, jte)
+                sums
             });
-            let mut sink = |chunk: Chunk, rows: usize| -> Chunk {
-                to_acc
+            fill_chunks(model, u, y, Chunk::new(d), &mut |chunk, rows| {
+                to_adder
                     .send((chunk, rows))
-                    .expect("the accumulating thread ended early");
-                emptied.recv().unwrap_or_else(|_| new_chunk())
-            };
-            fill_chunks(a, b, c, x0, u, y, new_chunk(), &mut sink);
-            drop(to_acc);
-            acc.join().expect("the accumulating thread panicked")
+                    .expect("the adding thread ended early");
+                emptied.recv().unwrap_or_else(|_| Chunk::new(d))
+            });
+            drop(to_adder);
+            adder.join().expect("the adding thread panicked")
         })
     } else {
-        let (mut jtj, mut jte) = zeros();
-        fill_chunks(a, b, c, x0, u, y, new_chunk(), &mut |chunk, rows| {
-            accumulate(&mut jtj, &mut jte, &chunk, rows);
+        let mut sums = Sums::new(d);
+        fill_chunks(model, u, y, Chunk::new(d), &mut |chunk, rows| {
+            sums.add(d, &chunk, rows);
             chunk
         });
-        (jtj, jte)
+        sums
     };
-    crate::normal::mirror_lower(&mut jtj);
-    (jtj, jte)
+    sums.assemble(d)
 }
 
-/// Steps the state and its sensitivities through the record and writes J's rows into chunks,
-/// handing each full chunk (and the last, partial one) to `sink`, which returns the next to fill.
-#[allow(clippy::too_many_arguments)]
+/// Steps the state and its sensitivities to `A`, `B` and `x₀` through the record and writes
+/// J's rows into chunks, handing each full chunk (and the last, partial one) to `sink`, which
+/// returns the next to fill.
 fn fill_chunks(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    x0: &DVector<f64>,
+    model: &Model,
     u: &DMatrix<f64>,
     y: &DMatrix<f64>,
     mut chunk: Chunk,
     sink: &mut dyn FnMut(Chunk, usize) -> Chunk,
 ) {
-    let (n, m, p) = (a.nrows(), b.ncols(), c.nrows());
-    let (na, nb, nc) = (n * n, n * m, p * n);
-    // State sensitivities to A, B and x₀ (C acts on outputs only): n × (na + nb + n).
-    let ns = na + nb + n;
-    let mut sens = DMatrix::<f64>::zeros(n, ns);
+    let (a, b, c, x0) = model;
+    let Dims { n, m, p, ns } = Dims::of(model);
+    let row_major = |mat: &DMatrix<f64>| -> Vec<f64> { mat.transpose().as_slice().to_vec() };
+    let (a_rows, b_rows, c_rows) = (row_major(a), row_major(b), row_major(c));
+    // sens[r · ns + j]: state r's sensitivity to parameter j (row-major n × ns).
+    let mut sens = vec![0.0; n * ns];
     for j in 0..n {
-        sens[(j, na + nb + j)] = 1.0;
+        sens[j * ns + n * n + n * m + j] = 1.0;
     }
-    let mut x = x0.clone();
-    let mut row = 0;
-    let mut next = DMatrix::<f64>::zeros(n, ns);
-    let mut xn = DVector::<f64>::zeros(n);
-    // Cᵀ (n × p): its column o is C's row o, contiguous.
-    let ct = c.transpose();
-    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
-    for k in 0..u.nrows() {
-        // J's rows for sample k: ∂ŷ_o = C_o ∂x (A, B, x₀ columns) and x (C columns).
-        let (sv, xv) = (sens.as_slice(), x.as_slice());
-        for o in 0..p {
-            let r = row + o;
-            let co = &ct.as_slice()[o * n..(o + 1) * n];
-            chunk.1[(r, 0)] = y[(k, o)] - dot(co, xv);
-            let col = chunk.0.col_as_slice_mut(r);
-            let (ab, rest) = col.split_at_mut(na + nb);
-            let (cc, xs) = rest.split_at_mut(nc);
-            for (v, sq) in ab.iter_mut().zip(sv.chunks_exact(n)) {
-                *v = dot(co, sq);
-            }
-            for (v, sq) in xs.iter_mut().zip(sv[(na + nb) * n..].chunks_exact(n)) {
-                *v = dot(co, sq);
-            }
-            // ∂ŷ_o / ∂C_{o', s} = δ(o, o') x_s; C is column-major: index s·p + o'.
-            cc.fill(0.0);
-            for (s, &xs) in xv.iter().enumerate() {
-                cc[s * p + o] = xs;
-            }
-        }
-        row += p;
-        if row == CHUNK * p {
-            chunk = sink(chunk, row);
-            row = 0;
-        }
-        // Sensitivities, then the state.
-        next.gemm(1.0, a, &sens, 0.0);
-        for s in 0..n {
-            for r in 0..n {
-                // A_{r s} (column-major index s·n + r)
-                next[(r, s * n + r)] += x[s];
-            }
-        }
-        for s in 0..m {
-            for r in 0..n {
-                next[(r, na + s * n + r)] += u[(k, s)];
-            }
-        }
-        std::mem::swap(&mut sens, &mut next);
-        step_state(a, b, u, k, &mut x, &mut xn);
+    let mut next = vec![0.0; n * ns];
+    let mut x = x0.as_slice().to_vec();
+    let mut xn = vec![0.0; n];
+    let arch = pulp::Arch::new();
+    let mut k0 = 0;
+    while k0 < u.nrows() {
+        let len = CHUNK.min(u.nrows() - k0);
+        arch.dispatch(JacobianRows {
+            n,
+            m,
+            p,
+            ns,
+            a: &a_rows,
+            b: &b_rows,
+            c: &c_rows,
+            u,
+            y,
+            k0,
+            len,
+            sens: &mut sens,
+            next: &mut next,
+            x: &mut x,
+            xn: &mut xn,
+            chunk: &mut chunk,
+        });
+        chunk = sink(chunk, len);
+        k0 += len;
     }
-    if row > 0 {
-        sink(chunk, row);
+}
+
+/// One chunk of [`fill_chunks`]: for samples `k0..k0 + len`, J's rows `C_o ∂x_k` (into the
+/// chunk's `js`), the state and the residuals, and the steps `∂x_{k+1} = A ∂x_k + ∂A x_k +
+/// ∂B u_k`, `x_{k+1} = A x_k + B u_k`. A [`pulp::WithSimd`] so that its loops are compiled for the
+/// vector extensions the CPU has (the binary itself targets baseline x86-64).
+struct JacobianRows<'a> {
+    n: usize,
+    m: usize,
+    p: usize,
+    ns: usize,
+    /// `A`, `B`, `C` row-major.
+    a: &'a [f64],
+    b: &'a [f64],
+    c: &'a [f64],
+    u: &'a DMatrix<f64>,
+    y: &'a DMatrix<f64>,
+    k0: usize,
+    len: usize,
+    sens: &'a mut Vec<f64>,
+    next: &'a mut Vec<f64>,
+    x: &'a mut Vec<f64>,
+    xn: &'a mut Vec<f64>,
+    chunk: &'a mut Chunk,
+}
+
+impl pulp::WithSimd for JacobianRows<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let (n, m, p, ns) = (self.n, self.m, self.p, self.ns);
+        let na = n * n;
+        for i in 0..self.len {
+            let k = self.k0 + i;
+            let x = &self.x[..];
+            self.chunk.x.col_as_slice_mut(i).copy_from_slice(x);
+            for o in 0..p {
+                let co = &self.c[o * n..(o + 1) * n];
+                let fit: f64 = co.iter().zip(x).map(|(c, x)| c * x).sum();
+                self.chunk.e[(o * CHUNK + i, 0)] = self.y[(k, o)] - fit;
+                let dst = self.chunk.js.col_as_slice_mut(o * CHUNK + i);
+                combine(dst, co, self.sens, ns);
+            }
+            for r in 0..n {
+                let dst = &mut self.next[r * ns..(r + 1) * ns];
+                combine(dst, &self.a[r * n..(r + 1) * n], self.sens, ns);
+                // ∂A_{r s} (column-major index s·n + r) forces x_s; ∂B_{r s} (na + s·n + r), u_s.
+                for s in 0..n {
+                    dst[s * n + r] += x[s];
+                }
+                for s in 0..m {
+                    dst[na + s * n + r] += self.u[(k, s)];
+                }
+            }
+            std::mem::swap(self.sens, self.next);
+            for r in 0..n {
+                let ar = &self.a[r * n..(r + 1) * n];
+                let br = &self.b[r * m..(r + 1) * m];
+                let ax: f64 = ar.iter().zip(x).map(|(a, x)| a * x).sum();
+                let bu: f64 = (0..m).map(|s| br[s] * self.u[(k, s)]).sum();
+                self.xn[r] = ax + bu;
+            }
+            std::mem::swap(self.x, self.xn);
+        }
+    }
+}
+
+/// `dst = Σ_q w_q · rows[q · ns ..][..ns]`: one row of a small product, eight columns at a
+/// time in registers (each row of `rows` read once per eight results, `dst` written once).
+#[inline(always)]
+fn combine(dst: &mut [f64], w: &[f64], rows: &[f64], ns: usize) {
+    const W: usize = 8;
+    let blocks = ns / W;
+    for jb in 0..blocks {
+        let mut acc = [0.0; W];
+        for (q, &wq) in w.iter().enumerate() {
+            let src = &rows[q * ns + jb * W..q * ns + jb * W + W];
+            for t in 0..W {
+                acc[t] += wq * src[t];
+            }
+        }
+        dst[jb * W..jb * W + W].copy_from_slice(&acc);
+    }
+    for j in blocks * W..ns {
+        dst[j] = w
+            .iter()
+            .enumerate()
+            .map(|(q, &wq)| wq * rows[q * ns + j])
+            .sum();
     }
 }
 
 /// Refines `model` (with initial state `x0`) on the record `u`, `y` by at most `max_iter`
-/// Levenberg–Marquardt steps. Returns the refined model and state.
+/// Levenberg–Marquardt steps, on the threads of [`synhand_core::threads::budget`]
+/// (`SYNHAND_THREADS=1` for one). Returns the refined model and state.
 pub fn refine(
     model: &Lti,
     x0: &DVector<f64>,
@@ -269,17 +422,34 @@ pub fn refine(
     y: &DMatrix<f64>,
     max_iter: usize,
 ) -> (Lti, DVector<f64>, PemReport) {
+    refine_on(synhand_core::threads::budget(), model, x0, u, y, max_iter)
+}
+
+/// [`refine`] on at most `threads` threads (the same result on any number).
+pub fn refine_on(
+    threads: usize,
+    model: &Lti,
+    x0: &DVector<f64>,
+    u: &DMatrix<f64>,
+    y: &DMatrix<f64>,
+    max_iter: usize,
+) -> (Lti, DVector<f64>, PemReport) {
     let (n, m, p) = (model.order(), model.inputs(), model.outputs());
-    let mut theta = pack(&model.a, &model.b, &model.c, x0);
-    let (mut a, mut b, mut c, mut x) = unpack(&theta, n, m, p);
-    let mut v = cost(&a, &b, &c, &x, u, y);
+    let mut current: Model = (
+        model.a.clone(),
+        model.b.clone(),
+        model.c.clone(),
+        x0.clone(),
+    );
+    let mut theta = pack(&current);
+    let mut v = cost(&current, u, y);
     let before = v;
     let mut lambda = 1e-3;
     let mut it = 0;
     let mut converged = false;
     while it < max_iter {
         it += 1;
-        let (jtj, jte) = normal_equations(&a, &b, &c, &x, u, y);
+        let (jtj, jte) = normal_equations(threads, &current, u, y);
         let np = theta.len();
         let mut improved = false;
         for _ in 0..10 {
@@ -297,23 +467,23 @@ pub fn refine(
                 continue;
             };
             let t2 = &theta + ch.solve(&g);
-            let (a2, b2, c2, x2) = unpack(&t2, n, m, p);
+            let trial = unpack(&t2, n, m, p);
             let stable = Lti {
-                a: a2.clone(),
-                b: b2.clone(),
-                c: c2.clone(),
+                a: trial.0.clone(),
+                b: trial.1.clone(),
+                c: trial.2.clone(),
                 dt: model.dt,
             }
             .is_stable();
             let v2 = if stable {
-                cost(&a2, &b2, &c2, &x2, u, y)
+                cost(&trial, u, y)
             } else {
                 f64::INFINITY
             };
             if v2 < v {
                 let rel = (v - v2) / v.max(1e-300);
                 theta = t2;
-                (a, b, c, x) = (a2, b2, c2, x2);
+                current = trial;
                 v = v2;
                 lambda = (lambda / 3.0).max(1e-12);
                 improved = true;
@@ -326,6 +496,7 @@ pub fn refine(
             break;
         }
     }
+    let (a, b, c, x) = current;
     (
         Lti {
             a,
@@ -346,21 +517,94 @@ pub fn refine(
 mod tests {
     use super::*;
 
-    #[test]
-    fn two_threads_give_the_same_normal_equations_as_one() {
-        let (n, m, p, samples) = (4, 2, 3, 3 * CHUNK + 17);
-        let mut rng = synhand_core::rng::Rng::new(5);
+    /// A random stable model of `n` states (poles inside the circle of radius 0.9) and a noisy
+    /// record of it.
+    fn problem(
+        n: usize,
+        m: usize,
+        p: usize,
+        samples: usize,
+    ) -> (Model, DMatrix<f64>, DMatrix<f64>) {
+        let mut rng = synhand_core::rng::Rng::new(11 + n as u64);
         let mut r = move || rng.range(-1.0, 1.0);
-        let a = DMatrix::from_fn(n, n, |i, j| if i == j { 0.9 } else { 0.05 * r() });
+        let a = DMatrix::from_fn(n, n, |_, _| r());
+        let rho = a
+            .complex_eigenvalues()
+            .iter()
+            .map(|c| c.norm())
+            .fold(0.0, f64::max);
+        let a = a * (0.9 / rho);
         let b = DMatrix::from_fn(n, m, |_, _| r());
         let c = DMatrix::from_fn(p, n, |_, _| r());
         let x0 = DVector::from_fn(n, |_, _| r());
         let u = DMatrix::from_fn(samples, m, |_, _| r());
-        let y = DMatrix::from_fn(samples, p, |_, _| r());
-        let one = normal_equations_on(1, &a, &b, &c, &x0, &u, &y);
-        let two = normal_equations_on(2, &a, &b, &c, &x0, &u, &y);
+        let model = (a, b, c, x0);
+        let mut y = simulate(&model, &u);
+        y.iter_mut().for_each(|v| *v += 0.1 * r());
+        (model, u, y)
+    }
+
+    fn simulate(model: &Model, u: &DMatrix<f64>) -> DMatrix<f64> {
+        let (a, b, c, x0) = model;
+        Lti {
+            a: a.clone(),
+            b: b.clone(),
+            c: c.clone(),
+            dt: 1.0,
+        }
+        .simulate(x0, u)
+    }
+
+    #[test]
+    fn two_threads_give_the_same_normal_equations_as_one() {
+        let (model, u, y) = problem(4, 2, 3, 3 * CHUNK + 17);
+        let one = normal_equations(1, &model, &u, &y);
+        let two = normal_equations(2, &model, &u, &y);
         assert_eq!(one.0, two.0);
         assert_eq!(one.1, two.1);
         assert!(one.0[(0, 0)] > 0.0);
+    }
+
+    #[test]
+    fn the_normal_equations_are_those_of_the_finite_difference_jacobian() {
+        // 2 · CHUNK + 100 samples: two full chunks, one in each partial sum, and a partial one.
+        for (n, m, p) in [(4, 2, 3), (5, 3, 2)] {
+            let (model, u, y) = problem(n, m, p, 2 * CHUNK + 100);
+            let theta = pack(&model);
+            assert_eq!(unpack(&theta, n, m, p), model);
+            let (jtj, jte) = normal_equations(1, &model, &u, &y);
+            let flat = |m: &DMatrix<f64>| DVector::from_iterator(m.len(), m.iter().copied());
+            let e = flat(&y) - flat(&simulate(&model, &u));
+            let h = 1e-6;
+            let np = theta.len();
+            let mut j = DMatrix::<f64>::zeros(e.len(), np);
+            for i in 0..np {
+                let (mut hi, mut lo) = (theta.clone(), theta.clone());
+                hi[i] += h;
+                lo[i] -= h;
+                let d = (flat(&simulate(&unpack(&hi, n, m, p), &u))
+                    - flat(&simulate(&unpack(&lo, n, m, p), &u)))
+                    / (2.0 * h);
+                j.set_column(i, &d);
+            }
+            let (want_jtj, want_jte) = (j.transpose() * &j, j.transpose() * &e);
+            let scale = want_jtj.abs().max();
+            for r in 0..np {
+                assert!(
+                    (jte[(r, 0)] - want_jte[r]).abs() < 1e-6 * scale,
+                    "n {n}: Jᵀe[{r}] {} against {}",
+                    jte[(r, 0)],
+                    want_jte[r]
+                );
+                for c in 0..np {
+                    assert!(
+                        (jtj[(r, c)] - want_jtj[(r, c)]).abs() < 1e-6 * scale,
+                        "n {n}: JᵀJ[{r},{c}] {} against {}",
+                        jtj[(r, c)],
+                        want_jtj[(r, c)]
+                    );
+                }
+            }
+        }
     }
 }

@@ -10,12 +10,15 @@
 //! over outputs. Orders whose subspace model comes within [`CANDIDATE_FACTOR`] of the best are
 //! refined, smallest first; the first whose refined model comes within [`ORDER_TOLERANCE`] of the
 //! best error seen so far, and which one more state would improve by less than
-//! [`NEXT_ORDER_TOLERANCE`], is chosen. (Choosing on the subspace errors alone over-estimated the
+//! [`NEXT_ORDER_TOLERANCE`], is chosen. The refinements that rule asks for next (orders `n`,
+//! `n + 1`, and `n + 2` beside them) run in parallel on the thread budget
+//! ([`synhand_core::threads::budget`]); each gives the same bits on any number of threads and
+//! what was refined ahead of need is dropped, so the outcome is that of the sequential rule. (Choosing on the subspace errors alone over-estimated the
 //! order on one of five seeded systems: the subspace model of the true order is biased, and a
 //! higher order made up for it by more than the noise.)
 
 use crate::lti::{correlations, Lti};
-use crate::pem::{refine, PemReport};
+use crate::pem::{refine_on, PemReport};
 use crate::subspace::{moesp, IdentError, Projection};
 use nalgebra::{DMatrix, DVector};
 
@@ -147,34 +150,83 @@ pub fn identify(
     // best error seen and within NEXT_ORDER_TOLERANCE of order n + 1's refined error.
     type Refined = Option<(Lti, DVector<f64>, PemReport, f64)>;
     let mut refined: Vec<Option<Refined>> = vec![None; max_order];
-    let refine_order = |n: usize, refined: &mut Vec<Option<Refined>>| -> Option<f64> {
-        if refined[n - 1].is_none() {
-            let e = errors[n - 1];
-            let r = if e.is_finite() && e <= CANDIDATE_FACTOR * best {
-                let (m0, x0) = models[n - 1].as_ref().expect("a finite error has a model");
-                let (model, x0, pem) = refine(m0, x0, &u_tr, &y_tr, pem_iterations);
-                let e = relative_error(&predict(&model, &u_va, &y_va), &y_va);
-                Some((model, x0, pem, e))
-            } else {
-                None
-            };
-            refined[n - 1] = Some(r);
+    let candidate = |n: usize| {
+        let e = errors[n - 1];
+        e.is_finite() && e <= CANDIDATE_FACTOR * best
+    };
+    let refine_one = |n: usize, threads: usize| {
+        let (m0, x0) = models[n - 1].as_ref().expect("a finite error has a model");
+        let (model, x0, pem) = refine_on(threads, m0, x0, &u_tr, &y_tr, pem_iterations);
+        let e = relative_error(&predict(&model, &u_va, &y_va), &y_va);
+        (model, x0, pem, e)
+    };
+    // Refines those of `orders` not yet refined, in parallel when there are several (the
+    // highest order, the longest, first); each refinement's result is the same on any number
+    // of threads, so the choice does not depend on the schedule.
+    let refine_orders = |orders: &[usize], refined: &mut Vec<Option<Refined>>| {
+        let mut jobs = Vec::new();
+        for &n in orders {
+            if n <= max_order && refined[n - 1].is_none() {
+                if candidate(n) {
+                    jobs.push(n);
+                } else {
+                    refined[n - 1] = Some(None);
+                }
+            }
         }
-        refined[n - 1]
-            .as_ref()
+        jobs.sort_unstable_by(|a, b| b.cmp(a));
+        let budget = synhand_core::threads::budget();
+        let workers = budget.min(jobs.len());
+        if workers <= 1 {
+            for &n in &jobs {
+                refined[n - 1] = Some(Some(refine_one(n, budget)));
+            }
+            return;
+        }
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let done = std::sync::Mutex::new(Vec::with_capacity(jobs.len()));
+        std::thread::scope(|scope| {
+            for _ in 0..workers {
+                scope.spawn(|| loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(&n) = jobs.get(i) else { break };
+                    let r = refine_one(n, 1);
+                    done.lock().expect("a refinement panicked").push((n, r));
+                });
+            }
+        });
+        for (n, r) in done.into_inner().expect("a refinement panicked") {
+            refined[n - 1] = Some(Some(r));
+        }
+    };
+    let error_of = |n: usize, refined: &Vec<Option<Refined>>| -> Option<f64> {
+        refined
+            .get(n - 1)
+            .and_then(|r| r.as_ref())
             .and_then(|r| r.as_ref().map(|r| r.3))
     };
     let mut chosen = None;
     for n in 1..=max_order {
-        let Some(e) = refine_order(n, &mut refined) else {
+        // A refined order n needs n + 1's error; n + 2 is refined beside them when work is to be
+        // done anyway (the next order's test needs it, and a thread would otherwise wait).
+        if refined[n - 1].is_none() && candidate(n) {
+            refine_orders(&[n, n + 1, n + 2], &mut refined);
+        } else {
+            refine_orders(&[n], &mut refined);
+        }
+        let Some(e) = error_of(n, &refined) else {
             continue;
         };
+        if n < max_order && refined[n].is_none() {
+            refine_orders(&[n + 1, n + 2], &mut refined);
+        }
         let next = if n < max_order {
-            refine_order(n + 1, &mut refined)
+            error_of(n + 1, &refined)
         } else {
             None
         };
-        let floor = refined
+        // over the orders the sequential rule has seen (n + 2 may have been refined ahead)
+        let floor = refined[..(n + 1).min(max_order)]
             .iter()
             .flatten()
             .flatten()
@@ -184,6 +236,10 @@ pub fn identify(
             chosen = Some(n);
             break;
         }
+    }
+    // What was refined ahead of need is left out, as the sequential rule never refined it.
+    if let Some(n) = chosen {
+        refined.iter_mut().skip(n + 1).for_each(|r| *r = None);
     }
     let refined_errors: Vec<Option<f64>> = refined
         .iter()

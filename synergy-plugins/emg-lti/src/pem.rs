@@ -164,29 +164,32 @@ impl Sums {
     /// Adds the first `rows` samples of `chunk`.
     fn add(&mut self, d: Dims, chunk: &Chunk, rows: usize) {
         use faer::linalg::matmul::matmul;
+        use faer::linalg::matmul::triangular::{self, BlockStructure};
         use faer::{Accum, Par};
-        let x = chunk.x.as_ref().subcols(0, rows);
+        let output = |o: usize| {
+            (
+                chunk.js.as_ref().subcols(o * CHUNK, rows),
+                chunk.e.as_ref().subrows(o * CHUNK, rows),
+            )
+        };
         if rows == CHUNK {
             // a full chunk's rows are one matrix: one product over all its outputs
-            crate::normal::accumulate(
-                self.ss.as_mut(),
-                self.es.as_mut(),
-                chunk.js.as_ref().transpose(),
-                chunk.e.as_ref(),
-            );
-        }
-        for o in 0..d.p {
-            let j = chunk.js.as_ref().subcols(o * CHUNK, rows);
-            let e = chunk.e.as_ref().subrows(o * CHUNK, rows);
-            if rows < CHUNK {
+            let (js, e) = (chunk.js.as_ref(), chunk.e.as_ref());
+            crate::normal::accumulate(self.ss.as_mut(), self.es.as_mut(), js.transpose(), e);
+        } else {
+            for o in 0..d.p {
+                let (j, e) = output(o);
                 crate::normal::accumulate(self.ss.as_mut(), self.es.as_mut(), j.transpose(), e);
             }
+        }
+        let x = chunk.x.as_ref().subcols(0, rows);
+        for o in 0..d.p {
+            let (j, e) = output(o);
             let sc = self.sc.as_mut().subcols_mut(o * d.n, d.n);
             matmul(sc, Accum::Add, j, x.transpose(), 1.0, Par::Seq);
             let ec = self.ec.as_mut().subrows_mut(o * d.n, d.n);
             matmul(ec, Accum::Add, x, e, 1.0, Par::Seq);
         }
-        use faer::linalg::matmul::triangular::{self, BlockStructure};
         triangular::matmul(
             self.xx.as_mut(),
             BlockStructure::TriangularLower,
@@ -225,10 +228,10 @@ impl Sums {
 
 /// `JᵀJ` and `Jᵀe` at θ (residual `e = y − ŷ`), on at most `threads` threads.
 ///
-/// With two or more threads, this thread steps the sensitivities and fills one chunk while a second adds the chunk
-/// before; the chunks are added in the same order either way, so the sums are the same bits.
-/// (Filling costs about two thirds of adding; giving the filling thread a share of the adding
-/// measured slower on this 2-vCPU VM.)
+/// With two or more threads, this thread steps the sensitivities and fills one chunk while a
+/// second adds the chunk before; the chunks are added in the same order either way, so the sums
+/// are the same bits. (Filling costs about two thirds of adding; giving the filling thread a
+/// share of the adding measured slower on this 2-vCPU VM.)
 fn normal_equations(
     threads: usize,
     model: &Model,

@@ -98,23 +98,41 @@ fn cost(model: &Model, u: &DMatrix<f64>, y: &DMatrix<f64>) -> f64 {
     0.5 * s / (u.nrows() * y.ncols()) as f64
 }
 
-/// The model's dimensions and `ns`, the parameters with state sensitivities (`A`, `B`, `x₀`).
+/// The model's dimensions and which parameters have columns in `J`: `na` of `A` (`n²` or none),
+/// then `B`'s `n m` and `x₀`'s `n` (`ns` in all: the parameters with state sensitivities), then
+/// `nc` of `C` (`p n` or none).
 #[derive(Clone, Copy)]
 struct Dims {
     n: usize,
     m: usize,
     p: usize,
+    na: usize,
     ns: usize,
+    nc: usize,
 }
 
 impl Dims {
+    /// Every entry of `(A, B, C, x₀)` free (the refinement).
     fn of(model: &Model) -> Self {
         let (n, m, p) = (model.0.nrows(), model.1.ncols(), model.2.nrows());
         Self {
             n,
             m,
             p,
+            na: n * n,
             ns: n * n + n * m + n,
+            nc: p * n,
+        }
+    }
+
+    /// `B` and `x₀` free, `A` and `C` fixed (the subspace step's regression).
+    fn input_and_state(model: &Model) -> Self {
+        let (n, m) = (model.0.nrows(), model.1.ncols());
+        Self {
+            na: 0,
+            ns: n * m + n,
+            nc: 0,
+            ..Self::of(model)
         }
     }
 }
@@ -154,10 +172,10 @@ impl Sums {
     fn new(d: Dims) -> Self {
         Self {
             ss: Mat::zeros(d.ns, d.ns),
-            sc: Mat::zeros(d.ns, d.p * d.n),
+            sc: Mat::zeros(d.ns, d.nc),
             xx: Mat::zeros(d.n, d.n),
             es: Mat::zeros(d.ns, 1),
-            ec: Mat::zeros(d.p * d.n, 1),
+            ec: Mat::zeros(d.nc, 1),
         }
     }
 
@@ -182,6 +200,9 @@ impl Sums {
                 crate::normal::accumulate(self.ss.as_mut(), self.es.as_mut(), j.transpose(), e);
             }
         }
+        if d.nc == 0 {
+            return;
+        }
         let x = chunk.x.as_ref().subcols(0, rows);
         for o in 0..d.p {
             let (j, e) = output(o);
@@ -205,28 +226,29 @@ impl Sums {
 
     /// `JᵀJ` (both triangles) and `Jᵀe` over `θ`'s layout ([`pack`]).
     fn assemble(&self, d: Dims) -> (Mat<f64>, Mat<f64>) {
-        let (ns, n) = (d.ns, d.n);
-        let np = ns + d.p * n;
+        let (ns, n, nc) = (d.ns, d.n, d.nc);
+        let np = ns + nc;
         let mut jtj = Mat::<f64>::zeros(np, np);
         let mut jte = Mat::<f64>::zeros(np, 1);
         jtj.as_mut().submatrix_mut(0, 0, ns, ns).copy_from(&self.ss);
         jtj.as_mut()
-            .submatrix_mut(ns, 0, d.p * n, ns)
+            .submatrix_mut(ns, 0, nc, ns)
             .copy_from(self.sc.transpose());
-        for o in 0..d.p {
+        for q in (0..nc).step_by(n.max(1)) {
             jtj.as_mut()
-                .submatrix_mut(ns + o * n, ns + o * n, n, n)
+                .submatrix_mut(ns + q, ns + q, n, n)
                 .copy_from(&self.xx);
         }
         jte.as_mut().subrows_mut(0, ns).copy_from(&self.es);
-        jte.as_mut().subrows_mut(ns, d.p * n).copy_from(&self.ec);
+        jte.as_mut().subrows_mut(ns, nc).copy_from(&self.ec);
         // ss and xx hold lower triangles; their upper parts are zero and are overwritten here
         crate::normal::mirror_lower(&mut jtj);
         (jtj, jte)
     }
 }
 
-/// `JᵀJ` and `Jᵀe` at θ (residual `e = y − ŷ`), on at most `threads` threads.
+/// `JᵀJ` and `Jᵀe` at θ (residual `e = y − ŷ`) over the columns `d` names, on at most `threads`
+/// threads.
 ///
 /// With two or more threads, this thread steps the sensitivities and fills one chunk while a
 /// second adds the chunk before; the chunks are added in the same order either way, so the sums
@@ -235,10 +257,10 @@ impl Sums {
 fn normal_equations(
     threads: usize,
     model: &Model,
+    d: Dims,
     u: &DMatrix<f64>,
     y: &DMatrix<f64>,
 ) -> (Mat<f64>, Mat<f64>) {
-    let d = Dims::of(model);
     let sums = if threads >= 2 && u.nrows() > 2 * CHUNK {
         use std::sync::mpsc::sync_channel;
         let (to_adder, filled) = sync_channel::<(Chunk, usize)>(1);
@@ -256,7 +278,7 @@ fn normal_equations(
                 }
                 sums
             });
-            fill_chunks(model, u, y, Chunk::new(d), &mut |chunk, rows| {
+            fill_chunks(model, d, u, y, Chunk::new(d), &mut |chunk, rows| {
                 to_adder
                     .send((chunk, rows))
                     .expect("the adding thread ended early");
@@ -267,7 +289,7 @@ fn normal_equations(
         })
     } else {
         let mut sums = Sums::new(d);
-        fill_chunks(model, u, y, Chunk::new(d), &mut |chunk, rows| {
+        fill_chunks(model, d, u, y, Chunk::new(d), &mut |chunk, rows| {
             sums.add(d, &chunk, rows);
             chunk
         });
@@ -276,24 +298,50 @@ fn normal_equations(
     sums.assemble(d)
 }
 
+/// The normal equations of `B` and `x₀` by least squares for fixed `A`, `C` (the subspace
+/// step's [`crate::subspace::b_and_x0`]), over `(B` column-major, `x₀)`: at `B = 0`, `x₀ = 0` the
+/// state is zero and the residual is `y`, and the outputs are linear in `(B, x₀)`, so one
+/// Gauss–Newton step's `JᵀJ`, `Jᵀe` are that problem's. The regressor of `x₀`'s entry `j` at
+/// sample `k` is `C A^k e_j`, of `B`'s entry `(r, s)` `Σ_{t<k} C A^{k−1−t} e_r u_t[s]`: the
+/// sensitivities [`fill_chunks`] steps.
+pub(crate) fn input_and_state_normal_equations(
+    a: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    u: &DMatrix<f64>,
+    y: &DMatrix<f64>,
+) -> (Mat<f64>, Mat<f64>) {
+    let n = a.nrows();
+    let model: Model = (
+        a.clone(),
+        DMatrix::zeros(n, u.ncols()),
+        c.clone(),
+        DVector::zeros(n),
+    );
+    let d = Dims::input_and_state(&model);
+    normal_equations(synhand_core::threads::budget(), &model, d, u, y)
+}
+
 /// Steps the state and its sensitivities to `A`, `B` and `x₀` through the record and writes
 /// J's rows into chunks, handing each full chunk (and the last, partial one) to `sink`, which
 /// returns the next to fill.
 fn fill_chunks(
     model: &Model,
+    d: Dims,
     u: &DMatrix<f64>,
     y: &DMatrix<f64>,
     mut chunk: Chunk,
     sink: &mut dyn FnMut(Chunk, usize) -> Chunk,
 ) {
     let (a, b, c, x0) = model;
-    let Dims { n, m, p, ns } = Dims::of(model);
+    let Dims {
+        n, m, p, na, ns, ..
+    } = d;
     let row_major = |mat: &DMatrix<f64>| -> Vec<f64> { mat.transpose().as_slice().to_vec() };
     let (a_rows, b_rows, c_rows) = (row_major(a), row_major(b), row_major(c));
     // sens[r · ns + j]: state r's sensitivity to parameter j (row-major n × ns).
     let mut sens = vec![0.0; n * ns];
     for j in 0..n {
-        sens[j * ns + n * n + n * m + j] = 1.0;
+        sens[j * ns + na + n * m + j] = 1.0;
     }
     let mut next = vec![0.0; n * ns];
     let mut x = x0.as_slice().to_vec();
@@ -306,6 +354,7 @@ fn fill_chunks(
             n,
             m,
             p,
+            na,
             ns,
             a: &a_rows,
             b: &b_rows,
@@ -333,6 +382,8 @@ struct JacobianRows<'a> {
     n: usize,
     m: usize,
     p: usize,
+    /// `A`'s columns (`n²`, or 0 when `A` is fixed) and all the state-sensitivity columns.
+    na: usize,
     ns: usize,
     /// `A`, `B`, `C` row-major.
     a: &'a [f64],
@@ -353,8 +404,7 @@ impl pulp::WithSimd for JacobianRows<'_> {
     type Output = ();
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
-        let (n, m, p, ns) = (self.n, self.m, self.p, self.ns);
-        let na = n * n;
+        let (n, m, p, na, ns) = (self.n, self.m, self.p, self.na, self.ns);
         for i in 0..self.len {
             let k = self.k0 + i;
             let x = &self.x[..];
@@ -370,8 +420,10 @@ impl pulp::WithSimd for JacobianRows<'_> {
                 let dst = &mut self.next[r * ns..(r + 1) * ns];
                 combine(dst, &self.a[r * n..(r + 1) * n], self.sens, ns);
                 // ∂A_{r s} (column-major index s·n + r) forces x_s; ∂B_{r s} (na + s·n + r), u_s.
-                for s in 0..n {
-                    dst[s * n + r] += x[s];
+                if na > 0 {
+                    for s in 0..n {
+                        dst[s * n + r] += x[s];
+                    }
                 }
                 for s in 0..m {
                     dst[na + s * n + r] += self.u[(k, s)];
@@ -452,7 +504,7 @@ pub fn refine_on(
     let mut converged = false;
     while it < max_iter {
         it += 1;
-        let (jtj, jte) = normal_equations(threads, &current, u, y);
+        let (jtj, jte) = normal_equations(threads, &current, Dims::of(&current), u, y);
         let np = theta.len();
         let mut improved = false;
         for _ in 0..10 {
@@ -561,8 +613,8 @@ mod tests {
     #[test]
     fn two_threads_give_the_same_normal_equations_as_one() {
         let (model, u, y) = problem(4, 2, 3, 3 * CHUNK + 17);
-        let one = normal_equations(1, &model, &u, &y);
-        let two = normal_equations(2, &model, &u, &y);
+        let one = normal_equations(1, &model, Dims::of(&model), &u, &y);
+        let two = normal_equations(2, &model, Dims::of(&model), &u, &y);
         assert_eq!(one.0, two.0);
         assert_eq!(one.1, two.1);
         assert!(one.0[(0, 0)] > 0.0);
@@ -575,7 +627,7 @@ mod tests {
             let (model, u, y) = problem(n, m, p, 2 * CHUNK + 100);
             let theta = pack(&model);
             assert_eq!(unpack(&theta, n, m, p), model);
-            let (jtj, jte) = normal_equations(1, &model, &u, &y);
+            let (jtj, jte) = normal_equations(1, &model, Dims::of(&model), &u, &y);
             let flat = |m: &DMatrix<f64>| DVector::from_iterator(m.len(), m.iter().copied());
             let e = flat(&y) - flat(&simulate(&model, &u));
             let h = 1e-6;

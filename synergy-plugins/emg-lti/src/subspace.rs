@@ -224,128 +224,22 @@ impl Projection {
     }
 }
 
-/// `dst += alpha · src` over equal-length slices (the inner loop of the regressor products).
-#[inline(always)]
-fn axpy(dst: &mut [f64], alpha: f64, src: &[f64]) {
-    for (d, s) in dst.iter_mut().zip(src) {
-        *d += alpha * s;
-    }
-}
-
-/// One chunk of [`b_and_x0`]'s regressor rows: for samples `k0..k0 + len`, the outputs
-/// `Φ_k = C S_k` of the stacked state sequences (row-major `p × np` each, into `phi`) and the
-/// step `S_{k+1} = A S_k + [0, u_k ⊗ I]`. A [`pulp::WithSimd`] so that its loops are compiled for
-/// the vector extensions the CPU has.
-struct Regressors<'a> {
-    /// The model's order.
-    n: usize,
-    /// `A`, `C` row-major.
-    a: &'a [f64],
-    c: &'a [f64],
-    u: &'a DMatrix<f64>,
-    y: &'a DMatrix<f64>,
-    k0: usize,
-    len: usize,
-    states: &'a mut Vec<f64>,
-    next: &'a mut Vec<f64>,
-    phi: &'a mut [f64],
-    ys: &'a mut [f64],
-}
-
-impl pulp::WithSimd for Regressors<'_> {
-    type Output = ();
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
-        let (n, m, p) = (self.n, self.u.ncols(), self.y.ncols());
-        let np = n + n * m;
-        for kl in 0..self.len {
-            let k = self.k0 + kl;
-            for o in 0..p {
-                let dst = &mut self.phi[(kl * p + o) * np..(kl * p + o + 1) * np];
-                dst.fill(0.0);
-                for q in 0..n {
-                    axpy(dst, self.c[o * n + q], &self.states[q * np..(q + 1) * np]);
-                }
-                self.ys[kl * p + o] = self.y[(k, o)];
-            }
-            for r in 0..n {
-                let dst = &mut self.next[r * np..(r + 1) * np];
-                dst.fill(0.0);
-                for q in 0..n {
-                    axpy(dst, self.a[r * n + q], &self.states[q * np..(q + 1) * np]);
-                }
-                for s in 0..m {
-                    dst[n + s * n + r] += self.u[(k, s)];
-                }
-            }
-            std::mem::swap(self.states, self.next);
-        }
-    }
-}
-
-/// Samples whose regressor rows are stacked before one `ΦᵀΦ` product.
-const CHUNK: usize = 256;
-
 /// `B` and `x₀` by least squares given `A`, `C` (the normal equations, solved by Cholesky with
 /// a tiny ridge).
 ///
 /// The regressor of `x₀`'s entry `j` at sample `k` is `C A^k e_j`, and of `B`'s entry `(r, s)`
-/// `Σ_{t<k} C A^{k−1−t} e_r u_t[s]`: the outputs of `n + n m` state sequences stepped side by
-/// side (an `n × (n + n m)` row-major array, `A` applied once per sample). The `p` rows of each
-/// sample are stacked [`CHUNK`] samples at a time and `ΦᵀΦ`, `Φᵀy` accumulated by faer's matrix
-/// products.
+/// `Σ_{t<k} C A^{k−1−t} e_r u_t[s]`: the outputs' sensitivities to `B` and `x₀` at `B = 0`,
+/// `x₀ = 0`, which the prediction-error refinement's kernel steps and accumulates
+/// ([`crate::pem::input_and_state_normal_equations`]).
 pub fn b_and_x0(
     a: &DMatrix<f64>,
     c: &DMatrix<f64>,
     u: &DMatrix<f64>,
     y: &DMatrix<f64>,
 ) -> Result<(DMatrix<f64>, DVector<f64>), IdentError> {
-    use faer::MatRef;
-    let (n, m, p, nt) = (a.nrows(), u.ncols(), c.nrows(), u.nrows());
-    let np = n + n * m;
-    let mut ata = Mat::<f64>::zeros(np, np);
-    let mut aty = Mat::<f64>::zeros(np, 1);
-    // states[q · np + col]: state q of regressor system col.
-    let mut states = vec![0.0; n * np];
-    let mut next = vec![0.0; n * np];
-    for j in 0..n {
-        states[j * np + j] = 1.0;
-    }
-    let mut phi = vec![0.0; CHUNK * p * np];
-    let mut ys = vec![0.0; CHUNK * p];
-    let mut flush = |phi: &[f64], ys: &[f64], rows: usize| {
-        crate::normal::accumulate(
-            ata.as_mut(),
-            aty.as_mut(),
-            MatRef::from_row_major_slice(&phi[..rows * np], rows, np),
-            MatRef::from_column_major_slice(&ys[..rows], rows, 1),
-        );
-    };
-    // Row-major copies for the kernel, which pulp compiles for the CPU's vector extensions
-    // (AVX2 and FMA where present; the binary itself targets baseline x86-64).
-    let a_rows: Vec<f64> = (0..n * n).map(|e| a[(e / n, e % n)]).collect();
-    let c_rows: Vec<f64> = (0..p * n).map(|e| c[(e / n, e % n)]).collect();
-    let arch = pulp::Arch::new();
-    let mut k0 = 0;
-    while k0 < nt {
-        let len = CHUNK.min(nt - k0);
-        arch.dispatch(Regressors {
-            n,
-            a: &a_rows,
-            c: &c_rows,
-            u,
-            y,
-            k0,
-            len,
-            states: &mut states,
-            next: &mut next,
-            phi: &mut phi,
-            ys: &mut ys,
-        });
-        flush(&phi, &ys, len * p);
-        k0 += len;
-    }
-    crate::normal::mirror_lower(&mut ata);
+    let (n, m) = (a.nrows(), u.ncols());
+    let np = n * m + n;
+    let (ata, aty) = crate::pem::input_and_state_normal_equations(a, c, u, y);
     let mut ata = DMatrix::from_fn(np, np, |r, c| ata[(r, c)]);
     let aty = DVector::from_fn(np, |r, _| aty[(r, 0)]);
     let ridge = 1e-12 * ata.diagonal().max().max(1e-300);
@@ -358,8 +252,8 @@ pub fn b_and_x0(
             IdentError::Numeric("the normal equations for B are not positive definite".into())
         })?
         .solve(&aty);
-    let x0 = theta.rows(0, n).into_owned();
-    let b = DMatrix::from_column_slice(n, m, theta.rows(n, n * m).as_slice());
+    let b = DMatrix::from_column_slice(n, m, theta.rows(0, n * m).as_slice());
+    let x0 = theta.rows(n * m, n).into_owned();
     Ok((b, x0))
 }
 

@@ -7,9 +7,11 @@
 //! `JᵀJ` and `Jᵀe`, accumulated over chunks of samples with faer's matrix products. `C`'s
 //! columns of `J` are zero but for the state, `∂ŷ_{k,o} / ∂C_{o s} = x_{k,s}`, so their blocks
 //! of `JᵀJ` are formed from the states (`Σ x xᵀ` once, and for each output `o` the product of
-//! its rows of the other columns with the states) and only the `n² + nm + n` columns of `A`,
-//! `B` and `x₀` take the dense product: 112 of 152 at order 8 with 5 inputs and 5 outputs,
-//! about 0.6 of the full product's flops. Steps solve
+//! its rows of the other columns with the states). Of the `n² + nm + n` columns of `A`, `B` and
+//! `x₀`, `n²` are determined by the rest, because `J` vanishes along the similarity orbit
+//! ([`Gauge`]): only `nm + n` of them are stepped and take the dense product (48 of 112 at
+//! order 8 with 5 inputs and 5 outputs), and the full `JᵀJ`, `Jᵀe` are rebuilt from theirs, so
+//! the steps are the full parametrisation's. Steps solve
 //! `(JᵀJ + λ diag(JᵀJ)) δ = Jᵀe` (Marquardt's scaling, which also handles the redundancy of the
 //! full parametrisation: any similarity transform gives the same outputs); λ falls by 3 on
 //! success and rises by 4 on failure. A step that makes the model unstable or non-finite is
@@ -98,42 +100,185 @@ fn cost(model: &Model, u: &DMatrix<f64>, y: &DMatrix<f64>) -> f64 {
     0.5 * s / (u.nrows() * y.ncols()) as f64
 }
 
-/// The model's dimensions and which parameters have columns in `J`: `na` of `A` (`n²` or none),
-/// then `B`'s `n m` and `x₀`'s `n` (`ns` in all: the parameters with state sensitivities), then
-/// `nc` of `C` (`p n` or none).
+/// The model's dimensions and how many parameters have columns in `J`: `ns` with state
+/// sensitivities (entries of `A`, `B`, `x₀`, listed by [`StateParam`]s), then `nc` of `C`
+/// (`p n` or none).
 #[derive(Clone, Copy)]
 struct Dims {
     n: usize,
     m: usize,
     p: usize,
-    na: usize,
     ns: usize,
     nc: usize,
 }
 
 impl Dims {
-    /// Every entry of `(A, B, C, x₀)` free (the refinement).
-    fn of(model: &Model) -> Self {
+    /// `params` and, with `c_free`, every entry of `C`.
+    fn new(model: &Model, params: &[StateParam], c_free: bool) -> Self {
         let (n, m, p) = (model.0.nrows(), model.1.ncols(), model.2.nrows());
         Self {
             n,
             m,
             p,
-            na: n * n,
-            ns: n * n + n * m + n,
-            nc: p * n,
+            ns: params.len(),
+            nc: if c_free { p * n } else { 0 },
+        }
+    }
+}
+
+/// What drives a parameter's state sensitivity: `∂A_{r s}` adds `x_s` to state `r`'s step,
+/// `∂B_{r s}` adds `u_s`, and `∂x₀_r` starts as `e_r`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Forcing {
+    State(usize),
+    Input(usize),
+    Initial,
+}
+
+/// A parameter with a state sensitivity: its index in θ ([`pack`]), the state `row` it enters
+/// and its [`Forcing`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct StateParam {
+    theta: usize,
+    row: usize,
+    forcing: Forcing,
+}
+
+/// `A`'s entries (if `with_a`), then `B`'s and `x₀`'s, in θ's order.
+fn state_params(n: usize, m: usize, with_a: bool) -> Vec<StateParam> {
+    let na = n * n;
+    let a = (0..na).filter(|_| with_a).map(|t| StateParam {
+        theta: t,
+        row: t % n,
+        forcing: Forcing::State(t / n),
+    });
+    let b = (0..n * m).map(|t| StateParam {
+        theta: na + t,
+        row: t % n,
+        forcing: Forcing::Input(t / n),
+    });
+    let x0 = (0..n).map(|r| StateParam {
+        theta: na + n * m + r,
+        row: r,
+        forcing: Forcing::Initial,
+    });
+    a.chain(b).chain(x0).collect()
+}
+
+/// The columns of `J` that determine the rest, at a model: any similarity
+/// `(T A T⁻¹, T B, C T⁻¹, T x₀)` gives the same outputs, so the orbit's tangent at θ, for
+/// `T = I + εΔ` the `n²` directions `M = (ΔA − AΔ, ΔB, −CΔ, Δx₀)`, is in J's null space:
+/// `J M = 0` exactly (the sensitivities are the recursion's exact derivative). Split θ into
+/// `n²` fixed entries `F` whose rows `M_F` are independent and the rest `R`:
+/// `J_F = −J_R M_R M_F⁻¹`, so `J = J_R P` with `P = [I  −M_R M_F⁻¹]`, and the full
+/// `JᵀJ = Pᵀ (J_RᵀJ_R) P`, `Jᵀe = Pᵀ J_Rᵀe`. Only `R`'s sensitivities and products are formed:
+/// at order 8 with 5 inputs and outputs, 48 of the 112 columns of `A`, `B`, `x₀` (the costly
+/// ones: `C`'s are formed from the states and stay in `R`).
+///
+/// `F` is taken from `A`, `B`, `x₀` by pivoted Gram–Schmidt on `M`'s rows (the largest
+/// remaining row first), which keeps `M_F` well conditioned. Where `M` has rank below `n²` on
+/// those rows (a model some state of which `[B x₀]` does not reach), fewer are fixed and
+/// the rest stay in `R`.
+struct Gauge {
+    /// `R`'s entries of `A`, `B`, `x₀`.
+    free: Vec<StateParam>,
+    /// θ's index of each column of `J_R`: `free`, then `C` row-major.
+    free_theta: Vec<usize>,
+    /// `F`'s θ indices, and `P`'s columns for them: `−M_R M_F⁻¹` (`|R| × |F|`).
+    fixed_theta: Vec<usize>,
+    p_fixed: DMatrix<f64>,
+}
+
+impl Gauge {
+    fn at(model: &Model) -> Self {
+        let (a, b, c, x0) = model;
+        let (n, m, p) = (a.nrows(), b.ncols(), c.nrows());
+        let all = state_params(n, m, true);
+        let ns = all.len();
+        let c0 = ns;
+        // tangent[(θ index, generator Δ = e_i e_jᵀ at i · n + j)]
+        let mut tangent = DMatrix::<f64>::zeros(ns + p * n, n * n);
+        for i in 0..n {
+            for j in 0..n {
+                let g = i * n + j;
+                for s in 0..n {
+                    // (ΔA)_{i s} = A_{j s} at s·n + i; (AΔ)_{r j} = A_{r i} at j·n + r
+                    tangent[(s * n + i, g)] += a[(j, s)];
+                    tangent[(j * n + s, g)] -= a[(s, i)];
+                }
+                for s in 0..m {
+                    tangent[(n * n + s * n + i, g)] = b[(j, s)];
+                }
+                tangent[(n * n + n * m + i, g)] = x0[j];
+                for o in 0..p {
+                    // (−CΔ)_{o j} = −C_{o i}
+                    tangent[(c0 + o * n + j, g)] = -c[(o, i)];
+                }
+            }
+        }
+        let mut residual = tangent.rows(0, ns).into_owned();
+        let mut fixed = vec![false; ns];
+        let scale = residual
+            .row_iter()
+            .map(|r| r.norm_squared())
+            .fold(0.0, f64::max);
+        for _ in 0..n * n {
+            let (best, norm2) = (0..ns)
+                .filter(|&r| !fixed[r])
+                .map(|r| (r, residual.row(r).norm_squared()))
+                .fold(
+                    (usize::MAX, 0.0),
+                    |acc, rn| if rn.1 > acc.1 { rn } else { acc },
+                );
+            if best == usize::MAX || norm2 <= 1e-20 * scale {
+                break;
+            }
+            fixed[best] = true;
+            let q = residual.row(best).transpose() / norm2.sqrt();
+            let rq = &residual * &q;
+            residual.ger(-1.0, &rq, &q, 1.0);
+        }
+        let fixed_theta: Vec<usize> = (0..ns).filter(|&r| fixed[r]).collect();
+        let free: Vec<StateParam> = all.into_iter().filter(|q| !fixed[q.theta]).collect();
+        let free_theta: Vec<usize> = free.iter().map(|q| q.theta).chain(c0..c0 + p * n).collect();
+        let select =
+            |rows: &[usize]| DMatrix::from_fn(rows.len(), n * n, |r, g| tangent[(rows[r], g)]);
+        let (m_f, m_r) = (select(&fixed_theta), select(&free_theta));
+        // P's fixed columns X solve X M_F = −M_R, i.e. M_Fᵀ Xᵀ = −M_Rᵀ: square when all n² are
+        // fixed; with fewer (M_F of full row rank), X = −M_R M_F⁺ still gives J_F exactly,
+        // since J_R M_R + J_F M_F = 0 and M_F M_F⁺ = I.
+        let (mt, rhs) = (m_f.transpose(), -m_r.transpose());
+        let square = fixed_theta.len() == n * n;
+        let x = square
+            .then(|| mt.clone().lu().solve(&rhs))
+            .flatten()
+            .unwrap_or_else(|| {
+                mt.svd(true, true)
+                    .solve(&rhs, 1e-12)
+                    .unwrap_or_else(|_| DMatrix::zeros(fixed_theta.len(), free_theta.len()))
+            });
+        let p_fixed = x.transpose();
+        Self {
+            free,
+            free_theta,
+            fixed_theta,
+            p_fixed,
         }
     }
 
-    /// `B` and `x₀` free, `A` and `C` fixed (the subspace step's regression).
-    fn input_and_state(model: &Model) -> Self {
-        let (n, m) = (model.0.nrows(), model.1.ncols());
-        Self {
-            na: 0,
-            ns: n * m + n,
-            nc: 0,
-            ..Self::of(model)
+    /// The full `JᵀJ` and `Jᵀe` over θ (`np` entries) from `J_R`'s.
+    fn expand(&self, jtj: &Mat<f64>, jte: &Mat<f64>, np: usize) -> (DMatrix<f64>, DVector<f64>) {
+        let r = self.free_theta.len();
+        let mut p = DMatrix::<f64>::zeros(r, np);
+        for (i, &t) in self.free_theta.iter().enumerate() {
+            p[(i, t)] = 1.0;
         }
+        for (f, &t) in self.fixed_theta.iter().enumerate() {
+            p.column_mut(t).copy_from(&self.p_fixed.column(f));
+        }
+        let h = DMatrix::from_fn(r, r, |i, j| jtj[(i, j)]);
+        let g = DVector::from_fn(r, |i, _| jte[(i, 0)]);
+        (p.transpose() * h * &p, p.transpose() * g)
     }
 }
 
@@ -247,8 +392,8 @@ impl Sums {
     }
 }
 
-/// `JᵀJ` and `Jᵀe` at θ (residual `e = y − ŷ`) over the columns `d` names, on at most `threads`
-/// threads.
+/// `JᵀJ` and `Jᵀe` at θ (residual `e = y − ŷ`) over the columns of `params` and, where `d`
+/// counts them, `C`'s, on at most `threads` threads.
 ///
 /// With two or more threads, this thread steps the sensitivities and fills one chunk while a
 /// second adds the chunk before; the chunks are added in the same order either way, so the sums
@@ -258,6 +403,7 @@ fn normal_equations(
     threads: usize,
     model: &Model,
     d: Dims,
+    params: &[StateParam],
     u: &DMatrix<f64>,
     y: &DMatrix<f64>,
 ) -> (Mat<f64>, Mat<f64>) {
@@ -278,7 +424,7 @@ fn normal_equations(
                 }
                 sums
             });
-            fill_chunks(model, d, u, y, Chunk::new(d), &mut |chunk, rows| {
+            fill_chunks(model, d, params, u, y, Chunk::new(d), &mut |chunk, rows| {
                 to_adder
                     .send((chunk, rows))
                     .expect("the adding thread ended early");
@@ -289,7 +435,7 @@ fn normal_equations(
         })
     } else {
         let mut sums = Sums::new(d);
-        fill_chunks(model, d, u, y, Chunk::new(d), &mut |chunk, rows| {
+        fill_chunks(model, d, params, u, y, Chunk::new(d), &mut |chunk, rows| {
             sums.add(d, &chunk, rows);
             chunk
         });
@@ -317,35 +463,46 @@ pub(crate) fn input_and_state_normal_equations(
         c.clone(),
         DVector::zeros(n),
     );
-    let d = Dims::input_and_state(&model);
-    normal_equations(synhand_core::threads::budget(), &model, d, u, y)
+    let params = state_params(n, u.ncols(), false);
+    let d = Dims::new(&model, &params, false);
+    normal_equations(synhand_core::threads::budget(), &model, d, &params, u, y)
 }
 
-/// Steps the state and its sensitivities to `A`, `B` and `x₀` through the record and writes
-/// J's rows into chunks, handing each full chunk (and the last, partial one) to `sink`, which
-/// returns the next to fill.
+/// Steps the state and its sensitivities to `params` through the record and writes J's rows
+/// into chunks, handing each full chunk (and the last, partial one) to `sink`, which returns the
+/// next to fill.
 fn fill_chunks(
     model: &Model,
     d: Dims,
+    params: &[StateParam],
     u: &DMatrix<f64>,
     y: &DMatrix<f64>,
     mut chunk: Chunk,
     sink: &mut dyn FnMut(Chunk, usize) -> Chunk,
 ) {
     let (a, b, c, x0) = model;
-    let Dims {
-        n, m, p, na, ns, ..
-    } = d;
+    let Dims { n, m, p, ns, .. } = d;
     let row_major = |mat: &DMatrix<f64>| -> Vec<f64> { mat.transpose().as_slice().to_vec() };
     let (a_rows, b_rows, c_rows) = (row_major(a), row_major(b), row_major(c));
     // sens[r · ns + j]: state r's sensitivity to parameter j (row-major n × ns).
     let mut sens = vec![0.0; n * ns];
-    for j in 0..n {
-        sens[j * ns + na + n * m + j] = 1.0;
+    // forcing[start[r]..start[r + 1]]: (column j, entry of (x_k, u_k)) added to row r's step.
+    let mut forcing = Vec::with_capacity(ns);
+    let mut start = vec![0; n + 1];
+    for r in 0..n {
+        for (j, q) in params.iter().enumerate().filter(|(_, q)| q.row == r) {
+            match q.forcing {
+                Forcing::State(s) => forcing.push((j, s)),
+                Forcing::Input(s) => forcing.push((j, n + s)),
+                Forcing::Initial => sens[r * ns + j] = 1.0,
+            }
+        }
+        start[r + 1] = forcing.len();
     }
     let mut next = vec![0.0; n * ns];
     let mut x = x0.as_slice().to_vec();
     let mut xn = vec![0.0; n];
+    let mut xu = vec![0.0; n + m];
     let arch = pulp::Arch::new();
     let mut k0 = 0;
     while k0 < u.nrows() {
@@ -354,11 +511,12 @@ fn fill_chunks(
             n,
             m,
             p,
-            na,
             ns,
             a: &a_rows,
             b: &b_rows,
             c: &c_rows,
+            forcing: &forcing,
+            start: &start,
             u,
             y,
             k0,
@@ -367,6 +525,7 @@ fn fill_chunks(
             next: &mut next,
             x: &mut x,
             xn: &mut xn,
+            xu: &mut xu,
             chunk: &mut chunk,
         });
         chunk = sink(chunk, len);
@@ -382,13 +541,15 @@ struct JacobianRows<'a> {
     n: usize,
     m: usize,
     p: usize,
-    /// `A`'s columns (`n²`, or 0 when `A` is fixed) and all the state-sensitivity columns.
-    na: usize,
+    /// The state-sensitivity columns.
     ns: usize,
     /// `A`, `B`, `C` row-major.
     a: &'a [f64],
     b: &'a [f64],
     c: &'a [f64],
+    /// [`fill_chunks`]'s forcing of each row's step, and where each row's starts.
+    forcing: &'a [(usize, usize)],
+    start: &'a [usize],
     u: &'a DMatrix<f64>,
     y: &'a DMatrix<f64>,
     k0: usize,
@@ -397,6 +558,8 @@ struct JacobianRows<'a> {
     next: &'a mut Vec<f64>,
     x: &'a mut Vec<f64>,
     xn: &'a mut Vec<f64>,
+    /// `(x_k, u_k)`.
+    xu: &'a mut Vec<f64>,
     chunk: &'a mut Chunk,
 }
 
@@ -404,11 +567,15 @@ impl pulp::WithSimd for JacobianRows<'_> {
     type Output = ();
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
-        let (n, m, p, na, ns) = (self.n, self.m, self.p, self.na, self.ns);
+        let (n, m, p, ns) = (self.n, self.m, self.p, self.ns);
         for i in 0..self.len {
             let k = self.k0 + i;
             let x = &self.x[..];
             self.chunk.x.col_as_slice_mut(i).copy_from_slice(x);
+            self.xu[..n].copy_from_slice(x);
+            for s in 0..m {
+                self.xu[n + s] = self.u[(k, s)];
+            }
             for o in 0..p {
                 let co = &self.c[o * n..(o + 1) * n];
                 let fit: f64 = co.iter().zip(x).map(|(c, x)| c * x).sum();
@@ -419,14 +586,8 @@ impl pulp::WithSimd for JacobianRows<'_> {
             for r in 0..n {
                 let dst = &mut self.next[r * ns..(r + 1) * ns];
                 combine(dst, &self.a[r * n..(r + 1) * n], self.sens, ns);
-                // ∂A_{r s} (column-major index s·n + r) forces x_s; ∂B_{r s} (na + s·n + r), u_s.
-                if na > 0 {
-                    for s in 0..n {
-                        dst[s * n + r] += x[s];
-                    }
-                }
-                for s in 0..m {
-                    dst[na + s * n + r] += self.u[(k, s)];
+                for &(j, s) in &self.forcing[self.start[r]..self.start[r + 1]] {
+                    dst[j] += self.xu[s];
                 }
             }
             std::mem::swap(self.sens, self.next);
@@ -504,8 +665,11 @@ pub fn refine_on(
     let mut converged = false;
     while it < max_iter {
         it += 1;
-        let (jtj, jte) = normal_equations(threads, &current, Dims::of(&current), u, y);
+        let gauge = Gauge::at(&current);
+        let d = Dims::new(&current, &gauge.free, true);
+        let (jtj_r, jte_r) = normal_equations(threads, &current, d, &gauge.free, u, y);
         let np = theta.len();
+        let (jtj, jte) = gauge.expand(&jtj_r, &jte_r, np);
         let mut improved = false;
         for _ in 0..10 {
             let h = DMatrix::from_fn(np, np, |i, j| {
@@ -516,12 +680,11 @@ pub fn refine_on(
                         0.0
                     }
             });
-            let g = DVector::from_fn(np, |i, _| jte[(i, 0)]);
             let Some(ch) = h.cholesky() else {
                 lambda *= 4.0;
                 continue;
             };
-            let t2 = &theta + ch.solve(&g);
+            let t2 = &theta + ch.solve(&jte);
             let trial = unpack(&t2, n, m, p);
             let stable = Lti {
                 a: trial.0.clone(),
@@ -599,6 +762,15 @@ mod tests {
         (model, u, y)
     }
 
+    fn params(model: &Model) -> Vec<StateParam> {
+        state_params(model.0.nrows(), model.1.ncols(), true)
+    }
+
+    /// Every entry of `(A, B, C, x₀)` free.
+    fn all(model: &Model) -> Dims {
+        Dims::new(model, &params(model), true)
+    }
+
     fn simulate(model: &Model, u: &DMatrix<f64>) -> DMatrix<f64> {
         let (a, b, c, x0) = model;
         Lti {
@@ -613,11 +785,56 @@ mod tests {
     #[test]
     fn two_threads_give_the_same_normal_equations_as_one() {
         let (model, u, y) = problem(4, 2, 3, 3 * CHUNK + 17);
-        let one = normal_equations(1, &model, Dims::of(&model), &u, &y);
-        let two = normal_equations(2, &model, Dims::of(&model), &u, &y);
+        let one = normal_equations(1, &model, all(&model), &params(&model), &u, &y);
+        let two = normal_equations(2, &model, all(&model), &params(&model), &u, &y);
         assert_eq!(one.0, two.0);
         assert_eq!(one.1, two.1);
         assert!(one.0[(0, 0)] > 0.0);
+    }
+
+    #[test]
+    fn the_gauge_s_free_columns_give_the_full_normal_equations() {
+        // J M = 0 along the similarity orbit, so J_R's normal equations determine J's.
+        // The last: B = 0, x₀ = 0 (the subspace step's regression point), where the orbit's
+        // tangent on A, B, x₀ has rank n² − n (A's commutant), so only that many are fixed.
+        for (n, m, p, zero) in [
+            (4, 2, 3, false),
+            (5, 3, 2, false),
+            (3, 1, 1, false),
+            (4, 2, 3, true),
+        ] {
+            let (mut model, u, y) = problem(n, m, p, 2 * CHUNK + 100);
+            if zero {
+                model.1.fill(0.0);
+                model.3.fill(0.0);
+            }
+            let gauge = Gauge::at(&model);
+            let fixed = if zero { n * n - n } else { n * n };
+            assert_eq!(gauge.fixed_theta.len(), fixed, "n {n}");
+            assert_eq!(gauge.free.len(), n * n + n * m + n - fixed, "n {n}");
+            let (jtj, jte) = normal_equations(1, &model, all(&model), &params(&model), &u, &y);
+            let d = Dims::new(&model, &gauge.free, true);
+            let (jtj_r, jte_r) = normal_equations(1, &model, d, &gauge.free, &u, &y);
+            let np = pack(&model).len();
+            let (h, g) = gauge.expand(&jtj_r, &jte_r, np);
+            let scale = (0..np).map(|i| jtj[(i, i)]).fold(0.0, f64::max);
+            for r in 0..np {
+                assert!(
+                    (g[r] - jte[(r, 0)]).abs() < 1e-9 * scale,
+                    "n {n}: Jᵀe[{r}] {} against {}",
+                    g[r],
+                    jte[(r, 0)]
+                );
+                for c in 0..np {
+                    assert!(
+                        (h[(r, c)] - jtj[(r, c)]).abs() < 1e-9 * scale,
+                        "n {n}: JᵀJ[{r},{c}] {} against {}",
+                        h[(r, c)],
+                        jtj[(r, c)]
+                    );
+                }
+            }
+        }
     }
 
     #[test]
@@ -627,7 +844,7 @@ mod tests {
             let (model, u, y) = problem(n, m, p, 2 * CHUNK + 100);
             let theta = pack(&model);
             assert_eq!(unpack(&theta, n, m, p), model);
-            let (jtj, jte) = normal_equations(1, &model, Dims::of(&model), &u, &y);
+            let (jtj, jte) = normal_equations(1, &model, all(&model), &params(&model), &u, &y);
             let flat = |m: &DMatrix<f64>| DVector::from_iterator(m.len(), m.iter().copied());
             let e = flat(&y) - flat(&simulate(&model, &u));
             let h = 1e-6;

@@ -216,27 +216,25 @@ impl Gauge {
                 }
             }
         }
-        let mut residual = tangent.rows(0, ns).into_owned();
+        // The rows over A, B, x₀ as columns (contiguous), orthogonalised in place.
+        let mut residual = tangent.rows(0, ns).transpose();
         let mut fixed = vec![false; ns];
         let scale = residual
-            .row_iter()
+            .column_iter()
             .map(|r| r.norm_squared())
             .fold(0.0, f64::max);
         for _ in 0..n * n {
             let (best, norm2) = (0..ns)
                 .filter(|&r| !fixed[r])
-                .map(|r| (r, residual.row(r).norm_squared()))
-                .fold(
-                    (usize::MAX, 0.0),
-                    |acc, rn| if rn.1 > acc.1 { rn } else { acc },
-                );
+                .map(|r| (r, residual.column(r).norm_squared()))
+                .fold((usize::MAX, 0.0), |acc, rn| if rn.1 > acc.1 { rn } else { acc });
             if best == usize::MAX || norm2 <= 1e-20 * scale {
                 break;
             }
             fixed[best] = true;
-            let q = residual.row(best).transpose() / norm2.sqrt();
-            let rq = &residual * &q;
-            residual.ger(-1.0, &rq, &q, 1.0);
+            let q = residual.column(best) / norm2.sqrt();
+            let rq = residual.tr_mul(&q);
+            residual.ger(-1.0, &q, &rq, 1.0);
         }
         let fixed_theta: Vec<usize> = (0..ns).filter(|&r| fixed[r]).collect();
         let free: Vec<StateParam> = all.into_iter().filter(|q| !fixed[q.theta]).collect();

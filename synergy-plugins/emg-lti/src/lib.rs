@@ -42,6 +42,7 @@ pub mod lti;
 mod normal;
 pub mod pca;
 pub mod pem;
+mod sensitivity;
 mod small_lu;
 pub mod source;
 pub mod subspace;

@@ -136,7 +136,7 @@ impl Projection {
     /// The projection of `y` (N × p) under `u` (N × m) with `i` block rows.
     ///
     /// The LQ factor `L` of `H = [U_f; U_p; Y_p; Y_f]` is the Cholesky factor of its Gram matrix
-    /// (`H Hᵀ = L Qᵀ Q Lᵀ = L Lᵀ`), which [`hankel_gram`] builds from the Hankel structure: for
+    /// (`H Hᵀ = L Qᵀ Q Lᵀ = L Lᵀ`), which `hankel_gram` builds from the Hankel structure: for
     /// 20 000 samples and 15 block rows, 60 × 10⁶ multiply-adds and a 300 × 300 Cholesky, where
     /// the QR of the 20 000 × 300 `Hᵀ` took 3.6 × 10⁹ flops. The Gram matrix squares `H`'s
     /// condition number; where it is not numerically positive definite (a channel constant or
@@ -230,7 +230,7 @@ impl Projection {
 /// The regressor of `x₀`'s entry `j` at sample `k` is `C A^k e_j`, and of `B`'s entry `(r, s)`
 /// `Σ_{t<k} C A^{k−1−t} e_r u_t[s]`: the outputs' sensitivities to `B` and `x₀` at `B = 0`,
 /// `x₀ = 0`, which the prediction-error refinement's kernel steps and accumulates
-/// ([`crate::pem::input_and_state_normal_equations`]).
+/// (`sensitivity::input_and_state_normal_equations`).
 pub fn b_and_x0(
     a: &DMatrix<f64>,
     c: &DMatrix<f64>,
@@ -239,7 +239,7 @@ pub fn b_and_x0(
 ) -> Result<(DMatrix<f64>, DVector<f64>), IdentError> {
     let (n, m) = (a.nrows(), u.ncols());
     let np = n * m + n;
-    let (ata, aty) = crate::pem::input_and_state_normal_equations(a, c, u, y);
+    let (ata, aty) = crate::sensitivity::input_and_state_normal_equations(a, c, u, y);
     let mut ata = DMatrix::from_fn(np, np, |r, c| ata[(r, c)]);
     let aty = DVector::from_fn(np, |r, _| aty[(r, 0)]);
     let ridge = 1e-12 * ata.diagonal().max().max(1e-300);

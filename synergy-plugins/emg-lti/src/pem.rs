@@ -60,32 +60,29 @@ pub(crate) fn unpack(theta: &DVector<f64>, n: usize, m: usize, p: usize) -> Mode
     )
 }
 
-/// `x ← A x + B u_k` (Eq. 5), through the kept vector `xn`.
-fn step_state(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    u: &DMatrix<f64>,
-    k: usize,
-    x: &mut DVector<f64>,
-    xn: &mut DVector<f64>,
-) {
-    xn.gemv(1.0, a, x, 0.0);
-    xn.gemv(1.0, b, &u.row(k).transpose(), 1.0);
-    std::mem::swap(x, xn);
-}
-
-/// `V(θ)` per sample and output, `∞` for an unstable or non-finite model.
+/// `V(θ)` per sample and output, `∞` for an unstable or non-finite model: the simulation
+/// `x_{k+1} = A x_k + B u_k` (Eq. 5) on row-major copies of `A`, `B`, `C`, allocation-free per
+/// sample.
 fn cost(model: &Model, u: &DMatrix<f64>, y: &DMatrix<f64>) -> f64 {
     let (a, b, c, x0) = model;
-    let (mut x, mut xn) = (x0.clone(), x0.clone());
-    let mut yk = DVector::<f64>::zeros(c.nrows());
+    let (n, m, p) = (a.nrows(), b.ncols(), c.nrows());
+    let row_major = |mat: &DMatrix<f64>| -> Vec<f64> { mat.transpose().as_slice().to_vec() };
+    let (a, b, c) = (row_major(a), row_major(b), row_major(c));
+    let dot = |w: &[f64], v: &[f64]| -> f64 { w.iter().zip(v).map(|(w, v)| w * v).sum() };
+    let mut x = x0.as_slice().to_vec();
+    let (mut xn, mut uk) = (vec![0.0; n], vec![0.0; m]);
     let mut s = 0.0;
     for k in 0..u.nrows() {
-        yk.gemv(1.0, c, &x, 0.0);
-        s += (0..yk.len())
-            .map(|o| (y[(k, o)] - yk[o]).powi(2))
-            .sum::<f64>();
-        step_state(a, b, u, k, &mut x, &mut xn);
+        for o in 0..p {
+            s += (y[(k, o)] - dot(&c[o * n..(o + 1) * n], &x)).powi(2);
+        }
+        for (j, v) in uk.iter_mut().enumerate() {
+            *v = u[(k, j)];
+        }
+        for (r, v) in xn.iter_mut().enumerate() {
+            *v = dot(&a[r * n..(r + 1) * n], &x) + dot(&b[r * m..(r + 1) * m], &uk);
+        }
+        std::mem::swap(&mut x, &mut xn);
         if !s.is_finite() {
             return f64::INFINITY;
         }

@@ -7,12 +7,11 @@
 //! of `A`, `B` and `x₀`, `n²` are determined by the rest, because `J` vanishes along the
 //! similarity orbit (`Gauge`): only `nm + n` of them are stepped and take the dense product (48
 //! of 112 at order 8 with 5 inputs and 5 outputs; `C`'s 40 are formed from the states), and the
-//! full `JᵀJ`, `Jᵀe` are rebuilt from theirs, so the steps are the full parametrisation's. Steps
-//! solve
-//! `(JᵀJ + λ diag(JᵀJ)) δ = Jᵀe` (Marquardt's scaling, which also handles the redundancy of the
-//! full parametrisation: any similarity transform gives the same outputs); λ falls by 3 on
-//! success and rises by 4 on failure. A step that makes the model unstable or non-finite is
-//! refused.
+//! full `JᵀJ`, `Jᵀe` are rebuilt from theirs, so the steps are the full parametrisation's.
+//! Steps solve `(JᵀJ + λ diag(JᵀJ)) δ = Jᵀe` (Marquardt's scaling, which also handles the
+//! redundancy of the full parametrisation: any similarity transform gives the same outputs); λ
+//! falls by 3 on success and rises by 4 on failure. A step that makes the model unstable or
+//! non-finite is refused.
 //!
 //! Written here rather than taken from the `levenberg-marquardt` crate: that crate builds on
 //! nalgebra 0.34 (a second nalgebra next to the workspace's 0.35) and factors the full
@@ -20,7 +19,7 @@
 //! order 8), where these normal equations cost a `P × P` Cholesky.
 
 use crate::lti::Lti;
-use crate::sensitivity::{normal_equations, state_params, Dims, Model, StateParam};
+use crate::sensitivity::{normal_equations, row_major, state_params, Dims, Model, StateParam};
 use faer::Mat;
 use nalgebra::{DMatrix, DVector};
 
@@ -66,7 +65,6 @@ pub(crate) fn unpack(theta: &DVector<f64>, n: usize, m: usize, p: usize) -> Mode
 fn cost(model: &Model, u: &DMatrix<f64>, y: &DMatrix<f64>) -> f64 {
     let (a, b, c, x0) = model;
     let (n, m, p) = (a.nrows(), b.ncols(), c.nrows());
-    let row_major = |mat: &DMatrix<f64>| -> Vec<f64> { mat.transpose().as_slice().to_vec() };
     let (a, b, c) = (row_major(a), row_major(b), row_major(c));
     let dot = |w: &[f64], v: &[f64]| -> f64 { w.iter().zip(v).map(|(w, v)| w * v).sum() };
     let mut x = x0.as_slice().to_vec();

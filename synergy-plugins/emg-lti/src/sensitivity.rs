@@ -268,6 +268,11 @@ pub(crate) fn input_and_state_normal_equations(
     normal_equations(synhand_core::threads::budget(), &model, d, &params, u, y)
 }
 
+/// `mat`'s entries row by row (the kernels' layout: each row of `A`, `B`, `C` contiguous).
+pub(crate) fn row_major(mat: &DMatrix<f64>) -> Vec<f64> {
+    mat.transpose().as_slice().to_vec()
+}
+
 /// Steps the state and its sensitivities to `params` through the record and writes J's rows
 /// into chunks, handing each full chunk (and the last, partial one) to `sink`, which returns the
 /// next to fill.
@@ -282,7 +287,6 @@ fn fill_chunks(
 ) {
     let (a, b, c, x0) = model;
     let Dims { n, m, p, ns, .. } = d;
-    let row_major = |mat: &DMatrix<f64>| -> Vec<f64> { mat.transpose().as_slice().to_vec() };
     let (a_rows, b_rows, c_rows) = (row_major(a), row_major(b), row_major(c));
     // sens[r · ns + j]: state r's sensitivity to parameter j (row-major n × ns).
     let mut sens = vec![0.0; n * ns];

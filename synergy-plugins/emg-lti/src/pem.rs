@@ -19,7 +19,9 @@
 //! order 8), where these normal equations cost a `P × P` Cholesky.
 
 use crate::lti::Lti;
-use crate::sensitivity::{normal_equations, row_major, state_params, Dims, Model, StateParam};
+use crate::sensitivity::{
+    normal_equations, row_major, state_params, Dims, Forcing, Model, StateParam,
+};
 use faer::Mat;
 use nalgebra::{DMatrix, DVector};
 
@@ -119,23 +121,30 @@ impl Gauge {
         let all = state_params(n, m, true);
         let ns = all.len();
         let c0 = ns;
-        // tangent[(θ index, generator Δ = e_i e_jᵀ at i · n + j)]
+        // tangent[(θ index, generator Δ = e_i e_jᵀ at i · n + j)]; the rows of A, B, x₀ from
+        // each parameter's state row r and forcing: (ΔA − AΔ)_{r s} = [r = i] A_{j s} −
+        // A_{r i} [s = j], (ΔB)_{r s} = [r = i] B_{j s}, (Δx₀)_r = [r = i] x₀_j
         let mut tangent = DMatrix::<f64>::zeros(ns + p * n, n * n);
+        for q in &all {
+            for j in 0..n {
+                tangent[(q.theta, q.row * n + j)] = match q.forcing {
+                    Forcing::State(s) => a[(j, s)],
+                    Forcing::Input(s) => b[(j, s)],
+                    Forcing::Initial => x0[j],
+                };
+            }
+            if let Forcing::State(s) = q.forcing {
+                // −A_{r i} at the generators (i, s)
+                for i in 0..n {
+                    tangent[(q.theta, i * n + s)] -= a[(q.row, i)];
+                }
+            }
+        }
         for i in 0..n {
             for j in 0..n {
-                let g = i * n + j;
-                for s in 0..n {
-                    // (ΔA)_{i s} = A_{j s} at s·n + i; (AΔ)_{r j} = A_{r i} at j·n + r
-                    tangent[(s * n + i, g)] += a[(j, s)];
-                    tangent[(j * n + s, g)] -= a[(s, i)];
-                }
-                for s in 0..m {
-                    tangent[(n * n + s * n + i, g)] = b[(j, s)];
-                }
-                tangent[(n * n + n * m + i, g)] = x0[j];
                 for o in 0..p {
-                    // (−CΔ)_{o j} = −C_{o i}
-                    tangent[(c0 + o * n + j, g)] = -c[(o, i)];
+                    // (−CΔ)_{o j} = −C_{o i}, C row-major at the end of θ
+                    tangent[(c0 + o * n + j, i * n + j)] = -c[(o, i)];
                 }
             }
         }
